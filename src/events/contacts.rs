@@ -1,0 +1,181 @@
+use crate::kinematics::{Body, ModelPoses};
+use crate::math::percentile;
+use glam::Vec3;
+
+/// Per-frame foot contact flags.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Contacts {
+    pub left: Vec<bool>,
+    pub right: Vec<bool>,
+}
+
+/// Ankle: low within half its swing height, slower than a tenth of its 95th percentile speed
+/// (and at least 10% of body height per second).
+const ANKLE: Thresholds = Thresholds {
+    height_fraction: 0.5,
+    speed_fraction: 0.1,
+    speed_min: 0.1,
+};
+/// Toe: low within a third of its swing height, slower than a quarter of its 95th percentile
+/// speed (and at least 40% of body height per second); the forefoot of a runner is still while
+/// the ankle above it rolls.
+const TOE: Thresholds = Thresholds {
+    height_fraction: 0.33,
+    speed_fraction: 0.25,
+    speed_min: 0.4,
+};
+
+struct Thresholds {
+    height_fraction: f32,
+    speed_fraction: f32,
+    speed_min: f32,
+}
+
+/// A foot is in contact where its ankle or its toe is low and still. Low: near its local floor
+/// (the lowest it gets within a second either side, so slopes and calibration drift do not
+/// matter), within a fraction of its own swing height (95th percentile above that floor) and
+/// never more than 5% of body height above it. Still: 3-D speed relative to the ground under a
+/// fraction of its own 95th percentile speed. The ground's own speed is the median horizontal
+/// velocity of whichever foot is lower: zero for a clip with root motion, the treadmill speed
+/// for an in-place clip. Runs of contact or of no contact shorter than 50 ms are merged into
+/// their neighbours.
+pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
+    let frames = poses.frame_count();
+    if frames < 3 {
+        return Contacts {
+            left: vec![true; frames],
+            right: vec![true; frames],
+        };
+    }
+    // The slower of the backward and forward difference, so that the first and last frame
+    // of a stance count as still even at low frame rates.
+    let velocity = |track: &[Vec3]| -> Vec<Vec3> {
+        (0..frames)
+            .map(|f| {
+                let back = (track[f] - track[f.saturating_sub(1)]) / dt as f32;
+                let fwd = (track[(f + 1).min(frames - 1)] - track[f]) / dt as f32;
+                if f == 0 {
+                    fwd
+                } else if f == frames - 1 || back.length() <= fwd.length() {
+                    back
+                } else {
+                    fwd
+                }
+            })
+            .collect()
+    };
+    let window = ((1.0 / dt).round() as usize).max(1);
+    // Height above the local floor: the lowest the joint gets within a second either side.
+    let above_floor = |track: &[Vec3]| -> Vec<f32> {
+        let h: Vec<f32> = track.iter().map(|p| body.height_of(*p)).collect();
+        (0..frames)
+            .map(|f| {
+                h[f] - h[f.saturating_sub(window)..(f + window + 1).min(frames)]
+                    .iter()
+                    .copied()
+                    .fold(f32::INFINITY, f32::min)
+            })
+            .collect()
+    };
+    let tracks = |joint: Option<crate::model::JointId>| joint.map(|j| poses.track(j));
+    let feet = [
+        tracks(Some(body.feet.left)).unwrap_or_default(),
+        tracks(Some(body.feet.right)).unwrap_or_default(),
+    ];
+    let toes = [
+        tracks(body.toes.map(|t| t.0)),
+        tracks(body.toes.map(|t| t.1)),
+    ];
+    let above = [above_floor(&feet[0]), above_floor(&feet[1])];
+    let vel = [velocity(&feet[0]), velocity(&feet[1])];
+    let lower_v: Vec<Vec3> = (0..frames)
+        .map(|f| {
+            if above[0][f] <= above[1][f] {
+                vel[0][f]
+            } else {
+                vel[1][f]
+            }
+        })
+        .collect();
+    let median = |c: fn(&Vec3) -> f32| percentile(&lower_v.iter().map(c).collect::<Vec<_>>(), 0.5);
+    let v_ground = body.ground(Vec3::new(median(|v| v.x), median(|v| v.y), median(|v| v.z)));
+    let min_run = ((0.05 / dt).round() as usize).max(1);
+    let low_and_still = |track: &[Vec3], t: &Thresholds| -> Vec<bool> {
+        let a = above_floor(track);
+        let speed: Vec<f32> = velocity(track)
+            .iter()
+            .map(|v| (*v - v_ground).length())
+            .collect();
+        let h_max = (percentile(&a, 0.95) * t.height_fraction).min(0.05 * body.height);
+        let v_max = (t.speed_fraction * percentile(&speed, 0.95)).max(t.speed_min * body.height);
+        (0..frames)
+            .map(|f| a[f] <= h_max && speed[f] < v_max)
+            .collect()
+    };
+    let side = |k: usize| {
+        let mut flags = low_and_still(&feet[k], &ANKLE);
+        if let Some(toe) = &toes[k] {
+            flags
+                .iter_mut()
+                .zip(low_and_still(toe, &TOE))
+                .for_each(|(f, t)| *f |= t);
+        }
+        clean_runs(flags, min_run)
+    };
+    Contacts {
+        left: side(0),
+        right: side(1),
+    }
+}
+
+/// Merges runs shorter than `min_run` frames into their surroundings (gaps first, then blips).
+fn clean_runs(mut flags: Vec<bool>, min_run: usize) -> Vec<bool> {
+    for value in [false, true] {
+        let n = flags.len();
+        let mut i = 0;
+        while i < n {
+            if flags[i] != value {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < n && flags[i] == value {
+                i += 1;
+            }
+            let inner = start > 0 && i < n;
+            if inner && i - start < min_run {
+                flags[start..i].iter_mut().for_each(|f| *f = !value);
+            }
+        }
+    }
+    flags
+}
+
+/// Frames where a contact begins (a run of `true` that does not start on frame 0).
+pub fn contact_onsets(flags: &[bool]) -> Vec<usize> {
+    (1..flags.len())
+        .filter(|&f| flags[f] && !flags[f - 1])
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_runs_are_merged() {
+        let f = clean_runs(
+            vec![
+                true, true, false, true, true, true, false, false, false, true,
+            ],
+            2,
+        );
+        assert_eq!(
+            f,
+            vec![
+                true, true, true, true, true, true, false, false, false, true
+            ]
+        );
+        assert_eq!(contact_onsets(&f), vec![9]);
+    }
+}

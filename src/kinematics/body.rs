@@ -1,0 +1,303 @@
+use super::ModelPoses;
+use crate::model::skeleton_base_name as base_name;
+use crate::model::{Clip, JointId, Skeleton};
+use glam::Vec3;
+
+/// The left and right foot joints (ankles) used for key events and contacts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Feet {
+    pub left: JointId,
+    pub right: JointId,
+}
+
+/// How the feet are to be found.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum FootChoice {
+    /// By name across the common conventions, else by topology.
+    #[default]
+    Auto,
+    /// These joints, by name (exact, or ignoring case and namespace).
+    Named { left: String, right: String },
+}
+
+/// Why the feet or the body measure could not be found.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum BodyError {
+    #[error("no joint named '{0}' in the skeleton")]
+    NoSuchJoint(String),
+    #[error("the left and right foot are the same joint '{0}'")]
+    SameFoot(String),
+    #[error("no left and right foot joints found by name or by topology; name them explicitly")]
+    NoFeet,
+}
+
+/// The unit a file's lengths are most likely in, guessed from the body's height.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum LengthUnit {
+    Meters,
+    /// CMU's ASF units: 1 unit = 1/0.45 inch.
+    CmuUnits,
+    Inches,
+    Centimeters,
+    Millimeters,
+}
+
+impl LengthUnit {
+    /// Meters per file unit.
+    pub fn meters_per_unit(self) -> f32 {
+        match self {
+            LengthUnit::Meters => 1.0,
+            LengthUnit::CmuUnits => 0.0254 / 0.45,
+            LengthUnit::Inches => 0.0254,
+            LengthUnit::Centimeters => 0.01,
+            LengthUnit::Millimeters => 0.001,
+        }
+    }
+}
+
+/// Measures of the body in a clip: its feet and pelvis, its up axis and its height. Every
+/// figure the tool reports is a fraction of `height`, so it means the same in any unit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    pub feet: Feet,
+    /// The deepest joint above both feet (Hips, hip, root, ...).
+    pub pelvis: JointId,
+    /// The top joint of each leg that sits apart from the pelvis (left, right): their
+    /// difference is the body's left-right axis.
+    pub hips: (JointId, JointId),
+    /// The first child of each foot (the toe joint), if the feet have children.
+    pub toes: Option<(JointId, JointId)>,
+    /// A joint named like a head, if there is one.
+    pub head: Option<JointId>,
+    /// Unit vector pointing up in model space (a signed model axis).
+    pub up: Vec3,
+    /// Standing height in file units: leg chain plus pelvis-to-head-top chain, from rest offsets
+    /// (independent of how the rest pose is oriented).
+    pub height: f32,
+    pub unit: LengthUnit,
+}
+
+const LEFT_FEET: &[&str] = &[
+    "leftfoot",
+    "footl",
+    "lfoot",
+    "leftankle",
+    "anklel",
+    "lankle",
+    "lefttalus",
+];
+const RIGHT_FEET: &[&str] = &[
+    "rightfoot",
+    "footr",
+    "rfoot",
+    "rightankle",
+    "ankler",
+    "rankle",
+    "righttalus",
+];
+
+fn normalised(name: &str) -> String {
+    base_name(name)
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .map(|c| c.to_ascii_lowercase())
+        .collect()
+}
+
+impl Body {
+    /// Finds feet, pelvis and head, and measures up axis and height from the clip's poses.
+    pub fn measure(
+        clip: &Clip,
+        poses: &ModelPoses,
+        choice: &FootChoice,
+    ) -> Result<Body, BodyError> {
+        let skeleton = clip.skeleton();
+        let feet = find_feet(skeleton, poses, choice)?;
+        let pelvis = skeleton.common_ancestor(feet.left, feet.right);
+        let head = find_head(skeleton);
+        let frames = poses.frame_count();
+        let mut up_sum = Vec3::ZERO;
+        for f in 0..frames {
+            let mid_feet = 0.5 * (poses.position(f, feet.left) + poses.position(f, feet.right));
+            let top = head.map_or(poses.position(f, pelvis), |h| poses.position(f, h));
+            up_sum += top - mid_feet;
+        }
+        let up = dominant_axis(up_sum);
+        let leg = 0.5
+            * (skeleton.chain_length(feet.left, pelvis)
+                + skeleton.chain_length(feet.right, pelvis));
+        let upper = head.map(|h| {
+            let top = skeleton.joint(h).end_site.map_or(0.0, |e| e.length());
+            skeleton.chain_length(h, pelvis) + top
+        });
+        // Without a head the upper body is about as long as the leg chain.
+        let height = (leg + upper.unwrap_or(0.9 * leg)).max(1e-6);
+        let hip_of = |foot: JointId| {
+            skeleton
+                .ancestors(foot)
+                .take_while(|j| *j != pelvis)
+                .filter(|j| skeleton.joint(*j).offset.length() > 1e-6)
+                .last()
+                .unwrap_or(foot)
+        };
+        let hips = (hip_of(feet.left), hip_of(feet.right));
+        let toe = |foot: JointId| skeleton.children(foot).first().copied();
+        let toes = toe(feet.left).zip(toe(feet.right));
+        Ok(Body {
+            feet,
+            pelvis,
+            hips,
+            toes,
+            head,
+            up,
+            height,
+            unit: guess_unit(height),
+        })
+    }
+
+    /// The component of `v` along the ground plane.
+    pub fn ground(&self, v: Vec3) -> Vec3 {
+        v - self.up * v.dot(self.up)
+    }
+
+    /// Forward direction in the ground plane at a frame, `cross(left - right, up)` of the hip
+    /// axis (unit length, or zero if the hips coincide).
+    pub fn facing(&self, poses: &ModelPoses, frame: usize) -> Vec3 {
+        let frame = frame.min(poses.frame_count().saturating_sub(1));
+        let lr =
+            self.ground(poses.position(frame, self.hips.0) - poses.position(frame, self.hips.1));
+        lr.cross(self.up).normalize_or_zero()
+    }
+
+    /// Height of `p` above the model origin along the up axis.
+    pub fn height_of(&self, p: Vec3) -> f32 {
+        p.dot(self.up)
+    }
+}
+
+fn dominant_axis(v: Vec3) -> Vec3 {
+    let a = v.abs();
+    if a.x >= a.y && a.x >= a.z {
+        Vec3::X * v.x.signum()
+    } else if a.z > a.y {
+        Vec3::Z * v.z.signum()
+    } else if v.y == 0.0 {
+        Vec3::Y
+    } else {
+        Vec3::Y * v.y.signum()
+    }
+}
+
+fn guess_unit(height: f32) -> LengthUnit {
+    match height {
+        h if h < 4.0 => LengthUnit::Meters,
+        h if h < 45.0 => LengthUnit::CmuUnits,
+        h if h < 95.0 => LengthUnit::Inches,
+        h if h < 400.0 => LengthUnit::Centimeters,
+        _ => LengthUnit::Millimeters,
+    }
+}
+
+fn find_head(skeleton: &Skeleton) -> Option<JointId> {
+    let names: Vec<String> = skeleton
+        .joints()
+        .iter()
+        .map(|j| normalised(&j.name))
+        .collect();
+    names
+        .iter()
+        .position(|n| n == "head")
+        .or_else(|| {
+            names
+                .iter()
+                .position(|n| n.contains("head") && !n.contains("end"))
+        })
+        .map(JointId)
+}
+
+/// The feet by the given choice: an explicit pair, else by name, else by topology (the lowest
+/// end of each of two branches below the first joint that branches).
+pub fn find_feet(
+    skeleton: &Skeleton,
+    poses: &ModelPoses,
+    choice: &FootChoice,
+) -> Result<Feet, BodyError> {
+    if let FootChoice::Named { left, right } = choice {
+        let l = skeleton
+            .find_loose(left)
+            .ok_or_else(|| BodyError::NoSuchJoint(left.clone()))?;
+        let r = skeleton
+            .find_loose(right)
+            .ok_or_else(|| BodyError::NoSuchJoint(right.clone()))?;
+        if l == r {
+            return Err(BodyError::SameFoot(left.clone()));
+        }
+        return Ok(Feet { left: l, right: r });
+    }
+    let names: Vec<String> = skeleton
+        .joints()
+        .iter()
+        .map(|j| normalised(&j.name))
+        .collect();
+    let by_list = |list: &[&str]| {
+        list.iter()
+            .find_map(|want| names.iter().position(|n| n == want))
+            .map(JointId)
+    };
+    if let (Some(left), Some(right)) = (by_list(LEFT_FEET), by_list(RIGHT_FEET)) {
+        return Ok(Feet { left, right });
+    }
+    topology_feet(skeleton, poses).ok_or(BodyError::NoFeet)
+}
+
+/// The first joint with two or more children is taken as the pelvis; in each of its branches
+/// the leaf that sits lowest on average (along model Y, which BVH files use as up) is a leg's
+/// end; if that leaf points forward more than down it is a toe and its parent is the foot.
+fn topology_feet(skeleton: &Skeleton, poses: &ModelPoses) -> Option<Feet> {
+    let mut pelvis = JointId(0);
+    while skeleton.children(pelvis).len() == 1 {
+        pelvis = skeleton.children(pelvis)[0];
+    }
+    let frames = poses.frame_count().max(1);
+    let mean_y = |j: JointId| {
+        (0..poses.frame_count())
+            .map(|f| poses.position(f, j).y)
+            .sum::<f32>()
+            / frames as f32
+    };
+    let mut ends: Vec<(f32, JointId)> = Vec::new();
+    for &branch in skeleton.children(pelvis) {
+        let mut lowest: Option<(f32, JointId)> = None;
+        let mut stack = vec![branch];
+        while let Some(j) = stack.pop() {
+            stack.extend_from_slice(skeleton.children(j));
+            if skeleton.children(j).is_empty() {
+                let y = mean_y(j);
+                if lowest.is_none_or(|(ly, _)| y < ly) {
+                    lowest = Some((y, j));
+                }
+            }
+        }
+        ends.extend(lowest);
+    }
+    ends.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if ends.len() < 2 {
+        return None;
+    }
+    let foot_of = |leaf: JointId| {
+        let off = skeleton.joint(leaf).offset;
+        match skeleton.parent(leaf) {
+            Some(p) if p != pelvis && off.y.abs() < off.length() * 0.7 => p,
+            _ => leaf,
+        }
+    };
+    let (a, b) = (foot_of(ends[0].1), foot_of(ends[1].1));
+    // The foot on the +X side of the pelvis in the first frame is taken as the left one.
+    let px = poses.position(0, pelvis).x;
+    let (left, right) = if poses.position(0, a).x - px >= poses.position(0, b).x - px {
+        (a, b)
+    } else {
+        (b, a)
+    };
+    Some(Feet { left, right })
+}

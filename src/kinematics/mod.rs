@@ -1,0 +1,8 @@
+//! Forward kinematics and body measures: where every joint is in model space, which joints
+//! are the feet and the pelvis, which way is up, and how tall the body is.
+
+mod body;
+mod fk;
+
+pub use body::{Body, BodyError, Feet, FootChoice, LengthUnit};
+pub use fk::{ModelPoses, forward_kinematics, pose_to_model};

@@ -1,0 +1,21 @@
+//! cyclify: makes motion-capture cycles loop seamlessly.
+//!
+//! Module map (dependencies point down the list only):
+//! - [`math`]: quaternion, Euler and signal helpers;
+//! - [`model`]: `Skeleton`, `Clip`, validated constructors;
+//! - [`kinematics`]: forward kinematics, feet, body measures;
+//! - [`formats`]: BVH bytes to and from a `Clip`;
+//! - [`events`]: foot distance, key events, cycles, contacts;
+//! - [`io`]: the file-system edge (reading a clip with its path in errors, atomic writes);
+//! - [`cli`] and `app` (feature `gui`): the shells.
+
+pub mod cli;
+pub mod events;
+pub mod formats;
+pub mod io;
+pub mod kinematics;
+pub mod math;
+pub mod model;
+
+#[cfg(feature = "gui")]
+pub mod app;

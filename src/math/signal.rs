@@ -1,0 +1,90 @@
+//! One-dimensional signal helpers: smoothing, sub-sample peak refinement, percentiles.
+
+/// Gaussian low-pass with standard deviation `sigma` samples; edges are reflected so that the
+/// ends are not pulled toward zero. `sigma <= 0` returns the input unchanged.
+pub fn gaussian_smooth(x: &[f32], sigma: f32) -> Vec<f32> {
+    if sigma <= 0.0 || x.len() < 3 {
+        return x.to_vec();
+    }
+    let radius = (3.0 * sigma).ceil() as isize;
+    let kernel: Vec<f32> = (-radius..=radius)
+        .map(|i| (-(i as f32).powi(2) / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let norm: f32 = kernel.iter().sum();
+    let n = x.len() as isize;
+    let reflect = |mut i: isize| {
+        // Reflect about the end samples until inside (handles kernels longer than the signal).
+        loop {
+            if i < 0 {
+                i = -i;
+            } else if i >= n {
+                i = 2 * (n - 1) - i;
+            } else {
+                return i as usize;
+            }
+        }
+    };
+    (0..n)
+        .map(|c| {
+            let mut acc = 0.0;
+            for (k, w) in kernel.iter().enumerate() {
+                acc += w * x[reflect(c + k as isize - radius)];
+            }
+            acc / norm
+        })
+        .collect()
+}
+
+/// The offset in `[-0.5, 0.5]` (samples, relative to the middle one) of the vertex of the
+/// parabola through three equally spaced samples, and the value there.
+pub fn parabola_vertex(y0: f32, y1: f32, y2: f32) -> (f32, f32) {
+    let denom = y0 - 2.0 * y1 + y2;
+    if denom.abs() < 1e-12 {
+        return (0.0, y1);
+    }
+    let off = (0.5 * (y0 - y2) / denom).clamp(-0.5, 0.5);
+    let value = y1 - 0.25 * (y0 - y2) * off;
+    (off, value)
+}
+
+/// The `p`-th percentile (`p` in `[0, 1]`) by linear interpolation; `0` for an empty slice.
+pub fn percentile(values: &[f32], p: f32) -> f32 {
+    let mut v: Vec<f32> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f32::total_cmp);
+    let pos = p.clamp(0.0, 1.0) * (v.len() - 1) as f32;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    v[lo] + (v[hi] - v[lo]) * (pos - lo as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parabola_finds_exact_vertex() {
+        let f = |x: f32| -(x - 0.3).powi(2) + 2.0;
+        let (off, v) = parabola_vertex(f(-1.0), f(0.0), f(1.0));
+        assert!((off - 0.3).abs() < 1e-6 && (v - 2.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn smoothing_keeps_constants() {
+        let x = vec![2.0; 10];
+        assert!(
+            gaussian_smooth(&x, 2.0)
+                .iter()
+                .all(|v| (v - 2.0).abs() < 1e-6)
+        );
+    }
+
+    #[test]
+    fn percentile_of_range() {
+        let v: Vec<f32> = (0..=10).map(|i| i as f32).collect();
+        assert_eq!(percentile(&v, 0.5), 5.0);
+        assert_eq!(percentile(&v, 0.95), 9.5);
+    }
+}

@@ -1,6 +1,7 @@
 use crate::kinematics::{Body, ModelPoses};
-use crate::math::percentile;
+use crate::math::{percentile, sliding_min};
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// Per-frame foot contact flags.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -50,17 +51,20 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     // The slower of the backward and forward difference, so that the first and last frame
     // of a stance count as still even at low frame rates.
     let velocity = |track: &[Vec3]| -> Vec<Vec3> {
+        let inv_dt = (1.0 / dt) as f32;
+        let step: Vec<Vec3> = track.windows(2).map(|w| (w[1] - w[0]) * inv_dt).collect();
         (0..frames)
-            .map(|f| {
-                let back = (track[f] - track[f.saturating_sub(1)]) / dt as f32;
-                let fwd = (track[(f + 1).min(frames - 1)] - track[f]) / dt as f32;
-                if f == 0 {
-                    fwd
-                } else if f == frames - 1 || back.length() <= fwd.length() {
-                    back
-                } else {
-                    fwd
+            .map(|f| match (f.checked_sub(1).map(|b| step[b]), step.get(f)) {
+                (Some(back), Some(&fwd)) => {
+                    if back.length_squared() <= fwd.length_squared() {
+                        back
+                    } else {
+                        fwd
+                    }
                 }
+                (Some(back), None) => back,
+                (None, Some(&fwd)) => fwd,
+                (None, None) => Vec3::ZERO,
             })
             .collect()
     };
@@ -68,48 +72,49 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     // Height above the local floor: the lowest the joint gets within a second either side.
     let above_floor = |track: &[Vec3]| -> Vec<f32> {
         let h: Vec<f32> = track.iter().map(|p| body.height_of(*p)).collect();
-        (0..frames)
-            .map(|f| {
-                h[f] - h[f.saturating_sub(window)..(f + window + 1).min(frames)]
-                    .iter()
-                    .copied()
-                    .fold(f32::INFINITY, f32::min)
-            })
+        sliding_min(&h, window)
+            .iter()
+            .zip(&h)
+            .map(|(floor, h)| h - floor)
             .collect()
     };
-    let tracks = |joint: Option<crate::model::JointId>| joint.map(|j| poses.track(j));
-    let feet = [
-        tracks(Some(body.feet.left)).unwrap_or_default(),
-        tracks(Some(body.feet.right)).unwrap_or_default(),
-    ];
-    let toes = [
-        tracks(body.toes.map(|t| t.0)),
-        tracks(body.toes.map(|t| t.1)),
-    ];
-    let above = [above_floor(&feet[0]), above_floor(&feet[1])];
-    let vel = [velocity(&feet[0]), velocity(&feet[1])];
+    // Per joint: height above the local floor and velocity, computed once.
+    let measure = |j: crate::model::JointId| {
+        let track = poses.track(j);
+        (above_floor(&track), velocity(&track))
+    };
+    // The four joints are independent: measure them on all cores.
+    let mut joints = vec![body.feet.left, body.feet.right];
+    if let Some((l, r)) = body.toes {
+        joints.extend([l, r]);
+    }
+    let mut measured: Vec<_> = joints.par_iter().map(|&j| measure(j)).collect();
+    let toes = if measured.len() == 4 {
+        let r = measured.pop();
+        let l = measured.pop();
+        [l, r]
+    } else {
+        [None, None]
+    };
+    let feet = [measured.swap_remove(0), measured.swap_remove(0)];
     let lower_v: Vec<Vec3> = (0..frames)
         .map(|f| {
-            if above[0][f] <= above[1][f] {
-                vel[0][f]
+            if feet[0].0[f] <= feet[1].0[f] {
+                feet[0].1[f]
             } else {
-                vel[1][f]
+                feet[1].1[f]
             }
         })
         .collect();
     let median = |c: fn(&Vec3) -> f32| percentile(&lower_v.iter().map(c).collect::<Vec<_>>(), 0.5);
     let v_ground = body.ground(Vec3::new(median(|v| v.x), median(|v| v.y), median(|v| v.z)));
     let min_run = ((0.05 / dt).round() as usize).max(1);
-    let low_and_still = |track: &[Vec3], t: &Thresholds| -> Vec<bool> {
-        let a = above_floor(track);
-        let speed: Vec<f32> = velocity(track)
-            .iter()
-            .map(|v| (*v - v_ground).length())
-            .collect();
-        let h_max = (percentile(&a, 0.95) * t.height_fraction).min(0.05 * body.height);
+    let low_and_still = |(above, vel): &(Vec<f32>, Vec<Vec3>), t: &Thresholds| -> Vec<bool> {
+        let speed: Vec<f32> = vel.iter().map(|v| (*v - v_ground).length()).collect();
+        let h_max = (percentile(above, 0.95) * t.height_fraction).min(0.05 * body.height);
         let v_max = (t.speed_fraction * percentile(&speed, 0.95)).max(t.speed_min * body.height);
         (0..frames)
-            .map(|f| a[f] <= h_max && speed[f] < v_max)
+            .map(|f| above[f] <= h_max && speed[f] < v_max)
             .collect()
     };
     let side = |k: usize| {
@@ -122,12 +127,9 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
         }
         clean_runs(flags, min_run)
     };
-    Contacts {
-        left: side(0),
-        right: side(1),
-    }
+    let (left, right) = rayon::join(|| side(0), || side(1));
+    Contacts { left, right }
 }
-
 /// Merges runs shorter than `min_run` frames into their surroundings (gaps first, then blips).
 fn clean_runs(mut flags: Vec<bool>, min_run: usize) -> Vec<bool> {
     for value in [false, true] {

@@ -144,24 +144,24 @@ pub fn find_extrema(x: &[f32], threshold: f32, min_spacing: f32) -> Vec<(f64, bo
     found.retain(|&(i, _)| i > 0 && i < n - 1);
     // Enforce the spacing: a max-min pair closer than that is a wiggle; drop it and keep the
     // more extreme of the neighbours it separated.
-    loop {
-        let Some(k) = (0..found.len().saturating_sub(1))
+    let too_close = |found: &[(usize, bool)]| {
+        (0..found.len().saturating_sub(1))
             .filter(|&k| ((found[k + 1].0 - found[k].0) as f32) < min_spacing)
             .min_by(|&a, &b| {
                 let da = (x[found[a].0] - x[found[a + 1].0]).abs();
                 let db = (x[found[b].0] - x[found[b + 1].0]).abs();
                 da.total_cmp(&db)
             })
-        else {
-            break;
-        };
+    };
+    while let Some(k) = too_close(&found) {
         let (a, b) = (found[k], found[k + 1]);
         found.drain(k..=k + 1);
-        // Neighbours of the removed pair: found[k-1] has b's type, found[k] (after drain) a's.
+        // Neighbours of the removed pair: found[k-1] has b's type, found[k] (after the drain)
+        // a's. Either may be replaced by the more extreme removed one, but not both: that
+        // would put a after b.
         if k > 0 && found[k - 1].1 == b.1 && better(x, b, found[k - 1]) {
             found[k - 1] = b;
-        }
-        if k < found.len() && found[k].1 == a.1 && better(x, a, found[k]) {
+        } else if k < found.len() && found[k].1 == a.1 && better(x, a, found[k]) {
             found[k] = a;
         }
     }

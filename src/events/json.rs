@@ -97,14 +97,14 @@ impl EventsDocument {
                     duration_secs,
                 });
             }
-            if let Some(prev) = out.last() {
-                if r.t_secs < prev.t_secs {
-                    return Err(EventsJsonError::Unsorted {
-                        index,
-                        t_secs: r.t_secs,
-                        previous_secs: prev.t_secs,
-                    });
-                }
+            if let Some(prev) = out.last()
+                && r.t_secs < prev.t_secs
+            {
+                return Err(EventsJsonError::Unsorted {
+                    index,
+                    t_secs: r.t_secs,
+                    previous_secs: prev.t_secs,
+                });
             }
             let is_max = match (r.kind, r.max) {
                 (EventKind::Strike, _) => true,

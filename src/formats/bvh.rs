@@ -268,10 +268,10 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
     let root = h.keyword("ROOT")?;
     let mut joints = Vec::new();
     parse_joint(&mut h, root.line, None, &mut joints, 0)?;
-    if let Some(t) = h.peek() {
-        if t.text == "}" {
-            return Err(err(t.line, BvhErrorKind::ExtraBrace));
-        }
+    if let Some(t) = h.peek()
+        && t.text == "}"
+    {
+        return Err(err(t.line, BvhErrorKind::ExtraBrace));
     }
     h.keyword("MOTION")?;
     let frames_tok = h.next("Frames:")?;
@@ -625,18 +625,16 @@ pub fn write_bvh(clip: &Clip) -> String {
             let t = clip.translation(f, id);
             let mut rot_index = 0;
             for c in &joint.channels {
-                let v = if c.is_rotation() {
-                    let v = angles[rot_index].to_degrees();
-                    rot_index += 1;
-                    v
-                } else {
-                    t[c.axis().index()] as f64
-                };
                 if !first {
                     out.push(' ');
                 }
                 first = false;
-                let _ = write!(out, "{:.6}", v);
+                if c.is_rotation() {
+                    let _ = write!(out, "{:.6}", angles[rot_index].to_degrees());
+                    rot_index += 1;
+                } else {
+                    let _ = write!(out, "{}", t[c.axis().index()]);
+                }
             }
         }
         out.push('\n');
@@ -674,7 +672,7 @@ fn write_joint(out: &mut String, skeleton: &Skeleton, id: JointId, depth: usize)
     let o = joint.offset;
     let _ = writeln!(
         out,
-        "{indent}{kind} {}\n{indent}{{\n{indent}\tOFFSET {:.6} {:.6} {:.6}",
+        "{indent}{kind} {}\n{indent}{{\n{indent}\tOFFSET {} {} {}",
         joint.name, o.x, o.y, o.z
     );
     let names: Vec<&str> = joint.channels.iter().map(|c| c.bvh_name()).collect();
@@ -690,7 +688,7 @@ fn write_joint(out: &mut String, skeleton: &Skeleton, id: JointId, depth: usize)
     if let Some(e) = joint.end_site {
         let _ = writeln!(
             out,
-            "{indent}\tEnd Site\n{indent}\t{{\n{indent}\t\tOFFSET {:.6} {:.6} {:.6}\n{indent}\t}}",
+            "{indent}\tEnd Site\n{indent}\t{{\n{indent}\t\tOFFSET {} {} {}\n{indent}\t}}",
             e.x, e.y, e.z
         );
     }

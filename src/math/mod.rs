@@ -7,7 +7,7 @@ mod euler;
 mod signal;
 
 pub use euler::{Axis, EulerOrder};
-pub use signal::{gaussian_smooth, parabola_vertex, percentile};
+pub use signal::{gaussian_smooth, parabola_vertex, percentile, sliding_min};
 
 use glam::{Quat, Vec3};
 

@@ -26,10 +26,16 @@ pub fn gaussian_smooth(x: &[f32], sigma: f32) -> Vec<f32> {
     };
     (0..n)
         .map(|c| {
-            let mut acc = 0.0;
-            for (k, w) in kernel.iter().enumerate() {
-                acc += w * x[reflect(c + k as isize - radius)];
-            }
+            let acc: f32 = if c >= radius && c + radius < n {
+                let window = &x[(c - radius) as usize..=(c + radius) as usize];
+                window.iter().zip(&kernel).map(|(v, w)| v * w).sum()
+            } else {
+                kernel
+                    .iter()
+                    .enumerate()
+                    .map(|(k, w)| w * x[reflect(c + k as isize - radius)])
+                    .sum()
+            };
             acc / norm
         })
         .collect()
@@ -47,17 +53,59 @@ pub fn parabola_vertex(y0: f32, y1: f32, y2: f32) -> (f32, f32) {
     (off, value)
 }
 
-/// The `p`-th percentile (`p` in `[0, 1]`) by linear interpolation; `0` for an empty slice.
+/// The `p`-th percentile (`p` in `[0, 1]`) by linear interpolation between the two nearest
+/// ranks, ignoring non-finite values; `0` for an empty slice. Linear time (selection, no sort).
 pub fn percentile(values: &[f32], p: f32) -> f32 {
     let mut v: Vec<f32> = values.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return 0.0;
     }
-    v.sort_by(f32::total_cmp);
     let pos = p.clamp(0.0, 1.0) * (v.len() - 1) as f32;
     let lo = pos.floor() as usize;
-    let hi = pos.ceil() as usize;
-    v[lo] + (v[hi] - v[lo]) * (pos - lo as f32)
+    let (_, &mut lo_value, above) = v.select_nth_unstable_by(lo, f32::total_cmp);
+    let frac = pos - lo as f32;
+    if frac <= 0.0 || above.is_empty() {
+        return lo_value;
+    }
+    let hi_value = above.iter().copied().fold(f32::INFINITY, f32::min);
+    lo_value + (hi_value - lo_value) * frac
+}
+
+/// The minimum of `x` over the window `[i - radius, i + radius]` (clipped to the slice) for
+/// every `i`, in linear time (van Herk / Gil-Werman: block prefix and suffix minima).
+pub fn sliding_min(x: &[f32], radius: usize) -> Vec<f32> {
+    let n = x.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let w = 2 * radius + 1;
+    // Pad by `radius` on both sides so every window lies inside.
+    let len = n + 2 * radius;
+    let at = |i: usize| {
+        if i < radius || i >= radius + n {
+            f32::INFINITY
+        } else {
+            x[i - radius]
+        }
+    };
+    let mut prefix = vec![0f32; len];
+    let mut suffix = vec![0f32; len];
+    for i in 0..len {
+        prefix[i] = if i % w == 0 {
+            at(i)
+        } else {
+            prefix[i - 1].min(at(i))
+        };
+    }
+    for i in (0..len).rev() {
+        suffix[i] = if i % w == w - 1 || i == len - 1 {
+            at(i)
+        } else {
+            suffix[i + 1].min(at(i))
+        };
+    }
+    // Window of padded indices [i, i + w - 1] for output i.
+    (0..n).map(|i| suffix[i].min(prefix[i + w - 1])).collect()
 }
 
 #[cfg(test)]
@@ -79,6 +127,22 @@ mod tests {
                 .iter()
                 .all(|v| (v - 2.0).abs() < 1e-6)
         );
+    }
+
+    #[test]
+    fn sliding_min_matches_brute_force() {
+        let x: Vec<f32> = (0..50)
+            .map(|i| ((i * 37) % 11) as f32 - (i as f32) * 0.1)
+            .collect();
+        for r in [0, 1, 3, 60] {
+            let fast = sliding_min(&x, r);
+            for (i, got) in fast.iter().enumerate() {
+                let lo = i.saturating_sub(r);
+                let hi = (i + r + 1).min(x.len());
+                let slow = x[lo..hi].iter().copied().fold(f32::INFINITY, f32::min);
+                assert_eq!(*got, slow, "radius {r}, index {i}");
+            }
+        }
     }
 
     #[test]

@@ -42,7 +42,7 @@ impl Clip {
         if rotations.is_empty() {
             return Err(ModelError::NoFrames);
         }
-        if rotations.len() % joints != 0 {
+        if !rotations.len().is_multiple_of(joints) {
             return Err(ModelError::WrongLength {
                 what: "rotations",
                 expected: joints * rotations.len().div_ceil(joints),

@@ -357,11 +357,11 @@ fn swapped_names(name: &str) -> Vec<String> {
         }
         let last = chars[chars.len() - 1];
         let before = chars[chars.len() - 2];
-        if let Some(s) = swap_letter(last) {
-            if matches!(before, '_' | '.' | '-' | ' ') {
-                let head: String = chars[..chars.len() - 1].iter().collect();
-                out.push(format!("{ns}{head}{s}"));
-            }
+        if let Some(s) = swap_letter(last)
+            && matches!(before, '_' | '.' | '-' | ' ')
+        {
+            let head: String = chars[..chars.len() - 1].iter().collect();
+            out.push(format!("{ns}{head}{s}"));
         }
     }
     out

@@ -74,3 +74,140 @@ pub const GAIT_CLIPS: &[&str] = &[
     "deep-motion-editing/xia_test/strutting_01_000.bvh",
     "pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh",
 ];
+
+use cyclify::model::{Channel, Clip, Joint, JointId, Skeleton};
+use glam::{Quat, Vec3};
+use std::sync::Arc;
+
+/// A procedural two-legged walker with exactly known key events.
+///
+/// The hips travel along +Z at `speed` while the legs swing about X with
+/// `left = amplitude * sin(2 pi t / period)` and `right = -left`. A leg pitched by `a` puts its
+/// foot at `z = -leg * sin(a)` from its hip, so the feet are furthest apart (strikes) at
+/// `t = period/4 + k period/2` and pass each other (mid-swings) at `t = k period/2`. At
+/// `period/4` the left leg is pitched back, so the right foot leads: a right strike; at
+/// `3 period/4` a left strike.
+pub struct Walker {
+    pub period_secs: f64,
+    pub fps: f64,
+    pub frames: usize,
+    pub amplitude: f32,
+    pub speed: f32,
+    /// Joint names: hips, left thigh, left shin, left foot, left toe, then the right ones.
+    pub names: [&'static str; 9],
+}
+
+impl Default for Walker {
+    fn default() -> Self {
+        Walker {
+            period_secs: 1.1,
+            fps: 30.0,
+            frames: 100,
+            amplitude: 0.45,
+            speed: 1.2,
+            names: [
+                "Hips",
+                "LeftUpLeg",
+                "LeftLeg",
+                "LeftFoot",
+                "LeftToeBase",
+                "RightUpLeg",
+                "RightLeg",
+                "RightFoot",
+                "RightToeBase",
+            ],
+        }
+    }
+}
+
+impl Walker {
+    pub fn skeleton(&self) -> Arc<Skeleton> {
+        let rot = vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
+        let mut hips_channels = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition];
+        hips_channels.extend(rot.iter().copied());
+        let j = |name: &str,
+                 parent: Option<usize>,
+                 offset: [f32; 3],
+                 channels: &Vec<Channel>,
+                 end: Option<[f32; 3]>| Joint {
+            name: name.to_string(),
+            parent: parent.map(JointId),
+            offset: Vec3::from(offset),
+            channels: channels.clone(),
+            end_site: end.map(Vec3::from),
+        };
+        let n = &self.names;
+        Arc::new(
+            Skeleton::new(vec![
+                j(n[0], None, [0.0, 0.0, 0.0], &hips_channels, None),
+                j(n[1], Some(0), [0.1, 0.0, 0.0], &rot, None),
+                j(n[2], Some(1), [0.0, -0.45, 0.0], &rot, None),
+                j(n[3], Some(2), [0.0, -0.45, 0.0], &rot, None),
+                j(
+                    n[4],
+                    Some(3),
+                    [0.0, -0.05, 0.12],
+                    &rot,
+                    Some([0.0, 0.0, 0.05]),
+                ),
+                j(n[5], Some(0), [-0.1, 0.0, 0.0], &rot, None),
+                j(n[6], Some(5), [0.0, -0.45, 0.0], &rot, None),
+                j(n[7], Some(6), [0.0, -0.45, 0.0], &rot, None),
+                j(
+                    n[8],
+                    Some(7),
+                    [0.0, -0.05, 0.12],
+                    &rot,
+                    Some([0.0, 0.0, 0.05]),
+                ),
+            ])
+            .expect("walker skeleton"),
+        )
+    }
+
+    pub fn left_angle(&self, t: f64) -> f32 {
+        self.amplitude * (std::f64::consts::TAU * t / self.period_secs).sin() as f32
+    }
+
+    pub fn clip(&self) -> Clip {
+        let skeleton = self.skeleton();
+        let dt = 1.0 / self.fps;
+        let mut rotations = Vec::new();
+        let mut translations = Vec::new();
+        for f in 0..self.frames {
+            let t = f as f64 * dt;
+            let a = self.left_angle(t);
+            let q = [
+                Quat::IDENTITY,
+                Quat::from_rotation_x(a),
+                Quat::IDENTITY,
+                Quat::IDENTITY,
+                Quat::IDENTITY,
+            ];
+            rotations.extend_from_slice(&q);
+            rotations.extend_from_slice(&[
+                Quat::from_rotation_x(-a),
+                Quat::IDENTITY,
+                Quat::IDENTITY,
+                Quat::IDENTITY,
+            ]);
+            translations.push(Vec3::new(0.0, 0.95, self.speed * t as f32));
+        }
+        Clip::new(skeleton, dt, rotations, translations).expect("walker clip")
+    }
+
+    /// True strike times (s) with the striking side, inside the clip.
+    pub fn strikes(&self) -> Vec<(f64, cyclify::events::Side)> {
+        use cyclify::events::Side;
+        let end = self.frames as f64 / self.fps;
+        (0..)
+            .map(|k| {
+                (
+                    self.period_secs / 4.0 + k as f64 * self.period_secs / 2.0,
+                    if k % 2 == 0 { Side::Right } else { Side::Left },
+                )
+            })
+            .take_while(|(t, _)| *t < end)
+            .collect()
+    }
+}

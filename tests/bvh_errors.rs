@@ -1,0 +1,205 @@
+//! One test per kind of malformed BVH: each is an error naming the line and what was expected,
+//! never a panic.
+
+use cyclify::formats::{BvhErrorKind, BvhWarning, read_bvh};
+use proptest::prelude::*;
+
+const GOOD: &str = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n\tJOINT Leg\n\t{\n\t\tOFFSET 0 -1 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 -1 0\n\t\t}\n\t}\n}\nMOTION\nFrames: 2\nFrame Time: 0.033333\n0 1 0 0 0 0 10 20 30\n0 1 1 0 0 0 11 21 31\n";
+
+fn kind_of(text: &str) -> (usize, BvhErrorKind) {
+    let e = read_bvh(text.as_bytes()).expect_err("should fail");
+    (e.line, e.kind)
+}
+
+#[test]
+fn good_file_reads() {
+    let f = read_bvh(GOOD.as_bytes()).unwrap();
+    assert_eq!(f.clip.frame_count(), 2);
+    assert!(f.warnings.is_empty());
+}
+
+#[test]
+fn crlf_tabs_namespaces_and_missing_end_sites_read() {
+    let text = GOOD
+        .replace("Hips", "Beta:Hips")
+        .replace('\n', "\r\n")
+        .replace("Frames: 2", "Frames:\t2");
+    let text = text.replace(
+        "\t\tEnd Site\r\n\t\t{\r\n\t\t\tOFFSET 0 -1 0\r\n\t\t}\r\n",
+        "",
+    );
+    let f = read_bvh(text.as_bytes()).unwrap();
+    assert_eq!(
+        f.clip.skeleton().joint(cyclify::model::JointId(0)).name,
+        "Beta:Hips"
+    );
+    assert!(
+        f.clip
+            .skeleton()
+            .joint(cyclify::model::JointId(1))
+            .end_site
+            .is_none()
+    );
+}
+
+#[test]
+fn non_numeric_value() {
+    let (line, kind) = kind_of(&GOOD.replace("11 21 31", "11 abc 31"));
+    assert_eq!(line, 20);
+    assert_eq!(kind, BvhErrorKind::BadNumber("abc".into()));
+}
+
+#[test]
+fn wrong_number_of_values() {
+    let (line, kind) = kind_of(&GOOD.replace("10 20 30", "10 20"));
+    assert_eq!(line, 19);
+    assert_eq!(
+        kind,
+        BvhErrorKind::WrongValueCount {
+            expected: 9,
+            got: 8
+        }
+    );
+}
+
+#[test]
+fn missing_closing_brace() {
+    let (_, kind) = kind_of(&GOOD.replacen("\t}\n}\n", "\t}\n", 1));
+    assert!(matches!(kind, BvhErrorKind::UnclosedBrace(2)), "{kind:?}");
+}
+
+#[test]
+fn extra_closing_brace() {
+    let (line, kind) = kind_of(&GOOD.replace("}\nMOTION", "}\n}\nMOTION"));
+    assert_eq!((line, kind), (16, BvhErrorKind::ExtraBrace));
+}
+
+#[test]
+fn unknown_channel() {
+    let (line, kind) = kind_of(&GOOD.replace(
+        "3 Zrotation Xrotation Yrotation",
+        "3 Zrotation Wrotation Yrotation",
+    ));
+    assert_eq!(
+        (line, kind),
+        (9, BvhErrorKind::UnknownChannel("Wrotation".into()))
+    );
+}
+
+#[test]
+fn nan_and_infinity() {
+    for bad in ["nan", "NaN", "inf", "-infinity"] {
+        let (line, kind) = kind_of(&GOOD.replace("11 21 31", &format!("11 {bad} 31")));
+        assert_eq!((line, kind), (20, BvhErrorKind::NonFinite(bad.into())));
+    }
+    let (line, kind) = kind_of(&GOOD.replace(
+        "OFFSET 0 -1 0\n\t\tCHANNELS",
+        "OFFSET 0 nan 0\n\t\tCHANNELS",
+    ));
+    assert_eq!((line, kind), (8, BvhErrorKind::NonFinite("nan".into())));
+}
+
+#[test]
+fn empty_and_blank_files() {
+    assert_eq!(kind_of("").1, BvhErrorKind::Empty);
+    assert_eq!(kind_of(" \n\t\r\n").1, BvhErrorKind::Empty);
+}
+
+#[test]
+fn binary_file() {
+    let mut bytes = b"HIERARCHY\n".to_vec();
+    bytes.extend_from_slice(&[0, 159, 146, 150, 0xff]);
+    let e = read_bvh(&bytes).unwrap_err();
+    assert_eq!(e.kind, BvhErrorKind::Binary);
+    let e = read_bvh(&[0x89, b'P', b'N', b'G', 13, 10, 26, 10]).unwrap_err();
+    assert_eq!(e.kind, BvhErrorKind::Binary);
+}
+
+#[test]
+fn frame_count_mismatch_is_a_warning_naming_both_numbers() {
+    let f = read_bvh(GOOD.replace("Frames: 2", "Frames: 5").as_bytes()).unwrap();
+    assert_eq!(f.clip.frame_count(), 2);
+    assert_eq!(
+        f.warnings,
+        vec![BvhWarning::FrameCountMismatch {
+            line: 17,
+            declared: 5,
+            found: 2
+        }]
+    );
+    let msg = f.warnings[0].to_string();
+    assert!(msg.contains('5') && msg.contains('2'), "{msg}");
+}
+
+#[test]
+fn absurd_frame_count_does_not_allocate_for_it() {
+    // Were this honoured, 18 446 744 073 709 551 615 frames would not fit in any memory.
+    let f = read_bvh(
+        GOOD.replace("Frames: 2", "Frames: 18446744073709551615")
+            .as_bytes(),
+    )
+    .unwrap();
+    assert_eq!(f.clip.frame_count(), 2);
+    assert_eq!(f.warnings.len(), 1);
+}
+
+#[test]
+fn no_frames() {
+    let text = GOOD.split("0 1 0 0").next().unwrap();
+    assert_eq!(kind_of(text).1, BvhErrorKind::NoFrames);
+}
+
+#[test]
+fn bad_frame_time() {
+    let (line, kind) = kind_of(&GOOD.replace("Frame Time: 0.033333", "Frame Time: 0"));
+    assert_eq!((line, kind), (18, BvhErrorKind::BadFrameTime(0.0)));
+    let (line, kind) = kind_of(&GOOD.replace("Frame Time: 0.033333", "Frame Time: fast"));
+    assert_eq!((line, kind), (18, BvhErrorKind::BadNumber("fast".into())));
+}
+
+#[test]
+fn missing_hierarchy_keyword() {
+    let (line, kind) = kind_of(&GOOD.replace("HIERARCHY\n", "HIERARCH\n"));
+    assert_eq!(line, 1);
+    assert!(matches!(
+        kind,
+        BvhErrorKind::Expected {
+            expected: "HIERARCHY",
+            ..
+        }
+    ));
+}
+
+#[test]
+fn duplicate_joint_names() {
+    let (line, kind) = kind_of(&GOOD.replace("JOINT Leg", "JOINT Hips"));
+    assert_eq!(line, 2);
+    assert!(matches!(kind, BvhErrorKind::Model(_)), "{kind:?}");
+}
+
+#[test]
+fn absurd_channel_count() {
+    let (line, kind) = kind_of(&GOOD.replace("CHANNELS 3", "CHANNELS 99999999"));
+    assert_eq!(line, 9);
+    assert!(matches!(kind, BvhErrorKind::Expected { .. }), "{kind:?}");
+}
+
+#[test]
+fn deep_nesting_is_an_error_not_a_stack_overflow() {
+    let mut text = String::from("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 0\n");
+    for i in 0..5000 {
+        text.push_str(&format!("JOINT J{i}\n{{\nOFFSET 0 0 0\nCHANNELS 0\n"));
+    }
+    assert!(matches!(kind_of(&text).1, BvhErrorKind::TooDeep(_)));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+    #[test]
+    fn no_mutation_of_a_good_file_panics(pos in 0usize..GOOD.len(), byte in any::<u8>(), cut in 0usize..GOOD.len()) {
+        let mut bytes = GOOD.as_bytes().to_vec();
+        bytes[pos] = byte;
+        let _ = read_bvh(&bytes);
+        let _ = read_bvh(&bytes[..cut]);
+    }
+}

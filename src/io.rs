@@ -10,13 +10,13 @@ use std::path::{Path, PathBuf};
 /// Why a file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
-    #[error("{}: {source}", path.display())]
-    Bvh { path: PathBuf, source: BvhError },
+    #[error("{}: {cause}", path.display())]
+    Bvh { path: PathBuf, cause: BvhError },
     #[error("{}: unsupported file type (expected .bvh)", path.display())]
     Unsupported { path: PathBuf },
     #[error("{}: refusing to overwrite the input file (pass --force to allow it)", path.display())]
@@ -34,13 +34,13 @@ pub fn read_clip(path: &Path) -> Result<BvhFile, FileError> {
             path: path.to_owned(),
         });
     }
-    let bytes = std::fs::read(path).map_err(|source| FileError::Io {
+    let bytes = std::fs::read(path).map_err(|cause| FileError::Io {
         path: path.to_owned(),
-        source,
+        cause,
     })?;
-    read_bvh(&bytes).map_err(|source| FileError::Bvh {
+    read_bvh(&bytes).map_err(|cause| FileError::Bvh {
         path: path.to_owned(),
-        source,
+        cause,
     })
 }
 
@@ -54,9 +54,9 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    let io_err = |source| FileError::Io {
+    let io_err = |cause| FileError::Io {
         path: path.to_owned(),
-        source,
+        cause,
     };
     let dir = path
         .parent()

@@ -1,5 +1,9 @@
 //! The command line: `cyclify [FILE]` starts the editor; subcommands do the work headless.
 
+use crate::cyclify::{
+    CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, RootBlend, RootMode,
+    SeamFigures, WeightCurve, stream, with_closing_frame,
+};
 use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
 use crate::io::{FileError, read_clip, same_file, write_atomic, write_clip};
 use crate::kinematics::{FootChoice, forward_kinematics};
@@ -34,6 +38,19 @@ pub enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Make one loop (or a stream of loops) and print the seam figures before and after.
+    Loop(LoopArgs),
+    /// Run every method on every clip and tabulate the seam figures.
+    Report {
+        /// Clips or folders (searched recursively for .bvh files).
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        /// Also write the table as CSV.
+        #[arg(long, value_name = "FILE.csv")]
+        csv: Option<PathBuf>,
+        #[command(flatten)]
+        detect: DetectArgs,
+    },
     /// Detect key events (foot strikes, mid-swings) and the complete cycles.
     Events {
         /// Input clip.
@@ -47,6 +64,101 @@ pub enum Command {
         #[command(flatten)]
         detect: DetectArgs,
     },
+}
+
+/// Arguments of `cyclify loop`.
+#[derive(Args, Debug, Clone)]
+pub struct LoopArgs {
+    /// Input clip.
+    pub input: PathBuf,
+    /// Output BVH file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[arg(long, value_enum, default_value_t = Method::Auto)]
+    pub method: Method,
+    /// `auto`, a candidate number (0, 1, ...), or a span: seconds `1.2..2.4` or frames `120f..240f`.
+    #[arg(long, default_value = "auto")]
+    pub cycle: String,
+    #[arg(long, value_enum, default_value_t = BlendArg::Smoothstep)]
+    pub blend: BlendArg,
+    #[arg(long, value_enum, default_value_t = RootArg::Travel)]
+    pub root: RootArg,
+    /// Write a stream of N loops with the root carried on.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10000))]
+    pub repeat: u32,
+    /// Key events to use instead of detecting them (the JSON `cyclify events --json` prints).
+    #[arg(long, value_name = "FILE.json")]
+    pub events: Option<PathBuf>,
+    /// Length of neighbour data (guided) and of the crossfade, as a fraction of the cycle.
+    #[arg(long, default_value_t = 0.2)]
+    pub neighbour: f64,
+    /// Reverse technique: let the root follow the original instead of blending it (jump-turns).
+    #[arg(long)]
+    pub root_follows: bool,
+    /// Pin planted feet with leg IK: auto (where it lowers foot skate), on or off.
+    #[arg(long, value_enum, default_value_t = FootLock::Auto)]
+    pub foot_lock: FootLock,
+    /// Repeat the first frame at the end (some engines want the closing frame).
+    #[arg(long)]
+    pub closing_frame: bool,
+    /// Allow the output to be the input file.
+    #[arg(long)]
+    pub force: bool,
+    #[command(flatten)]
+    pub detect: DetectArgs,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum BlendArg {
+    Smoothstep,
+    Linear,
+    Cosine,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum RootArg {
+    Travel,
+    InPlace,
+}
+
+/// Parses `--cycle`: `auto`, a candidate index, `A..B` seconds or `Af..Bf` frames.
+pub fn parse_cycle(text: &str, frame_time_secs: f64) -> Result<CycleChoice> {
+    let t = text.trim();
+    if t.eq_ignore_ascii_case("auto") {
+        return Ok(CycleChoice::Auto);
+    }
+    if let Ok(i) = t.parse::<usize>() {
+        return Ok(CycleChoice::Candidate(i));
+    }
+    let (a, b) = t.split_once("..").ok_or_else(|| {
+        anyhow::anyhow!(
+            "--cycle {t:?}: expected auto, a candidate number, A..B (seconds) or Af..Bf (frames)"
+        )
+    })?;
+    let value = |s: &str| -> Result<f64> {
+        let s = s.trim();
+        let (num, frames) = match s.strip_suffix(['f', 'F']) {
+            Some(n) => (n, true),
+            None => (s, false),
+        };
+        let v: f64 = num
+            .parse()
+            .map_err(|_| anyhow::anyhow!("--cycle {t:?}: {s:?} is not a number"))?;
+        anyhow::ensure!(
+            v.is_finite() && v >= 0.0,
+            "--cycle {t:?}: {s:?} must be a non-negative number"
+        );
+        Ok(if frames { v * frame_time_secs } else { v })
+    };
+    let (start_secs, end_secs) = (value(a)?, value(b)?);
+    anyhow::ensure!(
+        end_secs > start_secs,
+        "--cycle {t:?}: the end must come after the start"
+    );
+    Ok(CycleChoice::Span {
+        start_secs,
+        end_secs,
+    })
 }
 
 /// Key-event detection settings shared by the subcommands.
@@ -107,6 +219,8 @@ pub fn run(command: Command) -> Result<()> {
             );
             Ok(())
         }
+        Command::Loop(args) => run_loop(&args),
+        Command::Report { paths, csv, detect } => run_report(&paths, csv.as_deref(), &detect),
         Command::Events {
             input,
             json,
@@ -218,4 +332,211 @@ fn curve_csv(
         );
     }
     out
+}
+
+fn run_loop(args: &LoopArgs) -> Result<()> {
+    if same_file(&args.input, &args.output) && !args.force {
+        return Err(FileError::WouldOverwriteInput {
+            path: args.output.clone(),
+        }
+        .into());
+    }
+    let file = read_clip(&args.input)?;
+    for w in &file.warnings {
+        eprintln!("warning: {}: {w}", args.input.display());
+    }
+    let clip = &file.clip;
+    let detect = args.detect.options();
+    let events = match &args.events {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+            let doc = EventsDocument::parse(&text).with_context(|| path.display().to_string())?;
+            Some(
+                doc.to_events(clip.duration_secs())
+                    .with_context(|| path.display().to_string())?,
+            )
+        }
+        None => None,
+    };
+    let cyclifier =
+        Cyclifier::new(clip, &detect, events).with_context(|| args.input.display().to_string())?;
+    let options = CyclifyOptions {
+        method: args.method,
+        cycle: parse_cycle(&args.cycle, clip.frame_time_secs())?,
+        blend: match args.blend {
+            BlendArg::Smoothstep => WeightCurve::Smoothstep,
+            BlendArg::Linear => WeightCurve::Linear,
+            BlendArg::Cosine => WeightCurve::Cosine,
+        },
+        neighbour_fraction: args.neighbour,
+        reverse_root: if args.root_follows {
+            RootBlend::FollowFirst
+        } else {
+            RootBlend::Blend
+        },
+        foot_lock: args.foot_lock,
+        events: detect,
+    };
+    let report = cyclifier
+        .run(&options)
+        .with_context(|| args.input.display().to_string())?;
+    let mode = match args.root {
+        RootArg::Travel => RootMode::Travel,
+        RootArg::InPlace => RootMode::InPlace,
+    };
+    let out = if args.closing_frame && args.repeat == 1 {
+        with_closing_frame(&cyclifier.rig, &report.result, mode)?
+    } else {
+        stream(&cyclifier.rig, &report.result, args.repeat as usize, mode)?
+    };
+    write_clip(&args.output, &out)?;
+    print_report(&args.input, &report);
+    eprintln!(
+        "wrote {} ({} frames)",
+        args.output.display(),
+        out.frame_count()
+    );
+    Ok(())
+}
+
+fn figures_row(name: &str, f: &SeamFigures) -> String {
+    format!(
+        "{name:<12} {:>7.2} {:>7.2} {:>7.2} {:>7.2}% {:>6.3}/{:<6.3} {:>5.0}% {:>6.2} {:>6.1}",
+        f.step_ratio,
+        f.accel_ratio,
+        f.max_joint_step_ratio,
+        f.deviation,
+        f.foot_skate,
+        f.foot_skate_original,
+        100.0 * f.joint_range_ok,
+        f.loop_delta_distance,
+        f.loop_delta_yaw_deg
+    )
+}
+
+const FIGURES_HEADER: &str =
+    "method         step   accel  jointstep deviation skate/orig   range  delta  yaw";
+
+fn print_report(input: &std::path::Path, r: &CyclifyReport) {
+    println!(
+        "{}: cycle {:.3}..{:.3} s (split {:.3} s), {} candidates{}",
+        input.display(),
+        r.cycle.start(),
+        r.cycle.end(),
+        r.cycle.events[r.cycle.mid_index()],
+        r.candidates.len(),
+        r.chosen
+            .map(|i| format!(", chose #{i} (most typical)"))
+            .unwrap_or_else(|| ", span by hand".into())
+    );
+    println!(
+        "category: mirror {:.4}, reverse {:.4} -> {}",
+        r.category.mirror,
+        r.category.reverse,
+        r.category.best().name()
+    );
+    println!("{FIGURES_HEADER}");
+    println!("{}", figures_row("before (raw)", &r.before));
+    for m in &r.results {
+        match &m.outcome {
+            Ok((_, f)) => println!("{}", figures_row(m.method.name(), f)),
+            Err(e) => println!("{:<12} not applicable: {e}", m.method.name()),
+        }
+    }
+    println!(
+        "result: {} (frames {})",
+        r.method.name(),
+        r.result.clip.frame_count()
+    );
+}
+
+fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let mut stack: Vec<PathBuf> = paths.to_vec();
+    while let Some(p) = stack.pop() {
+        if p.is_dir() {
+            for e in std::fs::read_dir(&p).with_context(|| p.display().to_string())? {
+                stack.push(e.with_context(|| p.display().to_string())?.path());
+            }
+        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) || paths.contains(&p)
+        {
+            out.push(p);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectArgs) -> Result<()> {
+    use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
+    use rayon::prelude::*;
+    let files = bvh_files(paths)?;
+    anyhow::ensure!(!files.is_empty(), "no .bvh files in {paths:?}");
+    let bar = ProgressBar::new(files.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} clips {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let opts = detect.options();
+    let rows: Vec<(PathBuf, Result<CyclifyReport, String>)> = files
+        .par_iter()
+        .progress_with(bar)
+        .map(|path| {
+            let result = (|| -> Result<CyclifyReport> {
+                let file = read_clip(path)?;
+                let c = Cyclifier::new(&file.clip, &opts, None)?;
+                Ok(c.run(&CyclifyOptions {
+                    events: opts.clone(),
+                    ..CyclifyOptions::default()
+                })?)
+            })();
+            (path.clone(), result.map_err(|e| format!("{e:#}")))
+        })
+        .collect();
+    let mut table = String::from(
+        "clip,method,step_ratio,accel_ratio,max_joint_step_ratio,deviation_pct,foot_skate,foot_skate_original,joint_range_ok,loop_delta_distance,loop_delta_yaw_deg,chosen\n",
+    );
+    for (path, r) in &rows {
+        println!("\n{}", path.display());
+        match r {
+            Err(e) => println!("  error: {e}"),
+            Ok(r) => {
+                println!(
+                    "  cycle {:.3}..{:.3} s, auto chose {}",
+                    r.cycle.start(),
+                    r.cycle.end(),
+                    r.method.name()
+                );
+                println!("  {FIGURES_HEADER}");
+                for m in &r.results {
+                    if let Ok((_, f)) = &m.outcome {
+                        println!("  {}", figures_row(m.method.name(), f));
+                        use std::fmt::Write as _;
+                        let _ = writeln!(
+                            table,
+                            "{},{},{},{},{},{},{},{},{},{},{},{}",
+                            path.display(),
+                            m.method.name(),
+                            f.step_ratio,
+                            f.accel_ratio,
+                            f.max_joint_step_ratio,
+                            f.deviation,
+                            f.foot_skate,
+                            f.foot_skate_original,
+                            f.joint_range_ok,
+                            f.loop_delta_distance,
+                            f.loop_delta_yaw_deg,
+                            (m.method == r.method) as u8
+                        );
+                    } else if let Err(e) = &m.outcome {
+                        println!("  {:<12} not applicable: {e}", m.method.name());
+                    }
+                }
+            }
+        }
+    }
+    if let Some(csv) = csv {
+        write_atomic(csv, table.as_bytes())?;
+    }
+    Ok(())
 }

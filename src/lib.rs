@@ -10,6 +10,7 @@
 //! - [`cli`] and `app` (feature `gui`): the shells.
 
 pub mod cli;
+pub mod cyclify;
 pub mod events;
 pub mod formats;
 pub mod io;

@@ -40,8 +40,10 @@ pub fn slerp_short(a: Quat, b: Quat, t: f32) -> Quat {
 
 /// Rotation angle (radians, in `[0, pi]`) between two unit quaternions.
 pub fn angle_between(a: Quat, b: Quat) -> f32 {
-    let d = a.dot(b).abs().min(1.0);
-    2.0 * d.acos()
+    // atan2 of the relative rotation keeps its precision near zero, where acos of the dot
+    // product loses it in f32.
+    let r = a.inverse() * b;
+    2.0 * r.xyz().length().atan2(r.w.abs())
 }
 
 /// The scaled-angle-axis vector of `q` (axis times angle), short way.

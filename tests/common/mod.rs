@@ -93,6 +93,9 @@ pub struct Walker {
     pub frames: usize,
     pub amplitude: f32,
     pub speed: f32,
+    /// Amplitude (relative) of a second harmonic that makes the swing uneven in time (zero
+    /// keeps the strikes where the doc says; non-zero makes the walk not time-reversible).
+    pub harmonic: f32,
     /// Joint names: hips, left thigh, left shin, left foot, left toe, then the right ones.
     pub names: [&'static str; 9],
 }
@@ -105,6 +108,7 @@ impl Default for Walker {
             frames: 100,
             amplitude: 0.45,
             speed: 1.2,
+            harmonic: 0.0,
             names: [
                 "Hips",
                 "LeftUpLeg",
@@ -166,7 +170,13 @@ impl Walker {
     }
 
     pub fn left_angle(&self, t: f64) -> f32 {
-        self.amplitude * (std::f64::consts::TAU * t / self.period_secs).sin() as f32
+        let x = std::f64::consts::TAU * t / self.period_secs;
+        self.amplitude * (x.sin() as f32 + self.harmonic * (2.0 * x + 0.7).sin() as f32)
+    }
+
+    /// The right leg's angle: the left one half a period later (a symmetric gait).
+    pub fn right_angle(&self, t: f64) -> f32 {
+        self.left_angle(t + 0.5 * self.period_secs)
     }
 
     pub fn clip(&self) -> Clip {
@@ -176,7 +186,7 @@ impl Walker {
         let mut translations = Vec::new();
         for f in 0..self.frames {
             let t = f as f64 * dt;
-            let a = self.left_angle(t);
+            let (a, b) = (self.left_angle(t), self.right_angle(t));
             let q = [
                 Quat::IDENTITY,
                 Quat::from_rotation_x(a),
@@ -186,7 +196,7 @@ impl Walker {
             ];
             rotations.extend_from_slice(&q);
             rotations.extend_from_slice(&[
-                Quat::from_rotation_x(-a),
+                Quat::from_rotation_x(b),
                 Quat::IDENTITY,
                 Quat::IDENTITY,
                 Quat::IDENTITY,

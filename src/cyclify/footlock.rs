@@ -1,0 +1,126 @@
+//! Contact-preserving correction: planted feet are pinned where they stand by two-bone leg IK,
+//! so that blending does not make them slide.
+
+use super::ops::Piece;
+use super::{CyclifyError, Rig, RootMode, stream};
+use crate::events::detect_contacts;
+use crate::kinematics::forward_kinematics;
+use crate::model::{Clip, JointId, LocalPose};
+use glam::{Quat, Vec3};
+
+/// Frames over which a pin fades in and out at the ends of a contact.
+const RAMP_FRAMES: usize = 3;
+
+/// The loop with its feet pinned during contacts. Contacts are found on three plays of the
+/// loop (so the ones that cross the seam are whole), and each contact's ground position is
+/// held at its middle frame's; heights are left as they are. The knee bends and the thigh turns
+/// to reach the pinned ankle; the foot keeps its model-space orientation.
+pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
+    let sk = piece.clip.skeleton();
+    let n = piece.clip.frame_count();
+    if n < 4 {
+        return Ok(piece.clone());
+    }
+    let three = stream(rig, piece, 3, RootMode::Travel)?;
+    let poses = forward_kinematics(&three);
+    let contacts = detect_contacts(&poses, &rig.body, three.frame_time_secs());
+    let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
+    for (foot, flags) in [
+        (rig.body.feet.left, &contacts.left),
+        (rig.body.feet.right, &contacts.right),
+    ] {
+        let Some(knee) = sk.parent(foot) else {
+            continue;
+        };
+        let Some(hip) = sk.parent(knee) else { continue };
+        // Contact intervals that touch the middle play.
+        let mut k = 0;
+        while k < 3 * n {
+            if !flags[k] {
+                k += 1;
+                continue;
+            }
+            let start = k;
+            while k < 3 * n && flags[k] {
+                k += 1;
+            }
+            let end = k; // exclusive
+            if end <= n || start >= 2 * n {
+                continue;
+            }
+            let mid = (start + end) / 2;
+            let target_ground = rig.ground(poses.position(mid, foot));
+            for f in start.max(n)..end.min(2 * n) {
+                let ramp = ((f - start + 1).min(end - f) as f32 / RAMP_FRAMES as f32).min(1.0);
+                let a = poses.position(f, foot);
+                let target = a + (target_ground - rig.ground(a)) * ramp;
+                solve_two_bone(&three, &poses, f, hip, knee, foot, target, &mut out[f - n]);
+            }
+        }
+    }
+    Ok(Piece {
+        clip: Clip::from_poses(
+            piece.clip.skeleton_arc().clone(),
+            piece.clip.frame_time_secs(),
+            &out,
+        )?,
+        next_root: piece.next_root,
+    })
+}
+
+/// Bends the knee and turns the hip so the ankle reaches `target`, writing the new local
+/// rotations of hip, knee and foot (the foot keeps its model-space rotation).
+#[allow(clippy::too_many_arguments)]
+fn solve_two_bone(
+    clip: &Clip,
+    poses: &crate::kinematics::ModelPoses,
+    f: usize,
+    hip: JointId,
+    knee: JointId,
+    foot: JointId,
+    target: Vec3,
+    pose: &mut LocalPose,
+) {
+    let sk = clip.skeleton();
+    let (h, k, a) = (
+        poses.position(f, hip),
+        poses.position(f, knee),
+        poses.position(f, foot),
+    );
+    let (rh, rk, ra) = (
+        poses.rotation(f, hip),
+        poses.rotation(f, knee),
+        poses.rotation(f, foot),
+    );
+    let parent_rot = sk
+        .parent(hip)
+        .map_or(Quat::IDENTITY, |p| poses.rotation(f, p));
+    let (l1, l2) = ((k - h).length(), (a - k).length());
+    if l1 < 1e-6 || l2 < 1e-6 {
+        return;
+    }
+    let d = (target - h)
+        .length()
+        .clamp((l1 - l2).abs() + 1e-4, l1 + l2 - 1e-4);
+    // Knee: change the angle between thigh and shin so the hip-ankle distance becomes d.
+    let (u, v) = ((h - k).normalize(), (a - k).normalize());
+    let current = u.dot(v).clamp(-1.0, 1.0).acos();
+    let wanted = ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let axis = u.cross(v);
+    let bend = if axis.length() > 1e-6 {
+        Quat::from_axis_angle(axis.normalize(), current - wanted)
+    } else {
+        Quat::IDENTITY
+    };
+    let rk1 = bend * rk;
+    let a1 = k + bend * (a - k);
+    // Hip: turn the whole leg so the ankle points at the target.
+    let turn = Quat::from_rotation_arc((a1 - h).normalize(), (target - h).normalize());
+    let rh2 = turn * rh;
+    let rk2 = turn * rk1;
+    pose.rotations[hip.0] = (parent_rot.inverse() * rh2).normalize();
+    pose.rotations[knee.0] = (rh2.inverse() * rk2).normalize();
+    pose.rotations[foot.0] = (rk2.inverse() * ra).normalize();
+}

@@ -1,0 +1,120 @@
+//! Cyclification (spec sections 4 to 6): the edit operations, the paper's three techniques,
+//! the baselines they must beat, cycle extraction, the automatic choice, seam figures and
+//! streams of loops with the root carried on.
+
+mod auto;
+mod baselines;
+mod extract;
+mod footlock;
+mod metrics;
+mod ops;
+mod rig;
+mod root;
+mod techniques;
+
+pub use auto::{
+    CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method,
+    MethodResult,
+};
+pub use baselines::{crossfade, inertialize, offset_linear, raw_cut};
+pub use extract::{Candidate, candidate_cycles, choose_cycle};
+pub use footlock::lock_feet;
+pub use metrics::{SeamFigures, features, foot_skate, seam_figures};
+pub use ops::{
+    Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, resample,
+    sample_clip, sync_blend,
+};
+pub use rig::Rig;
+pub use root::{GroundTransform, RootPose, wrap_angle};
+pub use techniques::{CycleEvents, guided, mirrored, reversed};
+
+use crate::model::{Clip, LocalPose, ModelError};
+
+/// Why a loop could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum CyclifyError {
+    #[error(
+        "the two segments have {first} and {second} key events; a synchronised blend needs the same number"
+    )]
+    EventCountMismatch { first: usize, second: usize },
+    #[error("bad key events: {0}")]
+    BadEvents(String),
+    #[error("no complete cycle found: {0}")]
+    NoCycle(String),
+    #[error("the {method} technique needs {needs}")]
+    NotApplicable { method: &'static str, needs: String },
+    #[error("nothing to append")]
+    Empty,
+    #[error(
+        "the cycle {start_secs:.3}..{end_secs:.3} s lies outside the clip (0..{duration_secs:.3} s) or is empty"
+    )]
+    BadCycle {
+        start_secs: f64,
+        end_secs: f64,
+        duration_secs: f64,
+    },
+    #[error(transparent)]
+    Body(#[from] crate::kinematics::BodyError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+/// Whether the output keeps the root's travel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RootMode {
+    /// The root moves and turns as captured; each repetition carries on from the last.
+    #[default]
+    Travel,
+    /// Horizontal travel and heading drift removed, for engines that drive the root.
+    InPlace,
+}
+
+/// `repeats` plays of a loop, the root carried on from one to the next (Travel), or the loop
+/// with its travel and heading drift removed and repeated in place (InPlace).
+pub fn stream(
+    rig: &Rig,
+    piece: &Piece,
+    repeats: usize,
+    mode: RootMode,
+) -> Result<Clip, CyclifyError> {
+    let sk = piece.clip.skeleton_arc().clone();
+    let n = piece.clip.frame_count();
+    let start = piece.root(rig, 0);
+    let delta = GroundTransform::between(
+        rig,
+        (start.ground, start.yaw),
+        (piece.next_root.ground, piece.next_root.yaw),
+    );
+    let mut poses: Vec<LocalPose> = Vec::with_capacity(n * repeats.max(1));
+    let (travel, drift) = {
+        let (d, dy) = start.step_to(rig, &piece.next_root);
+        (rig.yaw_rotation(start.yaw) * d, dy)
+    };
+    let mut t = GroundTransform::IDENTITY;
+    for _ in 0..repeats.max(1) {
+        for k in 0..n {
+            let mut pose = piece.clip.pose(k);
+            let mut r = RootPose::of_pose(rig, &piece.clip, &pose);
+            match mode {
+                RootMode::Travel => r = t.apply(rig, &r),
+                RootMode::InPlace => {
+                    let u = k as f32 / n as f32;
+                    r.ground -= travel * u;
+                    r.yaw -= drift * u;
+                }
+            }
+            r.apply(rig, &sk, &mut pose);
+            poses.push(pose);
+        }
+        t = delta.after(rig, &t);
+    }
+    Ok(Clip::from_poses(sk, piece.clip.frame_time_secs(), &poses)?)
+}
+
+/// The loop with the pose that follows its last frame appended (the first frame of the next
+/// repetition), for tools that want the closing frame repeated.
+pub fn with_closing_frame(rig: &Rig, piece: &Piece, mode: RootMode) -> Result<Clip, CyclifyError> {
+    let two = stream(rig, piece, 2, mode)?;
+    Ok(two.slice(0, piece.clip.frame_count() + 1))
+}

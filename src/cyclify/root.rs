@@ -1,0 +1,119 @@
+//! The trajectory-relative form of the root (spec section 2): heading yaw and ground position,
+//! height, and the root's rotation relative to its heading frame.
+
+use super::Rig;
+use crate::math::nlerp_short;
+use crate::model::{Clip, LocalPose};
+use glam::{Quat, Vec3};
+use std::f32::consts::{PI, TAU};
+
+/// The root of one frame in trajectory-relative form.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RootPose {
+    /// Heading yaw about up, radians (unwrapped along a clip).
+    pub yaw: f32,
+    /// Root position projected onto the ground plane.
+    pub ground: Vec3,
+    /// Root height along up.
+    pub height: f32,
+    /// Root rotation relative to the heading frame.
+    pub relative: Quat,
+}
+
+/// `a - b` wrapped into `(-pi, pi]`.
+pub fn wrap_angle(a: f32) -> f32 {
+    let mut x = (a + PI).rem_euclid(TAU) - PI;
+    if x <= -PI {
+        x += TAU;
+    }
+    x
+}
+
+impl RootPose {
+    /// The root pose of a local pose.
+    pub fn of_pose(rig: &Rig, clip: &Clip, pose: &LocalPose) -> RootPose {
+        let q = pose.rotations[rig.root.0];
+        let p = match clip.skeleton().translation_slot(rig.root) {
+            Some(s) => pose.translations[s],
+            None => clip.skeleton().joint(rig.root).offset,
+        };
+        let yaw = rig.yaw_of(rig.facing(q));
+        RootPose {
+            yaw,
+            ground: rig.ground(p),
+            height: p.dot(rig.up),
+            relative: rig.yaw_rotation(yaw).inverse() * q,
+        }
+    }
+
+    /// Writes this root into a local pose.
+    pub fn apply(&self, rig: &Rig, clip_skeleton: &crate::model::Skeleton, pose: &mut LocalPose) {
+        pose.rotations[rig.root.0] = (rig.yaw_rotation(self.yaw) * self.relative).normalize();
+        if let Some(s) = clip_skeleton.translation_slot(rig.root) {
+            pose.translations[s] = self.ground + rig.up * self.height;
+        }
+    }
+
+    /// Interpolation (yaw along the short way from `a`).
+    pub fn lerp(a: &RootPose, b: &RootPose, t: f32) -> RootPose {
+        RootPose {
+            yaw: a.yaw + wrap_angle(b.yaw - a.yaw) * t,
+            ground: a.ground.lerp(b.ground, t),
+            height: a.height + (b.height - a.height) * t,
+            relative: nlerp_short(a.relative, b.relative, t),
+        }
+    }
+
+    /// The motion from `self` to `next` in `self`'s heading frame: (local displacement, yaw
+    /// change).
+    pub fn step_to(&self, rig: &Rig, next: &RootPose) -> (Vec3, f32) {
+        let d = rig.yaw_rotation(self.yaw).inverse() * (next.ground - self.ground);
+        (d, wrap_angle(next.yaw - self.yaw))
+    }
+
+    /// `self` moved by a local displacement and yaw change (the inverse of [`RootPose::step_to`]).
+    pub fn advanced(&self, rig: &Rig, local: Vec3, dyaw: f32) -> (Vec3, f32) {
+        (
+            self.ground + rig.yaw_rotation(self.yaw) * local,
+            self.yaw + dyaw,
+        )
+    }
+}
+
+/// A rigid motion of the ground plane: turn by `yaw` about up (around the origin), then move by
+/// `shift`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundTransform {
+    pub yaw: f32,
+    pub shift: Vec3,
+}
+
+impl GroundTransform {
+    pub const IDENTITY: GroundTransform = GroundTransform {
+        yaw: 0.0,
+        shift: Vec3::ZERO,
+    };
+
+    /// The transform that carries pose `from` (its yaw and ground) onto `to`.
+    pub fn between(rig: &Rig, from: (Vec3, f32), to: (Vec3, f32)) -> GroundTransform {
+        let yaw = to.1 - from.1;
+        let shift = to.0 - rig.yaw_rotation(yaw) * from.0;
+        GroundTransform { yaw, shift }
+    }
+
+    pub fn apply(&self, rig: &Rig, r: &RootPose) -> RootPose {
+        RootPose {
+            yaw: r.yaw + self.yaw,
+            ground: rig.yaw_rotation(self.yaw) * r.ground + self.shift,
+            ..*r
+        }
+    }
+
+    /// `self` after `other` (apply `other` first).
+    pub fn after(&self, rig: &Rig, other: &GroundTransform) -> GroundTransform {
+        GroundTransform {
+            yaw: self.yaw + other.yaw,
+            shift: rig.yaw_rotation(self.yaw) * other.shift + self.shift,
+        }
+    }
+}

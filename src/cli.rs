@@ -1,8 +1,8 @@
 //! The command line: `cyclify [FILE]` starts the editor; subcommands do the work headless.
 
 use crate::cyclify::{
-    CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, RootBlend, RootMode,
-    SeamFigures, WeightCurve, stream, with_closing_frame,
+    CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, RootBlend, RootMode, SeamFigures,
+    WeightCurve, stream, with_closing_frame,
 };
 use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
 use crate::io::{FileError, read_clip, same_file, write_atomic, write_clip};
@@ -12,11 +12,7 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(
-    name = "cyclify",
-    version,
-    about = "Makes motion-capture cycles loop seamlessly."
-)]
+#[command(name = "cyclify", version, about = "Makes motion-capture cycles loop seamlessly.")]
 #[command(args_conflicts_with_subcommands = true)]
 pub struct Cli {
     /// A clip to open in the editor (default: the bundled walk).
@@ -131,9 +127,7 @@ pub fn parse_cycle(text: &str, frame_time_secs: f64) -> Result<CycleChoice> {
         return Ok(CycleChoice::Candidate(i));
     }
     let (a, b) = t.split_once("..").ok_or_else(|| {
-        anyhow::anyhow!(
-            "--cycle {t:?}: expected auto, a candidate number, A..B (seconds) or Af..Bf (frames)"
-        )
+        anyhow::anyhow!("--cycle {t:?}: expected auto, a candidate number, A..B (seconds) or Af..Bf (frames)")
     })?;
     let value = |s: &str| -> Result<f64> {
         let s = s.trim();
@@ -141,24 +135,13 @@ pub fn parse_cycle(text: &str, frame_time_secs: f64) -> Result<CycleChoice> {
             Some(n) => (n, true),
             None => (s, false),
         };
-        let v: f64 = num
-            .parse()
-            .map_err(|_| anyhow::anyhow!("--cycle {t:?}: {s:?} is not a number"))?;
-        anyhow::ensure!(
-            v.is_finite() && v >= 0.0,
-            "--cycle {t:?}: {s:?} must be a non-negative number"
-        );
+        let v: f64 = num.parse().map_err(|_| anyhow::anyhow!("--cycle {t:?}: {s:?} is not a number"))?;
+        anyhow::ensure!(v.is_finite() && v >= 0.0, "--cycle {t:?}: {s:?} must be a non-negative number");
         Ok(if frames { v * frame_time_secs } else { v })
     };
     let (start_secs, end_secs) = (value(a)?, value(b)?);
-    anyhow::ensure!(
-        end_secs > start_secs,
-        "--cycle {t:?}: the end must come after the start"
-    );
-    Ok(CycleChoice::Span {
-        start_secs,
-        end_secs,
-    })
+    anyhow::ensure!(end_secs > start_secs, "--cycle {t:?}: the end must come after the start");
+    Ok(CycleChoice::Span { start_secs, end_secs })
 }
 
 /// Key-event detection settings shared by the subcommands.
@@ -178,16 +161,9 @@ pub struct DetectArgs {
 impl DetectArgs {
     pub fn options(&self) -> EventOptions {
         EventOptions {
-            distance: if self.ground {
-                DistanceMode::Ground
-            } else {
-                DistanceMode::ThreeD
-            },
+            distance: if self.ground { DistanceMode::Ground } else { DistanceMode::ThreeD },
             feet: match (&self.left_foot, &self.right_foot) {
-                (Some(l), Some(r)) => FootChoice::Named {
-                    left: l.clone(),
-                    right: r.clone(),
-                },
+                (Some(l), Some(r)) => FootChoice::Named { left: l.clone(), right: r.clone() },
                 _ => FootChoice::Auto,
             },
             ..EventOptions::default()
@@ -198,11 +174,7 @@ impl DetectArgs {
 /// Runs a subcommand.
 pub fn run(command: Command) -> Result<()> {
     match command {
-        Command::Convert {
-            input,
-            output,
-            force,
-        } => {
+        Command::Convert { input, output, force } => {
             if same_file(&input, &output) && !force {
                 return Err(FileError::WouldOverwriteInput { path: output }.into());
             }
@@ -221,20 +193,14 @@ pub fn run(command: Command) -> Result<()> {
         }
         Command::Loop(args) => run_loop(&args),
         Command::Report { paths, csv, detect } => run_report(&paths, csv.as_deref(), &detect),
-        Command::Events {
-            input,
-            json,
-            curve,
-            detect,
-        } => {
+        Command::Events { input, json, curve, detect } => {
             let file = read_clip(&input)?;
             for w in &file.warnings {
                 eprintln!("warning: {}: {w}", input.display());
             }
             let clip = &file.clip;
             let poses = forward_kinematics(clip);
-            let analysis = analyse(clip, &poses, &detect.options())
-                .with_context(|| input.display().to_string())?;
+            let analysis = analyse(clip, &poses, &detect.options()).with_context(|| input.display().to_string())?;
             let dt = clip.frame_time_secs();
             if let Some(csv) = curve {
                 write_atomic(&csv, curve_csv(&poses, &analysis, dt).as_bytes())?;
@@ -273,12 +239,7 @@ pub fn run(command: Command) -> Result<()> {
                     Some(crate::events::Side::Right) => "right",
                     None => "-",
                 };
-                println!(
-                    "{:>9.4} {:>9.2}  {:<9} {side}",
-                    e.t_secs,
-                    e.t_secs / dt,
-                    kind
-                );
+                println!("{:>9.4} {:>9.2}  {:<9} {side}", e.t_secs, e.t_secs / dt, kind);
             }
             println!("{} complete cycles", analysis.cycles.len());
             for c in &analysis.cycles {
@@ -297,27 +258,13 @@ pub fn run(command: Command) -> Result<()> {
 
 /// Per-frame CSV: time, raw and smoothed foot distance (fractions of body height), foot heights
 /// above the lowest foot height of the clip (fractions of body height), contacts.
-fn curve_csv(
-    poses: &crate::kinematics::ModelPoses,
-    a: &crate::events::EventAnalysis,
-    dt: f64,
-) -> String {
+fn curve_csv(poses: &crate::kinematics::ModelPoses, a: &crate::events::EventAnalysis, dt: f64) -> String {
     use std::fmt::Write as _;
     let h = a.body.height;
-    let hl: Vec<f32> = poses
-        .track(a.body.feet.left)
-        .iter()
-        .map(|p| a.body.height_of(*p))
-        .collect();
-    let hr: Vec<f32> = poses
-        .track(a.body.feet.right)
-        .iter()
-        .map(|p| a.body.height_of(*p))
-        .collect();
+    let hl: Vec<f32> = poses.track(a.body.feet.left).iter().map(|p| a.body.height_of(*p)).collect();
+    let hr: Vec<f32> = poses.track(a.body.feet.right).iter().map(|p| a.body.height_of(*p)).collect();
     let floor = hl.iter().chain(&hr).copied().fold(f32::INFINITY, f32::min);
-    let mut out = String::from(
-        "t_secs,distance,distance_smooth,left_height,right_height,left_contact,right_contact\n",
-    );
+    let mut out = String::from("t_secs,distance,distance_smooth,left_height,right_height,left_contact,right_contact\n");
     for f in 0..poses.frame_count() {
         let _ = writeln!(
             out,
@@ -336,10 +283,7 @@ fn curve_csv(
 
 fn run_loop(args: &LoopArgs) -> Result<()> {
     if same_file(&args.input, &args.output) && !args.force {
-        return Err(FileError::WouldOverwriteInput {
-            path: args.output.clone(),
-        }
-        .into());
+        return Err(FileError::WouldOverwriteInput { path: args.output.clone() }.into());
     }
     let file = read_clip(&args.input)?;
     for w in &file.warnings {
@@ -351,15 +295,11 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
             let doc = EventsDocument::parse(&text).with_context(|| path.display().to_string())?;
-            Some(
-                doc.to_events(clip.duration_secs())
-                    .with_context(|| path.display().to_string())?,
-            )
+            Some(doc.to_events(clip.duration_secs()).with_context(|| path.display().to_string())?)
         }
         None => None,
     };
-    let cyclifier =
-        Cyclifier::new(clip, &detect, events).with_context(|| args.input.display().to_string())?;
+    let cyclifier = Cyclifier::new(clip, &detect, events).with_context(|| args.input.display().to_string())?;
     let options = CyclifyOptions {
         method: args.method,
         cycle: parse_cycle(&args.cycle, clip.frame_time_secs())?,
@@ -369,17 +309,11 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
             BlendArg::Cosine => WeightCurve::Cosine,
         },
         neighbour_fraction: args.neighbour,
-        reverse_root: if args.root_follows {
-            RootBlend::FollowFirst
-        } else {
-            RootBlend::Blend
-        },
+        reverse_root: if args.root_follows { RootBlend::FollowFirst } else { RootBlend::Blend },
         foot_lock: args.foot_lock,
         events: detect,
     };
-    let report = cyclifier
-        .run(&options)
-        .with_context(|| args.input.display().to_string())?;
+    let report = cyclifier.run(&options).with_context(|| args.input.display().to_string())?;
     let mode = match args.root {
         RootArg::Travel => RootMode::Travel,
         RootArg::InPlace => RootMode::InPlace,
@@ -391,11 +325,7 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
     };
     write_clip(&args.output, &out)?;
     print_report(&args.input, &report);
-    eprintln!(
-        "wrote {} ({} frames)",
-        args.output.display(),
-        out.frame_count()
-    );
+    eprintln!("wrote {} ({} frames)", args.output.display(), out.frame_count());
     Ok(())
 }
 
@@ -414,8 +344,7 @@ fn figures_row(name: &str, f: &SeamFigures) -> String {
     )
 }
 
-const FIGURES_HEADER: &str =
-    "method         step   accel  jointstep deviation skate/orig   range  delta  yaw";
+const FIGURES_HEADER: &str = "method         step   accel  jointstep deviation skate/orig   range  delta  yaw";
 
 fn print_report(input: &std::path::Path, r: &CyclifyReport) {
     println!(
@@ -425,9 +354,7 @@ fn print_report(input: &std::path::Path, r: &CyclifyReport) {
         r.cycle.end(),
         r.cycle.events[r.cycle.mid_index()],
         r.candidates.len(),
-        r.chosen
-            .map(|i| format!(", chose #{i} (most typical)"))
-            .unwrap_or_else(|| ", span by hand".into())
+        r.chosen.map(|i| format!(", chose #{i} (most typical)")).unwrap_or_else(|| ", span by hand".into())
     );
     println!(
         "category: mirror {:.4}, reverse {:.4} -> {}",
@@ -443,11 +370,7 @@ fn print_report(input: &std::path::Path, r: &CyclifyReport) {
             Err(e) => println!("{:<12} not applicable: {e}", m.method.name()),
         }
     }
-    println!(
-        "result: {} (frames {})",
-        r.method.name(),
-        r.result.clip.frame_count()
-    );
+    println!("result: {} (frames {})", r.method.name(), r.result.clip.frame_count());
 }
 
 fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
@@ -458,8 +381,7 @@ fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
             for e in std::fs::read_dir(&p).with_context(|| p.display().to_string())? {
                 stack.push(e.with_context(|| p.display().to_string())?.path());
             }
-        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) || paths.contains(&p)
-        {
+        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) || paths.contains(&p) {
             out.push(p);
         }
     }
@@ -485,10 +407,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
             let result = (|| -> Result<CyclifyReport> {
                 let file = read_clip(path)?;
                 let c = Cyclifier::new(&file.clip, &opts, None)?;
-                Ok(c.run(&CyclifyOptions {
-                    events: opts.clone(),
-                    ..CyclifyOptions::default()
-                })?)
+                Ok(c.run(&CyclifyOptions { events: opts.clone(), ..CyclifyOptions::default() })?)
             })();
             (path.clone(), result.map_err(|e| format!("{e:#}")))
         })
@@ -501,12 +420,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
         match r {
             Err(e) => println!("  error: {e}"),
             Ok(r) => {
-                println!(
-                    "  cycle {:.3}..{:.3} s, auto chose {}",
-                    r.cycle.start(),
-                    r.cycle.end(),
-                    r.method.name()
-                );
+                println!("  cycle {:.3}..{:.3} s, auto chose {}", r.cycle.start(), r.cycle.end(), r.method.name());
                 println!("  {FIGURES_HEADER}");
                 for m in &r.results {
                     if let Ok((_, f)) = &m.outcome {

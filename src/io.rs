@@ -11,10 +11,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
     #[error("{}: {cause}", path.display())]
-    Io {
-        path: PathBuf,
-        cause: std::io::Error,
-    },
+    Io { path: PathBuf, cause: std::io::Error },
     #[error("{}: {cause}", path.display())]
     Bvh { path: PathBuf, cause: BvhError },
     #[error("{}: unsupported file type (expected .bvh)", path.display())]
@@ -25,23 +22,12 @@ pub enum FileError {
 
 /// Reads a BVH clip from a path.
 pub fn read_clip(path: &Path) -> Result<BvhFile, FileError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if ext.as_deref() != Some("bvh") {
-        return Err(FileError::Unsupported {
-            path: path.to_owned(),
-        });
+        return Err(FileError::Unsupported { path: path.to_owned() });
     }
-    let bytes = std::fs::read(path).map_err(|cause| FileError::Io {
-        path: path.to_owned(),
-        cause,
-    })?;
-    read_bvh(&bytes).map_err(|cause| FileError::Bvh {
-        path: path.to_owned(),
-        cause,
-    })
+    let bytes = std::fs::read(path).map_err(|cause| FileError::Io { path: path.to_owned(), cause })?;
+    read_bvh(&bytes).map_err(|cause| FileError::Bvh { path: path.to_owned(), cause })
 }
 
 /// True when both paths name the same existing file.
@@ -54,18 +40,9 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    let io_err = |cause| FileError::Io {
-        path: path.to_owned(),
-        cause,
-    };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
+    let io_err = |cause| FileError::Io { path: path.to_owned(), cause };
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;

@@ -23,7 +23,5 @@ fn start_editor(file: Option<std::path::PathBuf>) -> anyhow::Result<()> {
 
 #[cfg(not(feature = "gui"))]
 fn start_editor(_file: Option<std::path::PathBuf>) -> anyhow::Result<()> {
-    anyhow::bail!(
-        "this build has no editor (built without the `gui` feature); use a subcommand, see --help"
-    )
+    anyhow::bail!("this build has no editor (built without the `gui` feature); use a subcommand, see --help")
 }

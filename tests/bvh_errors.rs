@@ -20,26 +20,11 @@ fn good_file_reads() {
 
 #[test]
 fn crlf_tabs_namespaces_and_missing_end_sites_read() {
-    let text = GOOD
-        .replace("Hips", "Beta:Hips")
-        .replace('\n', "\r\n")
-        .replace("Frames: 2", "Frames:\t2");
-    let text = text.replace(
-        "\t\tEnd Site\r\n\t\t{\r\n\t\t\tOFFSET 0 -1 0\r\n\t\t}\r\n",
-        "",
-    );
+    let text = GOOD.replace("Hips", "Beta:Hips").replace('\n', "\r\n").replace("Frames: 2", "Frames:\t2");
+    let text = text.replace("\t\tEnd Site\r\n\t\t{\r\n\t\t\tOFFSET 0 -1 0\r\n\t\t}\r\n", "");
     let f = read_bvh(text.as_bytes()).unwrap();
-    assert_eq!(
-        f.clip.skeleton().joint(cyclify::model::JointId(0)).name,
-        "Beta:Hips"
-    );
-    assert!(
-        f.clip
-            .skeleton()
-            .joint(cyclify::model::JointId(1))
-            .end_site
-            .is_none()
-    );
+    assert_eq!(f.clip.skeleton().joint(cyclify::model::JointId(0)).name, "Beta:Hips");
+    assert!(f.clip.skeleton().joint(cyclify::model::JointId(1)).end_site.is_none());
 }
 
 #[test]
@@ -53,13 +38,7 @@ fn non_numeric_value() {
 fn wrong_number_of_values() {
     let (line, kind) = kind_of(&GOOD.replace("10 20 30", "10 20"));
     assert_eq!(line, 19);
-    assert_eq!(
-        kind,
-        BvhErrorKind::WrongValueCount {
-            expected: 9,
-            got: 8
-        }
-    );
+    assert_eq!(kind, BvhErrorKind::WrongValueCount { expected: 9, got: 8 });
 }
 
 #[test]
@@ -76,14 +55,8 @@ fn extra_closing_brace() {
 
 #[test]
 fn unknown_channel() {
-    let (line, kind) = kind_of(&GOOD.replace(
-        "3 Zrotation Xrotation Yrotation",
-        "3 Zrotation Wrotation Yrotation",
-    ));
-    assert_eq!(
-        (line, kind),
-        (9, BvhErrorKind::UnknownChannel("Wrotation".into()))
-    );
+    let (line, kind) = kind_of(&GOOD.replace("3 Zrotation Xrotation Yrotation", "3 Zrotation Wrotation Yrotation"));
+    assert_eq!((line, kind), (9, BvhErrorKind::UnknownChannel("Wrotation".into())));
 }
 
 #[test]
@@ -92,10 +65,7 @@ fn nan_and_infinity() {
         let (line, kind) = kind_of(&GOOD.replace("11 21 31", &format!("11 {bad} 31")));
         assert_eq!((line, kind), (20, BvhErrorKind::NonFinite(bad.into())));
     }
-    let (line, kind) = kind_of(&GOOD.replace(
-        "OFFSET 0 -1 0\n\t\tCHANNELS",
-        "OFFSET 0 nan 0\n\t\tCHANNELS",
-    ));
+    let (line, kind) = kind_of(&GOOD.replace("OFFSET 0 -1 0\n\t\tCHANNELS", "OFFSET 0 nan 0\n\t\tCHANNELS"));
     assert_eq!((line, kind), (8, BvhErrorKind::NonFinite("nan".into())));
 }
 
@@ -119,14 +89,7 @@ fn binary_file() {
 fn frame_count_mismatch_is_a_warning_naming_both_numbers() {
     let f = read_bvh(GOOD.replace("Frames: 2", "Frames: 5").as_bytes()).unwrap();
     assert_eq!(f.clip.frame_count(), 2);
-    assert_eq!(
-        f.warnings,
-        vec![BvhWarning::FrameCountMismatch {
-            line: 17,
-            declared: 5,
-            found: 2
-        }]
-    );
+    assert_eq!(f.warnings, vec![BvhWarning::FrameCountMismatch { line: 17, declared: 5, found: 2 }]);
     let msg = f.warnings[0].to_string();
     assert!(msg.contains('5') && msg.contains('2'), "{msg}");
 }
@@ -134,11 +97,7 @@ fn frame_count_mismatch_is_a_warning_naming_both_numbers() {
 #[test]
 fn absurd_frame_count_does_not_allocate_for_it() {
     // Were this honoured, 18 446 744 073 709 551 615 frames would not fit in any memory.
-    let f = read_bvh(
-        GOOD.replace("Frames: 2", "Frames: 18446744073709551615")
-            .as_bytes(),
-    )
-    .unwrap();
+    let f = read_bvh(GOOD.replace("Frames: 2", "Frames: 18446744073709551615").as_bytes()).unwrap();
     assert_eq!(f.clip.frame_count(), 2);
     assert_eq!(f.warnings.len(), 1);
 }
@@ -161,13 +120,7 @@ fn bad_frame_time() {
 fn missing_hierarchy_keyword() {
     let (line, kind) = kind_of(&GOOD.replace("HIERARCHY\n", "HIERARCH\n"));
     assert_eq!(line, 1);
-    assert!(matches!(
-        kind,
-        BvhErrorKind::Expected {
-            expected: "HIERARCHY",
-            ..
-        }
-    ));
+    assert!(matches!(kind, BvhErrorKind::Expected { expected: "HIERARCHY", .. }));
 }
 
 #[test]

@@ -13,61 +13,31 @@ fn every_shared_clip_round_trips_within_1e5_of_body_height() {
     for path in &clips {
         let bytes = std::fs::read(path).unwrap();
         let first = read_bvh(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        assert!(
-            first.warnings.is_empty(),
-            "{}: {:?}",
-            path.display(),
-            first.warnings
-        );
+        assert!(first.warnings.is_empty(), "{}: {:?}", path.display(), first.warnings);
         let text = write_bvh(&first.clip);
-        let second = read_bvh(text.as_bytes())
-            .unwrap_or_else(|e| panic!("{} (written): {e}", path.display()));
+        let second = read_bvh(text.as_bytes()).unwrap_or_else(|e| panic!("{} (written): {e}", path.display()));
         let (a, b) = (&first.clip, &second.clip);
         assert_eq!(a.frame_count(), b.frame_count());
-        assert_eq!(
-            a.skeleton().joints(),
-            b.skeleton().joints(),
-            "{}: hierarchy and channel layout",
-            path.display()
-        );
+        assert_eq!(a.skeleton().joints(), b.skeleton().joints(), "{}: hierarchy and channel layout", path.display());
         assert!((a.frame_time_secs() - b.frame_time_secs()).abs() < 1e-12);
         let pa = forward_kinematics(a);
         let pb = forward_kinematics(b);
-        let height = Body::measure(a, &pa, &EventOptions::default().feet)
-            .unwrap()
-            .height;
-        let err = pa
-            .positions()
-            .iter()
-            .zip(pb.positions())
-            .map(|(x, y)| x.distance(*y))
-            .fold(0f32, f32::max)
-            / height;
-        assert!(
-            err < 1e-5,
-            "{}: worst joint moved {err:e} of body height",
-            path.display()
-        );
+        let height = Body::measure(a, &pa, &EventOptions::default().feet).unwrap().height;
+        let err = pa.positions().iter().zip(pb.positions()).map(|(x, y)| x.distance(*y)).fold(0f32, f32::max) / height;
+        assert!(err < 1e-5, "{}: worst joint moved {err:e} of body height", path.display());
         worst = worst.max(err);
     }
-    println!(
-        "{} clips, worst round-trip error {worst:e} of body height",
-        clips.len()
-    );
+    println!("{} clips, worst round-trip error {worst:e} of body height", clips.len());
 }
 
 #[test]
 fn written_euler_angles_never_jump_by_half_a_turn() {
     let dir = common::shared_clips();
     // Both clips have angles that wrap through +/-180 degrees.
-    for rel in [
-        "cmu-bvh11/131_01.bvh",
-        "animation-toolkit/mixamo/WarrokRun.bvh",
-        "animation-toolkit/mixamo/gangnam_style.bvh",
-    ] {
-        let clip = read_bvh(&std::fs::read(dir.join(rel)).unwrap())
-            .unwrap()
-            .clip;
+    for rel in
+        ["cmu-bvh11/131_01.bvh", "animation-toolkit/mixamo/WarrokRun.bvh", "animation-toolkit/mixamo/gangnam_style.bvh"]
+    {
+        let clip = read_bvh(&std::fs::read(dir.join(rel)).unwrap()).unwrap().clip;
         let text = write_bvh(&clip);
         let rows: Vec<Vec<f64>> = text
             .lines()
@@ -83,10 +53,7 @@ fn written_euler_angles_never_jump_by_half_a_turn() {
         }
         // Position channels are in file units; rotations in degrees. None of these clips moves
         // a joint by 180 degrees, or its root by 180 units, in one frame.
-        assert!(
-            worst < 180.0,
-            "{rel}: a channel jumps by {worst} between frames"
-        );
+        assert!(worst < 180.0, "{rel}: a channel jumps by {worst} between frames");
     }
 }
 

@@ -3,15 +3,12 @@
 mod common;
 
 use cyclify::cyclify::{
-    CycleChoice, Cyclifier, CyclifyOptions, Method, RootBlend, WeightCurve, features, mirrored,
-    seam_figures,
+    CycleChoice, Cyclifier, CyclifyOptions, Method, RootBlend, WeightCurve, features, mirrored, seam_figures,
 };
 use cyclify::events::EventOptions;
 
 fn load(rel: &str) -> cyclify::model::Clip {
-    cyclify::io::read_clip(&common::shared_clips().join(rel))
-        .unwrap()
-        .clip
+    cyclify::io::read_clip(&common::shared_clips().join(rel)).unwrap().clip
 }
 
 /// Gait clips where `auto` does not yet reach the bar, and why (see the closing table).
@@ -20,14 +17,8 @@ const KNOWN_SHORTFALLS: &[(&str, &str)] = &[
         "bandai-namco/dataset-1/dataset-1_run_normal_001.bvh",
         "24 frames trimmed to one cycle: doubling it leaves a pop that cycle extraction straddles",
     ),
-    (
-        "bandai-namco/dataset-1/dataset-1_walk-back_normal_001.bvh",
-        "31 frames trimmed to one cycle, as above",
-    ),
-    (
-        "cmu-bvh11/131_01.bvh",
-        "stylised walk whose leading foot does not alternate: detected as non-gait",
-    ),
+    ("bandai-namco/dataset-1/dataset-1_walk-back_normal_001.bvh", "31 frames trimmed to one cycle, as above"),
+    ("cmu-bvh11/131_01.bvh", "stylised walk whose leading foot does not alternate: detected as non-gait"),
 ];
 
 #[test]
@@ -38,9 +29,7 @@ fn auto_meets_the_bar_on_gait_clips() {
     for rel in common::GAIT_CLIPS {
         let clip = load(rel);
         let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
-        let r = c
-            .run(&CyclifyOptions::default())
-            .unwrap_or_else(|e| panic!("{rel}: {e}"));
+        let r = c.run(&CyclifyOptions::default()).unwrap_or_else(|e| panic!("{rel}: {e}"));
         let f = &r.after;
         println!(
             "| {rel} | {} | {:.2} | {:.2} | {:.2} | {:.3} / {:.3} |",
@@ -59,11 +48,7 @@ fn auto_meets_the_bar_on_gait_clips() {
             failures.push(format!("{rel}: {f:?}"));
         }
     }
-    assert!(
-        failures.is_empty(),
-        "below the bar:\n{}",
-        failures.join("\n")
-    );
+    assert!(failures.is_empty(), "below the bar:\n{}", failures.join("\n"));
 }
 
 #[test]
@@ -77,16 +62,8 @@ fn reversed_technique_closes_kicks_punches_waves_bows_and_raises() {
     ] {
         let clip = load(rel);
         let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
-        let r = c
-            .run(&CyclifyOptions {
-                method: Method::Reverse,
-                ..CyclifyOptions::default()
-            })
-            .unwrap();
-        println!(
-            "{rel}: raw {:.2} -> reverse {:.2}",
-            r.before.step_ratio, r.after.step_ratio
-        );
+        let r = c.run(&CyclifyOptions { method: Method::Reverse, ..CyclifyOptions::default() }).unwrap();
+        println!("{rel}: raw {:.2} -> reverse {:.2}", r.before.step_ratio, r.after.step_ratio);
         assert!(r.after.step_ratio <= 1.5, "{rel}: {:?}", r.after);
     }
 }
@@ -95,33 +72,15 @@ fn reversed_technique_closes_kicks_punches_waves_bows_and_raises() {
 fn the_t_pose_frame_never_enters_the_loop() {
     let clip = load("deep-motion-editing/example.bvh");
     let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
-    assert!(
-        c.data.0 > 0.0,
-        "frame 0 (a T-pose) is not recognised as broken"
-    );
+    assert!(c.data.0 > 0.0, "frame 0 (a T-pose) is not recognised as broken");
     let tpose = clip.pose(0);
-    for method in [
-        Method::Auto,
-        Method::Guided,
-        Method::Mirror,
-        Method::Crossfade,
-        Method::Raw,
-    ] {
-        let r = c
-            .run(&CyclifyOptions {
-                method,
-                ..CyclifyOptions::default()
-            })
-            .unwrap();
+    for method in [Method::Auto, Method::Guided, Method::Mirror, Method::Crossfade, Method::Raw] {
+        let r = c.run(&CyclifyOptions { method, ..CyclifyOptions::default() }).unwrap();
         let arm = clip.skeleton().find("LeftArm").unwrap();
         for k in 0..r.result.clip.frame_count() {
             let q = r.result.clip.rotation(k, arm);
             let d = cyclify::math::angle_between(q, tpose.rotations[arm.0]);
-            assert!(
-                d > 0.2,
-                "{}: frame {k} of the loop holds the T-pose arm",
-                method.name()
-            );
+            assert!(d > 0.2, "{}: frame {k} of the loop holds the T-pose arm", method.name());
         }
     }
 }
@@ -145,19 +104,13 @@ fn mirrored_technique_repairs_frames_damaged_near_the_cycle_boundary() {
     let damaged = cyclify::model::Clip::from_poses(sk, dt, &poses).unwrap();
     let loop_clean = mirrored(&c.rig, &clean, &cycle, WeightCurve::Smoothstep).unwrap();
     let loop_damaged = mirrored(&c.rig, &damaged, &cycle, WeightCurve::Smoothstep).unwrap();
-    let raw_damaged =
-        cyclify::cyclify::raw_cut(&c.rig, &damaged, cycle.start(), cycle.end()).unwrap();
-    let (fc, fd, fr) = (
-        features(&c.rig, &loop_clean.clip),
-        features(&c.rig, &loop_damaged.clip),
-        features(&c.rig, &raw_damaged.clip),
-    );
+    let raw_damaged = cyclify::cyclify::raw_cut(&c.rig, &damaged, cycle.start(), cycle.end()).unwrap();
+    let (fc, fd, fr) =
+        (features(&c.rig, &loop_clean.clip), features(&c.rig, &loop_damaged.clip), features(&c.rig, &raw_damaged.clip));
     let worst = |a: &Vec<Vec<glam::Vec3>>, b: &Vec<Vec<glam::Vec3>>| {
         a.iter()
             .zip(b)
-            .map(|(x, y)| {
-                x.iter().zip(y).map(|(p, q)| p.distance(*q)).sum::<f32>() / x.len() as f32
-            })
+            .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p.distance(*q)).sum::<f32>() / x.len() as f32)
             .fold(0f32, f32::max)
     };
     let repaired = 100.0 * worst(&fc, &fd);
@@ -165,13 +118,7 @@ fn mirrored_technique_repairs_frames_damaged_near_the_cycle_boundary() {
     println!(
         "worst frame, mean joint distance from the clean loop: mirrored {repaired:.2}% of height, raw cut {unrepaired:.2}%"
     );
-    assert!(
-        repaired <= 3.0,
-        "the damaged loop is {repaired}% of body height from the clean one"
-    );
-    assert!(
-        unrepaired > 3.0,
-        "the damage is too small to test anything ({unrepaired}%)"
-    );
+    assert!(repaired <= 3.0, "the damaged loop is {repaired}% of body height from the clean one");
+    assert!(unrepaired > 3.0, "the damage is too small to test anything ({unrepaired}%)");
     let _ = (RootBlend::Blend, seam_figures);
 }

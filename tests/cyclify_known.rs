@@ -4,18 +4,14 @@ mod common;
 
 use common::Walker;
 use cyclify::cyclify::{
-    CycleEvents, Cyclifier, CyclifyOptions, Method, Rig, RootBlend, RootMode, WeightCurve, guided,
-    mirrored, raw_cut, reversed, seam_figures, stream,
+    CycleEvents, Cyclifier, CyclifyOptions, Method, Rig, RootBlend, RootMode, WeightCurve, guided, mirrored, raw_cut,
+    reversed, seam_figures, stream,
 };
 use cyclify::kinematics::FootChoice;
 
 #[test]
 fn raw_cut_of_an_exact_period_already_loops() {
-    let w = Walker {
-        fps: 30.0,
-        frames: 120,
-        ..Walker::default()
-    };
+    let w = Walker { fps: 30.0, frames: 120, ..Walker::default() };
     let clip = w.clip();
     let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
     let (a, b) = (w.strikes()[0].0, w.strikes()[2].0);
@@ -28,11 +24,7 @@ fn raw_cut_of_an_exact_period_already_loops() {
 
 #[test]
 fn baselines_close_a_seam_that_a_raw_cut_leaves_open() {
-    let w = Walker {
-        fps: 30.0,
-        frames: 120,
-        ..Walker::default()
-    };
+    let w = Walker { fps: 30.0, frames: 120, ..Walker::default() };
     let clip = w.clip();
     let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
     // A cut a quarter period too long: the raw seam jumps.
@@ -40,33 +32,17 @@ fn baselines_close_a_seam_that_a_raw_cut_leaves_open() {
     let raw = raw_cut(&rig, &clip, a, b).unwrap();
     let fr = seam_figures(&rig, &raw, &raw);
     for (name, piece) in [
-        (
-            "offset",
-            cyclify::cyclify::offset_linear(&rig, &clip, a, b).unwrap(),
-        ),
-        (
-            "inertialize",
-            cyclify::cyclify::inertialize(&rig, &clip, a, b).unwrap(),
-        ),
+        ("offset", cyclify::cyclify::offset_linear(&rig, &clip, a, b).unwrap()),
+        ("inertialize", cyclify::cyclify::inertialize(&rig, &clip, a, b).unwrap()),
         (
             "crossfade",
-            cyclify::cyclify::crossfade(
-                &rig,
-                &clip,
-                a,
-                b,
-                0.2,
-                (0.0, clip.duration_secs() - clip.frame_time_secs()),
-            )
-            .unwrap(),
+            cyclify::cyclify::crossfade(&rig, &clip, a, b, 0.2, (0.0, clip.duration_secs() - clip.frame_time_secs()))
+                .unwrap(),
         ),
     ] {
         let f = seam_figures(&rig, &piece, &raw);
         println!("{name}: raw {:.2} -> {:.2}", fr.step_ratio, f.step_ratio);
-        assert!(
-            f.step_ratio < 0.5 * fr.step_ratio,
-            "{name}: {fr:?} -> {f:?}"
-        );
+        assert!(f.step_ratio < 0.5 * fr.step_ratio, "{name}: {fr:?} -> {f:?}");
     }
 }
 
@@ -74,14 +50,7 @@ fn baselines_close_a_seam_that_a_raw_cut_leaves_open() {
 fn walker_cycle(w: &Walker) -> CycleEvents {
     let s = w.strikes();
     let (a, b) = (s[0].0, s[2].0);
-    CycleEvents::new(vec![
-        a,
-        a + 0.25 * w.period_secs,
-        s[1].0,
-        s[1].0 + 0.25 * w.period_secs,
-        b,
-    ])
-    .unwrap()
+    CycleEvents::new(vec![a, a + 0.25 * w.period_secs, s[1].0, s[1].0 + 0.25 * w.period_secs, b]).unwrap()
 }
 
 fn raw_delta(rig: &Rig, raw: &cyclify::cyclify::Piece) -> f32 {
@@ -90,42 +59,17 @@ fn raw_delta(rig: &Rig, raw: &cyclify::cyclify::Piece) -> f32 {
 
 #[test]
 fn every_technique_loops_the_walker_and_stays_on_it() {
-    let w = Walker {
-        fps: 30.0,
-        frames: 150,
-        ..Walker::default()
-    };
+    let w = Walker { fps: 30.0, frames: 150, ..Walker::default() };
     let clip = w.clip();
     let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
     let cycle = walker_cycle(&w);
     let raw = raw_cut(&rig, &clip, cycle.start(), cycle.end()).unwrap();
     let data = (0.0, clip.duration_secs() - clip.frame_time_secs());
     for (name, piece) in [
-        (
-            "mirror",
-            mirrored(&rig, &clip, &cycle, WeightCurve::Smoothstep).unwrap(),
-        ),
-        (
-            "guided",
-            guided(
-                &rig,
-                &clip,
-                &cycle,
-                0.2,
-                WeightCurve::Smoothstep,
-                false,
-                data,
-            )
-            .unwrap(),
-        ),
-        (
-            "guided-following",
-            guided(&rig, &clip, &cycle, 0.2, WeightCurve::Cosine, true, data).unwrap(),
-        ),
-        (
-            "reverse",
-            reversed(&rig, &clip, &cycle, WeightCurve::Linear, RootBlend::Blend).unwrap(),
-        ),
+        ("mirror", mirrored(&rig, &clip, &cycle, WeightCurve::Smoothstep).unwrap()),
+        ("guided", guided(&rig, &clip, &cycle, 0.2, WeightCurve::Smoothstep, false, data).unwrap()),
+        ("guided-following", guided(&rig, &clip, &cycle, 0.2, WeightCurve::Cosine, true, data).unwrap()),
+        ("reverse", reversed(&rig, &clip, &cycle, WeightCurve::Linear, RootBlend::Blend).unwrap()),
     ] {
         let f = seam_figures(&rig, &piece, &raw);
         println!("{name}: {f:?}");
@@ -133,25 +77,15 @@ fn every_technique_loops_the_walker_and_stays_on_it() {
         // The walker is symmetric and periodic: mirroring and neighbours change nothing.
         if name != "reverse" {
             assert!(f.deviation < 0.5, "{name}: {f:?}");
-            assert!(
-                (f.loop_delta_distance - raw_delta(&rig, &raw)).abs() < 0.02,
-                "{name}: {f:?}"
-            );
+            assert!((f.loop_delta_distance - raw_delta(&rig, &raw)).abs() < 0.02, "{name}: {f:?}");
         }
-        assert!(
-            (piece.clip.frame_count() as i64 - raw.clip.frame_count() as i64).abs() <= 1,
-            "{name}"
-        );
+        assert!((piece.clip.frame_count() as i64 - raw.clip.frame_count() as i64).abs() <= 1, "{name}");
     }
 }
 
 #[test]
 fn streams_carry_the_root_on_and_in_place_removes_travel() {
-    let w = Walker {
-        fps: 30.0,
-        frames: 150,
-        ..Walker::default()
-    };
+    let w = Walker { fps: 30.0, frames: 150, ..Walker::default() };
     let clip = w.clip();
     let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
     let cycle = walker_cycle(&w);
@@ -164,57 +98,29 @@ fn streams_carry_the_root_on_and_in_place_removes_travel() {
     // One loop moves the walker by speed * period; three loops on, three times that.
     let per_loop = w.speed * w.period_secs as f32;
     let moved = z(&travel, 3 * n) - z(&travel, 0);
-    assert!(
-        (moved - 3.0 * per_loop).abs() < 0.02 * per_loop,
-        "moved {moved}, expected {}",
-        3.0 * per_loop
-    );
+    assert!((moved - 3.0 * per_loop).abs() < 0.02 * per_loop, "moved {moved}, expected {}", 3.0 * per_loop);
     // No pop at any seam: the root's step across a seam matches its step inside.
     let step = |f: usize| z(&travel, f + 1) - z(&travel, f);
     for s in 1..4 {
-        assert!(
-            (step(s * n - 1) - step(s * n - 2)).abs() < 0.05 * step(s * n - 2).abs(),
-            "seam {s}"
-        );
+        assert!((step(s * n - 1) - step(s * n - 2)).abs() < 0.05 * step(s * n - 2).abs(), "seam {s}");
     }
     let in_place = stream(&rig, &piece, 3, RootMode::InPlace).unwrap();
     let (lo, hi) = (0..in_place.frame_count())
         .map(|f| z(&in_place, f))
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    assert!(
-        hi - lo < 0.1 * per_loop,
-        "in place still travels {lo}..{hi}"
-    );
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    assert!(hi - lo < 0.1 * per_loop, "in place still travels {lo}..{hi}");
 }
 
 #[test]
 fn auto_picks_a_technique_and_reports_every_method() {
     // An uneven swing: left-right symmetric but not the same played backwards.
-    let w = Walker {
-        fps: 30.0,
-        frames: 150,
-        harmonic: 0.3,
-        ..Walker::default()
-    };
+    let w = Walker { fps: 30.0, frames: 150, harmonic: 0.3, ..Walker::default() };
     let clip = w.clip();
     let c = Cyclifier::new(&clip, &cyclify::events::EventOptions::default(), None).unwrap();
     let r = c.run(&CyclifyOptions::default()).unwrap();
-    assert!(matches!(
-        r.method,
-        Method::Guided | Method::Mirror | Method::Reverse
-    ));
+    assert!(matches!(r.method, Method::Guided | Method::Mirror | Method::Reverse));
     assert_eq!(r.results.len(), Method::ALL.len());
-    assert!(
-        r.category.mirror < r.category.reverse,
-        "a walk is mirror material: {:?}",
-        r.category
-    );
+    assert!(r.category.mirror < r.category.reverse, "a walk is mirror material: {:?}", r.category);
     // The walker's feet slide by construction, so the foot lock moves its legs a little.
-    assert!(
-        r.after.step_ratio <= 1.3 && r.after.deviation <= 3.0,
-        "{:?}",
-        r.after
-    );
+    assert!(r.after.step_ratio <= 1.3 && r.after.deviation <= 3.0, "{:?}", r.after);
 }

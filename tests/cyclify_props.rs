@@ -11,19 +11,12 @@ use cyclify::model::Clip;
 use proptest::prelude::*;
 
 fn shared(rel: &str) -> Clip {
-    cyclify::io::read_clip(&common::shared_clips().join(rel))
-        .unwrap()
-        .clip
+    cyclify::io::read_clip(&common::shared_clips().join(rel)).unwrap().clip
 }
 
 fn max_position_error(a: &Clip, b: &Clip, height: f32) -> f32 {
     let (pa, pb) = (forward_kinematics(a), forward_kinematics(b));
-    pa.positions()
-        .iter()
-        .zip(pb.positions())
-        .map(|(x, y)| x.distance(*y))
-        .fold(0.0, f32::max)
-        / height
+    pa.positions().iter().zip(pb.positions()).map(|(x, y)| x.distance(*y)).fold(0.0, f32::max) / height
 }
 
 #[test]
@@ -42,9 +35,7 @@ fn mirror_twice_is_the_identity() {
             .map(|j| {
                 let id = cyclify::model::JointId(j);
                 let e = (0..clip.frame_count())
-                    .map(|f| {
-                        cyclify::math::angle_between(clip.rotation(f, id), twice.rotation(f, id))
-                    })
+                    .map(|f| cyclify::math::angle_between(clip.rotation(f, id), twice.rotation(f, id)))
                     .fold(0.0, f32::max);
                 (e, sk.joint(id).name.clone())
             })
@@ -85,10 +76,7 @@ fn mirror_reflects_joint_positions() {
                 worst = worst.max(pm.position(f, j).distance(reflected) / rig.body.height);
             }
         }
-        assert!(
-            worst < tolerance,
-            "{rel}: a mirrored joint is {worst} body heights from the reflection"
-        );
+        assert!(worst < tolerance, "{rel}: a mirrored joint is {worst} body heights from the reflection");
     }
 }
 
@@ -98,24 +86,14 @@ fn reverse_twice_is_the_identity() {
     let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
     let s = Segment::new(&clip, vec![0.3, 0.7, 1.6]).unwrap();
     let back = s.reverse().reverse();
-    assert!(
-        back.events
-            .iter()
-            .zip(&s.events)
-            .all(|(a, b)| (a - b).abs() < 1e-12)
-    );
+    assert!(back.events.iter().zip(&s.events).all(|(a, b)| (a - b).abs() < 1e-12));
     for t in [0.3, 0.55, 1.0, 1.6] {
         let (a, _) = s.sample(&rig, t);
         let (b, _) = back.sample(&rig, t);
         assert_eq!(a, b);
         // Reverse once plays the same pose at the mirrored time.
         let (c, _) = s.reverse().sample(&rig, 0.3 + 1.6 - t);
-        assert!(
-            a.rotations
-                .iter()
-                .zip(&c.rotations)
-                .all(|(x, y)| cyclify::math::angle_between(*x, *y) < 1e-5)
-        );
+        assert!(a.rotations.iter().zip(&c.rotations).all(|(x, y)| cyclify::math::angle_between(*x, *y) < 1e-5));
     }
 }
 
@@ -131,22 +109,14 @@ fn sync_blend_equals_its_inputs_at_its_ends() {
     let first = out.clip.pose(0);
     let (p1, _) = s1.sample(&rig, 0.2);
     let non_root = |p: &cyclify::model::LocalPose| p.rotations[1..].to_vec();
-    assert!(
-        non_root(&first)
-            .iter()
-            .zip(non_root(&p1))
-            .all(|(a, b)| cyclify::math::angle_between(*a, b) < 1e-5)
-    );
+    assert!(non_root(&first).iter().zip(non_root(&p1)).all(|(a, b)| cyclify::math::angle_between(*a, b) < 1e-5));
     // The pose after the last frame (where the blend ends) is S2's end pose: compare the last
     // frame with S2 one output step before its end.
     let n = out.clip.frame_count();
     let last = out.clip.pose(n - 1);
     let (p2, _) = s2.sample(&rig, 2.3 - (2.3 - 1.4) / n as f64);
-    let err = non_root(&last)
-        .iter()
-        .zip(non_root(&p2))
-        .map(|(a, b)| cyclify::math::angle_between(*a, b))
-        .fold(0.0, f32::max);
+    let err =
+        non_root(&last).iter().zip(non_root(&p2)).map(|(a, b)| cyclify::math::angle_between(*a, b)).fold(0.0, f32::max);
     assert!(err < 0.02, "last frame differs from S2 by {err} rad");
     // Its length lies between the two inputs' (0.7 s and 0.9 s), to within half a frame.
     let d = out.clip.duration_secs();

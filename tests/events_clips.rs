@@ -31,30 +31,15 @@ fn strikes_match_contact_onsets_on_gait_clips() {
         let poses = forward_kinematics(clip);
         let a = analyse(clip, &poses, &EventOptions::default()).unwrap();
         let onsets = |side| {
-            let flags = if side == Side::Left {
-                &a.contacts.left
-            } else {
-                &a.contacts.right
-            };
-            contact_onsets(flags)
-                .into_iter()
-                .map(|f| f as f64 * dt)
-                .collect::<Vec<_>>()
+            let flags = if side == Side::Left { &a.contacts.left } else { &a.contacts.right };
+            contact_onsets(flags).into_iter().map(|f| f as f64 * dt).collect::<Vec<_>>()
         };
         let (on_l, on_r) = (onsets(Side::Left), onsets(Side::Right));
-        let strikes: Vec<_> = a
-            .events
-            .iter()
-            .filter(|e| e.kind == EventKind::Strike)
-            .collect();
+        let strikes: Vec<_> = a.events.iter().filter(|e| e.kind == EventKind::Strike).collect();
         let good = strikes
             .iter()
             .filter(|e| {
-                let on = if e.side == Some(Side::Left) {
-                    &on_l
-                } else {
-                    &on_r
-                };
+                let on = if e.side == Some(Side::Left) { &on_l } else { &on_r };
                 on.iter().any(|t| (t - e.t_secs).abs() <= TOLERANCE_SECS)
             })
             .count();
@@ -63,42 +48,22 @@ fn strikes_match_contact_onsets_on_gait_clips() {
         let mut onset_count = 0;
         let mut found = 0;
         for (side, on) in [(Side::Left, &on_l), (Side::Right, &on_r)] {
-            for t in on
-                .iter()
-                .filter(|t| **t > TOLERANCE_SECS && **t < duration - TOLERANCE_SECS)
-            {
+            for t in on.iter().filter(|t| **t > TOLERANCE_SECS && **t < duration - TOLERANCE_SECS) {
                 onset_count += 1;
-                if strikes
-                    .iter()
-                    .any(|e| e.side == Some(side) && (e.t_secs - t).abs() <= TOLERANCE_SECS)
-                {
+                if strikes.iter().any(|e| e.side == Some(side) && (e.t_secs - t).abs() <= TOLERANCE_SECS) {
                     found += 1;
                 }
             }
         }
-        rows.push(Row {
-            name: rel.to_string(),
-            strikes: strikes.len(),
-            good,
-            onsets: onset_count,
-            found,
-        });
+        rows.push(Row { name: rel.to_string(), strikes: strikes.len(), good, onsets: onset_count, found });
     }
     println!("| clip | strikes | within 100 ms of a contact onset | contact onsets | found |");
     println!("|---|---|---|---|---|");
     let mut below = Vec::new();
     let (mut ts, mut tg, mut to, mut tf) = (0, 0, 0, 0);
     for r in &rows {
-        let precision = if r.strikes == 0 {
-            0.0
-        } else {
-            r.good as f64 / r.strikes as f64
-        };
-        let recall = if r.onsets == 0 {
-            1.0
-        } else {
-            r.found as f64 / r.onsets as f64
-        };
+        let precision = if r.strikes == 0 { 0.0 } else { r.good as f64 / r.strikes as f64 };
+        let recall = if r.onsets == 0 { 1.0 } else { r.found as f64 / r.onsets as f64 };
         println!(
             "| {} | {} | {} ({:.0}%) | {} | {} ({:.0}%) |",
             r.name,
@@ -111,26 +76,13 @@ fn strikes_match_contact_onsets_on_gait_clips() {
         );
         (ts, tg, to, tf) = (ts + r.strikes, tg + r.good, to + r.onsets, tf + r.found);
         if precision < 0.95 || recall < 0.90 {
-            below.push(format!(
-                "{}: precision {:.2}, recall {:.2}",
-                r.name, precision, recall
-            ));
+            below.push(format!("{}: precision {:.2}, recall {:.2}", r.name, precision, recall));
         }
     }
     let (precision, recall) = (tg as f64 / ts as f64, tf as f64 / to as f64);
-    println!(
-        "| all | {ts} | {tg} ({:.1}%) | {to} | {tf} ({:.1}%) |",
-        100.0 * precision,
-        100.0 * recall
-    );
-    println!(
-        "below the per-clip target (95% / 90%):\n{}",
-        below.join("\n")
-    );
-    assert!(
-        precision >= 0.95 && recall >= 0.90,
-        "over all gait clips: precision {precision:.3}, recall {recall:.3}"
-    );
+    println!("| all | {ts} | {tg} ({:.1}%) | {to} | {tf} ({:.1}%) |", 100.0 * precision, 100.0 * recall);
+    println!("below the per-clip target (95% / 90%):\n{}", below.join("\n"));
+    assert!(precision >= 0.95 && recall >= 0.90, "over all gait clips: precision {precision:.3}, recall {recall:.3}");
     // Clips this far below target are regressions, whatever the totals say.
     assert!(
         below.len() <= MAX_CLIPS_BELOW_TARGET,

@@ -22,11 +22,7 @@ impl Document {
         let file = read_clip(path)?;
         let poses = forward_kinematics(&file.clip);
         let analysis = analyse(&file.clip, &poses, &EventOptions::default())?;
-        Ok(Document {
-            path: path.to_owned(),
-            clip: file.clip,
-            analysis,
-        })
+        Ok(Document { path: path.to_owned(), clip: file.clip, analysis })
     }
 }
 
@@ -38,14 +34,8 @@ pub struct EditorApp {
 impl EditorApp {
     pub fn new(path: &Path) -> EditorApp {
         match Document::open(path) {
-            Ok(d) => EditorApp {
-                document: Some(d),
-                error: None,
-            },
-            Err(e) => EditorApp {
-                document: None,
-                error: Some(format!("{e:#}")),
-            },
+            Ok(d) => EditorApp { document: Some(d), error: None },
+            Err(e) => EditorApp { document: None, error: Some(format!("{e:#}")) },
         }
     }
 
@@ -56,22 +46,9 @@ impl EditorApp {
                 ui.colored_label(egui::Color32::LIGHT_RED, err);
             }
             if let Some(d) = &self.document {
-                ui.label(
-                    d.path
-                        .file_name()
-                        .map(|n| n.to_string_lossy().into_owned())
-                        .unwrap_or_default(),
-                );
-                ui.label(format!(
-                    "{} frames, {:.1} fps",
-                    d.clip.frame_count(),
-                    1.0 / d.clip.frame_time_secs()
-                ));
-                ui.label(format!(
-                    "{} key events, {} cycles",
-                    d.analysis.events.len(),
-                    d.analysis.cycles.len()
-                ));
+                ui.label(d.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
+                ui.label(format!("{} frames, {:.1} fps", d.clip.frame_count(), 1.0 / d.clip.frame_time_secs()));
+                ui.label(format!("{} key events, {} cycles", d.analysis.events.len(), d.analysis.cycles.len()));
             }
         });
         egui::CentralPanel::default().show(ui, |ui| {
@@ -86,14 +63,8 @@ fn foot_distance_plot_ui(ui: &mut egui::Ui, d: &Document) {
     use egui_plot::{Line, Plot, PlotPoints, VLine};
     let dt = d.clip.frame_time_secs();
     let h = d.analysis.body.height as f64;
-    let points: Vec<[f64; 2]> = d
-        .analysis
-        .distance
-        .smooth
-        .iter()
-        .enumerate()
-        .map(|(i, v)| [i as f64 * dt, *v as f64 / h])
-        .collect();
+    let points: Vec<[f64; 2]> =
+        d.analysis.distance.smooth.iter().enumerate().map(|(i, v)| [i as f64 * dt, *v as f64 / h]).collect();
     Plot::new("foot distance").show(ui, |plot| {
         plot.line(Line::new("foot distance / height", PlotPoints::new(points)));
         for e in &d.analysis.events {
@@ -118,15 +89,9 @@ pub fn run(file: Option<PathBuf>) -> Result<()> {
     let path = file.unwrap_or_else(|| PathBuf::from(BUNDLED_CLIP));
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
-        viewport: egui::ViewportBuilder::default()
-            .with_inner_size([1280.0, 800.0])
-            .with_title("cyclify"),
+        viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("cyclify"),
         ..Default::default()
     };
-    eframe::run_native(
-        "cyclify",
-        options,
-        Box::new(move |_cc| Ok(Box::new(EditorApp::new(&path)))),
-    )
-    .map_err(|e| anyhow::anyhow!("the editor could not start: {e}"))
+    eframe::run_native("cyclify", options, Box::new(move |_cc| Ok(Box::new(EditorApp::new(&path)))))
+        .map_err(|e| anyhow::anyhow!("the editor could not start: {e}"))
 }

@@ -1,7 +1,7 @@
 //! The automatic layer: cycle choice, category scores, every applicable method, the best kept.
 
 use super::extract::{Candidate, candidate_cycles, choose_cycle};
-use super::metrics::{SeamFigures, seam_figures};
+use super::metrics::{SeamFigures, seam_figures_against};
 use super::ops::{Piece, RootBlend, WeightCurve, mirror, sample_clip};
 use super::techniques::{CycleEvents, guided, mirrored, reversed};
 use super::{CyclifyError, Rig, baselines};
@@ -9,11 +9,10 @@ use crate::events::{EventAnalysis, EventOptions, KeyEvent, analyse};
 use crate::kinematics::{FootChoice, forward_kinematics, pose_to_model};
 use crate::model::Clip;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// A way to make a loop.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// Every applicable technique; the best by [`MethodResult::score`].
@@ -72,17 +71,7 @@ pub enum CycleChoice {
 }
 
 /// Whether planted feet are pinned by leg IK after blending.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum FootLock {
     /// Where it lowers foot skate without raising the seam's step or acceleration ratio
@@ -148,10 +137,7 @@ impl MethodResult {
 
 fn score(f: &SeamFigures) -> f32 {
     let skate = f.foot_skate / (1.25 * f.foot_skate_original + 0.02);
-    (f.step_ratio / 1.3)
-        .max(f.accel_ratio / 1.5)
-        .max(skate)
-        .max(f.deviation / 3.0)
+    (f.step_ratio / 1.3).max(f.accel_ratio / 1.5).max(skate).max(f.deviation / 3.0)
 }
 
 /// Mean pose distance (body heights) of the second half-cycle B against the time-warped
@@ -164,11 +150,7 @@ pub struct CategoryScores {
 
 impl CategoryScores {
     pub fn best(&self) -> Method {
-        if self.mirror <= self.reverse {
-            Method::Mirror
-        } else {
-            Method::Reverse
-        }
+        if self.mirror <= self.reverse { Method::Mirror } else { Method::Reverse }
     }
 }
 
@@ -209,12 +191,9 @@ pub struct Cyclifier {
 
 impl Cyclifier {
     /// Detects the key events (or takes the given ones: hand edits are never re-detected).
-    pub fn new(
-        clip: &Clip,
-        options: &EventOptions,
-        events: Option<Vec<KeyEvent>>,
-    ) -> Result<Cyclifier, CyclifyError> {
-        let rig = Rig::new(clip, &options.feet)?;
+    pub fn new(clip: &Clip, options: &EventOptions, events: Option<Vec<KeyEvent>>) -> Result<Cyclifier, CyclifyError> {
+        let poses = forward_kinematics(clip);
+        let rig = Rig::with_poses(clip, &poses, &options.feet)?;
         let given = events.is_some();
         let (events, is_gait) = match events {
             Some(e) => {
@@ -222,19 +201,12 @@ impl Cyclifier {
                 (e, gait)
             }
             None => {
-                let a: EventAnalysis = analyse(clip, &forward_kinematics(clip), options)?;
+                let a: EventAnalysis = analyse(clip, &poses, options)?;
                 (a.events, a.is_gait)
             }
         };
-        let mut c = Cyclifier {
-            clip: clip.clone(),
-            rig,
-            events,
-            is_gait,
-            wrapped: false,
-            data: (0.0, 0.0),
-        };
-        c.data = c.usable_span();
+        let mut c = Cyclifier { clip: clip.clone(), rig, events, is_gait, wrapped: false, data: (0.0, 0.0) };
+        c.data = c.usable_span_with(&poses);
         if !given && is_gait && candidate_cycles(&c.events).is_empty() {
             let (a, b, _) = c.whole_clip_span();
             let once = baselines::raw_cut(&c.rig, &c.clip, a, b)?;
@@ -256,63 +228,35 @@ impl Cyclifier {
     }
 
     /// A cyclifier with a rig measured with the given feet.
-    pub fn with_feet(
-        clip: &Clip,
-        feet: &FootChoice,
-        events: Vec<KeyEvent>,
-    ) -> Result<Cyclifier, CyclifyError> {
+    pub fn with_feet(clip: &Clip, feet: &FootChoice, events: Vec<KeyEvent>) -> Result<Cyclifier, CyclifyError> {
         let rig = Rig::new(clip, feet)?;
-        let is_gait = events
-            .iter()
-            .any(|e| e.kind == crate::events::EventKind::Strike);
-        let mut c = Cyclifier {
-            clip: clip.clone(),
-            rig,
-            events,
-            is_gait,
-            wrapped: false,
-            data: (0.0, 0.0),
-        };
+        let is_gait = events.iter().any(|e| e.kind == crate::events::EventKind::Strike);
+        let mut c = Cyclifier { clip: clip.clone(), rig, events, is_gait, wrapped: false, data: (0.0, 0.0) };
         c.data = c.usable_span();
         Ok(c)
     }
 
     fn usable_span(&self) -> (f64, f64) {
-        let (a, b, _) = self.whole_clip_span();
-        (
-            a,
-            b.min(self.clip.duration_secs() - self.clip.frame_time_secs()),
-        )
+        self.usable_span_with(&forward_kinematics(&self.clip))
+    }
+
+    fn usable_span_with(&self, poses: &crate::kinematics::ModelPoses) -> (f64, f64) {
+        let (a, b, _) = self.whole_clip_span_with(poses);
+        (a, b.min(self.clip.duration_secs() - self.clip.frame_time_secs()))
     }
 
     /// The cycle the options choose, with the candidate list.
-    pub fn cycle(
-        &self,
-        choice: &CycleChoice,
-    ) -> Result<(Vec<Candidate>, Option<usize>, CycleEvents), CyclifyError> {
+    pub fn cycle(&self, choice: &CycleChoice) -> Result<(Vec<Candidate>, Option<usize>, CycleEvents), CyclifyError> {
         let cycles = candidate_cycles(&self.events);
         let duration = self.clip.duration_secs() - self.clip.frame_time_secs();
         match choice {
-            CycleChoice::Span {
-                start_secs,
-                end_secs,
-            } => {
+            CycleChoice::Span { start_secs, end_secs } => {
                 let (a, b) = (*start_secs, *end_secs);
-                if !(a >= 0.0
-                    && b <= &self.clip.duration_secs() + 1e-9
-                    && b - a > 4.0 * &self.clip.frame_time_secs())
-                {
-                    return Err(CyclifyError::BadCycle {
-                        start_secs: a,
-                        end_secs: b,
-                        duration_secs: duration,
-                    });
+                if !(a >= 0.0 && b <= &self.clip.duration_secs() + 1e-9 && b - a > 4.0 * &self.clip.frame_time_secs()) {
+                    return Err(CyclifyError::BadCycle { start_secs: a, end_secs: b, duration_secs: duration });
                 }
-                let candidates = if cycles.is_empty() {
-                    Vec::new()
-                } else {
-                    choose_cycle(&self.rig, &self.clip, cycles)?.0
-                };
+                let candidates =
+                    if cycles.is_empty() { Vec::new() } else { choose_cycle(&self.rig, &self.clip, cycles)?.0 };
                 Ok((candidates, None, self.span_cycle(a, b, None)?))
             }
             _ if cycles.is_empty() => {
@@ -344,18 +288,8 @@ impl Cyclifier {
 
     /// The span `[a, b]` as a cycle: the events strictly inside if they make a whole cycle, else
     /// split at the event nearest the middle, or at `extreme`, or at the middle.
-    fn span_cycle(
-        &self,
-        a: f64,
-        b: f64,
-        extreme: Option<f64>,
-    ) -> Result<CycleEvents, CyclifyError> {
-        let inner: Vec<f64> = self
-            .events
-            .iter()
-            .map(|e| e.t_secs)
-            .filter(|t| *t > a + 1e-6 && *t < b - 1e-6)
-            .collect();
+    fn span_cycle(&self, a: f64, b: f64, extreme: Option<f64>) -> Result<CycleEvents, CyclifyError> {
+        let inner: Vec<f64> = self.events.iter().map(|e| e.t_secs).filter(|t| *t > a + 1e-6 && *t < b - 1e-6).collect();
         if inner.len() % 2 == 1 {
             let mut ev = vec![a];
             ev.extend(inner);
@@ -376,38 +310,39 @@ impl Cyclifier {
     /// The whole clip without broken end frames (a pose jump over eight times the median step,
     /// like a T-pose frame left at the start), and the time of its pose farthest from the start.
     fn whole_clip_span(&self) -> (f64, f64, f64) {
-        let f = super::metrics::features(&self.rig, &self.clip);
-        let n = f.len();
-        let dist = |a: &[Vec3], b: &[Vec3]| {
-            (a.iter()
-                .zip(b)
-                .map(|(x, y)| x.distance_squared(*y))
-                .sum::<f32>()
-                / a.len() as f32)
-                .sqrt()
+        self.whole_clip_span_with(&forward_kinematics(&self.clip))
+    }
+
+    fn whole_clip_span_with(&self, poses: &crate::kinematics::ModelPoses) -> (f64, f64, f64) {
+        let n = self.clip.frame_count();
+        let feature = |f: usize| {
+            self.rig.features_of(poses.frame_positions(f), &super::root::RootPose::of_frame(&self.rig, &self.clip, f))
         };
-        let steps: Vec<f32> = (0..n.saturating_sub(1))
-            .map(|k| dist(&f[k], &f[k + 1]))
-            .collect();
-        let median = crate::math::percentile(&steps, 0.5).max(1e-9);
+        let dist = |a: &[Vec3], b: &[Vec3]| {
+            (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
+        };
+        let step = |k: usize| dist(&feature(k), &feature(k + 1));
+        // The median step from at most 256 evenly spread frame pairs.
+        let stride = (n / 256).max(1);
+        let sampled: Vec<f32> = (0..n.saturating_sub(1)).step_by(stride).map(step).collect();
+        let median = crate::math::percentile(&sampled, 0.5).max(1e-9);
         let mut first = 0;
-        while first < steps.len().min(10) && steps[first] > 8.0 * median {
+        while first < n.saturating_sub(1).min(10) && step(first) > 8.0 * median {
             first += 1;
         }
         let mut last = n - 1;
-        while last > first + 4 && n - 1 - last < 10 && steps[last - 1] > 8.0 * median {
+        while last > first + 4 && n - 1 - last < 10 && step(last - 1) > 8.0 * median {
             last -= 1;
         }
+        let start = feature(first);
         let far = (first..=last)
-            .max_by(|&i, &j| dist(&f[i], &f[first]).total_cmp(&dist(&f[j], &f[first])))
-            .unwrap_or(first);
-        let dt = &self.clip.frame_time_secs();
+            .step_by(stride)
+            .map(|k| (dist(&feature(k), &start), k))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or(first, |(_, k)| k);
+        let dt = self.clip.frame_time_secs();
         // The clip's own end: a clip that holds one loop wraps from its last frame to its first.
-        let end = if last == n - 1 {
-            n as f64 * dt
-        } else {
-            last as f64 * dt
-        };
+        let end = if last == n - 1 { n as f64 * dt } else { last as f64 * dt };
         (first as f64 * dt, end, far as f64 * dt)
     }
 
@@ -429,33 +364,23 @@ impl Cyclifier {
         };
         match method {
             Method::Raw => baselines::raw_cut(rig, clip, a, b),
-            Method::Crossfade => {
-                baselines::crossfade(rig, clip, a, b, options.neighbour_fraction, self.data)
-            }
+            Method::Crossfade => baselines::crossfade(rig, clip, a, b, options.neighbour_fraction, self.data),
             Method::Offset => baselines::offset_linear(rig, clip, a, b),
             Method::Inertialize => baselines::inertialize(rig, clip, a, b),
-            Method::Guided => guided(
-                rig,
-                clip,
-                &cycle5()?,
-                options.neighbour_fraction,
-                options.blend,
-                false,
-                self.data,
-            ),
+            Method::Guided => {
+                guided(rig, clip, &cycle5()?, options.neighbour_fraction, options.blend, false, self.data)
+            }
             Method::Mirror => mirrored(rig, clip, &cycle5()?, options.blend),
             Method::Reverse => reversed(rig, clip, cycle, options.blend, options.reverse_root),
-            Method::Auto => Err(CyclifyError::NotApplicable {
-                method: "auto",
-                needs: "a concrete method".into(),
-            }),
+            Method::Auto => Err(CyclifyError::NotApplicable { method: "auto", needs: "a concrete method".into() }),
         }
     }
 
     /// The category scores of a cycle.
     pub fn category(&self, cycle: &CycleEvents) -> Result<CategoryScores, CyclifyError> {
         let (rig, clip) = (&self.rig, &self.clip);
-        let mirrored_clip = mirror(rig, clip)?;
+        let (span, offset) = super::techniques::span_of(clip, cycle.start(), cycle.end());
+        let mirrored_clip = mirror(rig, &span)?;
         let sk = clip.skeleton();
         let first = cycle.first_half();
         let second = cycle.second_half();
@@ -475,56 +400,44 @@ impl Cyclifier {
         for s in 0..SAMPLES {
             let p = (s as f64 + 0.5) / SAMPLES as f64;
             let b = feature(clip, at(&second, p));
-            let m = feature(&mirrored_clip, at(&first, p));
+            let m = feature(&mirrored_clip, at(&first, p) - offset);
             let r = feature(clip, at(&first, 1.0 - p));
-            let d = |x: &[Vec3]| {
-                x.iter().zip(&b).map(|(u, v)| u.distance(*v)).sum::<f32>() / b.len() as f32
-            };
+            let d = |x: &[Vec3]| x.iter().zip(&b).map(|(u, v)| u.distance(*v)).sum::<f32>() / b.len() as f32;
             dm += d(&m);
             dr += d(&r);
         }
-        Ok(CategoryScores {
-            mirror: dm / SAMPLES as f32,
-            reverse: dr / SAMPLES as f32,
-        })
+        Ok(CategoryScores { mirror: dm / SAMPLES as f32, reverse: dr / SAMPLES as f32 })
     }
 
     /// Chooses the cycle, runs the requested method (or every one, for `auto`) and measures.
     pub fn run(&self, options: &CyclifyOptions) -> Result<CyclifyReport, CyclifyError> {
         let (candidates, chosen, cycle) = self.cycle(&options.cycle)?;
         let raw = self.run_method(Method::Raw, &cycle, options)?;
-        let before = seam_figures(&self.rig, &raw, &raw);
+        let reference = super::metrics::Reference::new(&self.rig, &raw);
+        let before = seam_figures_against(&self.rig, &raw, &reference);
         let category = self.category(&cycle)?;
-        let methods: Vec<Method> = if options.method == Method::Auto {
-            Method::ALL.to_vec()
-        } else {
-            vec![options.method]
-        };
-        let is_technique =
-            |m: Method| matches!(m, Method::Guided | Method::Mirror | Method::Reverse);
+        let methods: Vec<Method> =
+            if options.method == Method::Auto { Method::ALL.to_vec() } else { vec![options.method] };
+        let is_technique = |m: Method| matches!(m, Method::Guided | Method::Mirror | Method::Reverse);
         let results: Vec<MethodResult> = methods
-            .iter()
+            .par_iter()
             .map(|&m| MethodResult {
                 method: m,
                 outcome: self
                     .run_method(m, &cycle, options)
                     .map(|p| {
-                        let f = seam_figures(&self.rig, &p, &raw);
+                        let f = seam_figures_against(&self.rig, &p, &reference);
                         if !is_technique(m) || options.foot_lock == FootLock::Off {
                             return (p, f);
                         }
                         let Ok(locked) = super::lock_feet(&self.rig, &p) else {
                             return (p, f);
                         };
-                        let fl = seam_figures(&self.rig, &locked, &raw);
+                        let fl = seam_figures_against(&self.rig, &locked, &reference);
                         let helps = fl.foot_skate < f.foot_skate
                             && fl.step_ratio <= f.step_ratio.max(1.3)
                             && fl.accel_ratio <= f.accel_ratio.max(1.5);
-                        if options.foot_lock == FootLock::On || helps {
-                            (locked, fl)
-                        } else {
-                            (p, f)
-                        }
+                        if options.foot_lock == FootLock::On || helps { (locked, fl) } else { (p, f) }
                     })
                     .map_err(|e| e.to_string()),
             })
@@ -534,21 +447,12 @@ impl Cyclifier {
                 .iter()
                 .filter(|r| matches!(r.method, Method::Guided | Method::Mirror | Method::Reverse))
                 .collect();
-            let passing = techniques
-                .iter()
-                .filter(|r| r.score() <= 1.0)
-                .min_by(|x, y| {
-                    let dx = x.figures().map_or(f32::INFINITY, |f| f.deviation);
-                    let dy = y.figures().map_or(f32::INFINITY, |f| f.deviation);
-                    dx.total_cmp(&dy)
-                });
-            passing
-                .or_else(|| {
-                    techniques
-                        .iter()
-                        .min_by(|x, y| x.score().total_cmp(&y.score()))
-                })
-                .map(|r| r.method)
+            let passing = techniques.iter().filter(|r| r.score() <= 1.0).min_by(|x, y| {
+                let dx = x.figures().map_or(f32::INFINITY, |f| f.deviation);
+                let dy = y.figures().map_or(f32::INFINITY, |f| f.deviation);
+                dx.total_cmp(&dy)
+            });
+            passing.or_else(|| techniques.iter().min_by(|x, y| x.score().total_cmp(&y.score()))).map(|r| r.method)
         } else {
             Some(options.method)
         };
@@ -558,10 +462,7 @@ impl Cyclifier {
         let (result, after) = match &picked.outcome {
             Ok((p, f)) => (p.clone(), f.clone()),
             Err(e) => {
-                return Err(CyclifyError::NotApplicable {
-                    method: picked.method.name(),
-                    needs: e.clone(),
-                });
+                return Err(CyclifyError::NotApplicable { method: picked.method.name(), needs: e.clone() });
             }
         };
         Ok(CyclifyReport {

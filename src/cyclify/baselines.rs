@@ -102,14 +102,7 @@ fn channels(rig: &Rig, clip: &Clip, pose: &LocalPose) -> (Channels, RootPose) {
     let root = RootPose::of_pose(rig, clip, pose);
     let mut rotations: Vec<Vec3> = pose.rotations.iter().map(|q| to_scaled_axis(*q)).collect();
     rotations[rig.root.0] = to_scaled_axis(root.relative);
-    (
-        Channels {
-            rotations,
-            translations: pose.translations.clone(),
-            height: root.height,
-        },
-        root,
-    )
+    (Channels { rotations, translations: pose.translations.clone(), height: root.height }, root)
 }
 
 fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piece, CyclifyError> {
@@ -134,27 +127,16 @@ fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piec
     let (c_after, _) = channels(rig, clip, &after_next);
     let q_of = |c: &Channels, j: usize| from_scaled_axis(c.rotations[j]);
     let joints = sk.len();
-    let dq: Vec<Vec3> = (0..joints)
-        .map(|j| diff_q(q_of(&c_next, j), q_of(&c_first, j)))
-        .collect();
+    let dq: Vec<Vec3> = (0..joints).map(|j| diff_q(q_of(&c_next, j), q_of(&c_first, j))).collect();
     // Velocity mismatch (per frame): first step of the loop against the step into `next`.
     let dv: Vec<Vec3> = (0..joints)
-        .map(|j| {
-            diff_q(q_of(&c_first, j), q_of(&c_second, j))
-                - diff_q(q_of(&c_last, j), q_of(&c_next, j))
-        })
+        .map(|j| diff_q(q_of(&c_first, j), q_of(&c_second, j)) - diff_q(q_of(&c_last, j), q_of(&c_next, j)))
         .collect();
     let _ = c_after;
-    let dt_t: Vec<Vec3> = c_first
-        .translations
-        .iter()
-        .zip(&c_next.translations)
-        .map(|(f, x)| *f - *x)
-        .collect();
+    let dt_t: Vec<Vec3> = c_first.translations.iter().zip(&c_next.translations).map(|(f, x)| *f - *x).collect();
     let dv_t: Vec<Vec3> = (0..c_first.translations.len())
         .map(|s| {
-            (c_second.translations[s] - c_first.translations[s])
-                - (c_next.translations[s] - c_last.translations[s])
+            (c_second.translations[s] - c_first.translations[s]) - (c_next.translations[s] - c_last.translations[s])
         })
         .collect();
     let dh = c_first.height - c_next.height;
@@ -164,11 +146,7 @@ fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piec
         .map(|i| {
             let u = (i + 1) as f32 / n as f32;
             // Position weight and velocity weight (in frames) of the correction at frame i.
-            let (wp, wv) = if inertial {
-                (u * u * (3.0 - 2.0 * u), (u * u * u - u * u) * n as f32)
-            } else {
-                (u, 0.0)
-            };
+            let (wp, wv) = if inertial { (u * u * (3.0 - 2.0 * u), (u * u * u - u * u) * n as f32) } else { (u, 0.0) };
             let mut pose = piece.clip.pose(i);
             let (c, root) = channels(rig, &piece.clip, &pose);
             for j in 0..joints {
@@ -183,19 +161,10 @@ fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piec
                     pose.translations[s] += dt_t[s] * wp + dv_t[s] * wv;
                 }
             }
-            let relative =
-                q_of(&c, rig.root.0) * from_scaled_axis(dq[rig.root.0] * wp + dv[rig.root.0] * wv);
-            RootPose {
-                height: root.height + dh * wp + dv_h * wv,
-                relative,
-                ..root
-            }
-            .apply(rig, &sk, &mut pose);
+            let relative = q_of(&c, rig.root.0) * from_scaled_axis(dq[rig.root.0] * wp + dv[rig.root.0] * wv);
+            RootPose { height: root.height + dh * wp + dv_h * wv, relative, ..root }.apply(rig, &sk, &mut pose);
             pose
         })
         .collect();
-    Ok(Piece {
-        clip: Clip::from_poses(sk, dt, &poses)?,
-        next_root: piece.next_root,
-    })
+    Ok(Piece { clip: Clip::from_poses(sk, dt, &poses)?, next_root: piece.next_root })
 }

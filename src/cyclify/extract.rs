@@ -67,11 +67,7 @@ pub fn candidate_cycles(events: &[KeyEvent]) -> Vec<CycleEvents> {
 /// of its raw seam mismatch, and 0.2 when there is no capture on either side of it (no
 /// neighbour for the guided technique). The candidates come back in time order with the index
 /// of the lowest score.
-pub fn choose_cycle(
-    rig: &Rig,
-    clip: &Clip,
-    cycles: Vec<CycleEvents>,
-) -> Result<(Vec<Candidate>, usize), CyclifyError> {
+pub fn choose_cycle(rig: &Rig, clip: &Clip, cycles: Vec<CycleEvents>) -> Result<(Vec<Candidate>, usize), CyclifyError> {
     if cycles.is_empty() {
         return Err(CyclifyError::NoCycle(
             "the key events hold no complete cycle; add events or pick a span by hand".into(),
@@ -87,12 +83,7 @@ pub fn choose_cycle(
         (rig.features_of(&p, &root), root)
     };
     let dist = |a: &[Vec3], b: &[Vec3]| {
-        (a.iter()
-            .zip(b)
-            .map(|(x, y)| x.distance_squared(*y))
-            .sum::<f32>()
-            / a.len() as f32)
-            .sqrt()
+        (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
     };
     let mut out: Vec<Candidate> = cycles
         .into_iter()
@@ -123,16 +114,9 @@ pub fn choose_cycle(
         let period = (c.period_secs as f32 - mp).abs() / mp.max(1e-6);
         let speed = (c.speed - ms).abs() / ms.max(0.05);
         let neighbour = 0.02 * c.period_secs;
-        let edge = if c.margin_before < neighbour && c.margin_after < neighbour {
-            0.2
-        } else {
-            0.0
-        };
-        c.score =
-            2.0 * period + speed + c.turn_deg.abs() / 45.0 + 0.1 * c.raw_mismatch.min(50.0) + edge;
+        let edge = if c.margin_before < neighbour && c.margin_after < neighbour { 0.2 } else { 0.0 };
+        c.score = 2.0 * period + speed + c.turn_deg.abs() / 45.0 + 0.1 * c.raw_mismatch.min(50.0) + edge;
     }
-    let best = (0..out.len())
-        .min_by(|&i, &j| out[i].score.total_cmp(&out[j].score))
-        .unwrap_or(0);
+    let best = (0..out.len()).min_by(|&i, &j| out[i].score.total_cmp(&out[j].score)).unwrap_or(0);
     Ok((out, best))
 }

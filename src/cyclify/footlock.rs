@@ -25,10 +25,7 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
     let poses = forward_kinematics(&three);
     let contacts = detect_contacts(&poses, &rig.body, three.frame_time_secs());
     let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
-    for (foot, flags) in [
-        (rig.body.feet.left, &contacts.left),
-        (rig.body.feet.right, &contacts.right),
-    ] {
+    for (foot, flags) in [(rig.body.feet.left, &contacts.left), (rig.body.feet.right, &contacts.right)] {
         let Some(knee) = sk.parent(foot) else {
             continue;
         };
@@ -59,11 +56,7 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
         }
     }
     Ok(Piece {
-        clip: Clip::from_poses(
-            piece.clip.skeleton_arc().clone(),
-            piece.clip.frame_time_secs(),
-            &out,
-        )?,
+        clip: Clip::from_poses(piece.clip.skeleton_arc().clone(), piece.clip.frame_time_secs(), &out)?,
         next_root: piece.next_root,
     })
 }
@@ -82,38 +75,21 @@ fn solve_two_bone(
     pose: &mut LocalPose,
 ) {
     let sk = clip.skeleton();
-    let (h, k, a) = (
-        poses.position(f, hip),
-        poses.position(f, knee),
-        poses.position(f, foot),
-    );
-    let (rh, rk, ra) = (
-        poses.rotation(f, hip),
-        poses.rotation(f, knee),
-        poses.rotation(f, foot),
-    );
-    let parent_rot = sk
-        .parent(hip)
-        .map_or(Quat::IDENTITY, |p| poses.rotation(f, p));
+    let (h, k, a) = (poses.position(f, hip), poses.position(f, knee), poses.position(f, foot));
+    let (rh, rk, ra) = (poses.rotation(f, hip), poses.rotation(f, knee), poses.rotation(f, foot));
+    let parent_rot = sk.parent(hip).map_or(Quat::IDENTITY, |p| poses.rotation(f, p));
     let (l1, l2) = ((k - h).length(), (a - k).length());
     if l1 < 1e-6 || l2 < 1e-6 {
         return;
     }
-    let d = (target - h)
-        .length()
-        .clamp((l1 - l2).abs() + 1e-4, l1 + l2 - 1e-4);
+    let d = (target - h).length().clamp((l1 - l2).abs() + 1e-4, l1 + l2 - 1e-4);
     // Knee: change the angle between thigh and shin so the hip-ankle distance becomes d.
     let (u, v) = ((h - k).normalize(), (a - k).normalize());
     let current = u.dot(v).clamp(-1.0, 1.0).acos();
-    let wanted = ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2))
-        .clamp(-1.0, 1.0)
-        .acos();
+    let wanted = ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2)).clamp(-1.0, 1.0).acos();
     let axis = u.cross(v);
-    let bend = if axis.length() > 1e-6 {
-        Quat::from_axis_angle(axis.normalize(), current - wanted)
-    } else {
-        Quat::IDENTITY
-    };
+    let bend =
+        if axis.length() > 1e-6 { Quat::from_axis_angle(axis.normalize(), current - wanted) } else { Quat::IDENTITY };
     let rk1 = bend * rk;
     let a1 = k + bend * (a - k);
     // Hip: turn the whole leg so the ankle points at the target.

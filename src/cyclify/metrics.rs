@@ -43,56 +43,65 @@ pub struct SeamFigures {
 /// Pose features of every frame: `[frame][joint]` positions in the heading frame, relative to
 /// the root's ground position, in body heights.
 pub fn features(rig: &Rig, clip: &Clip) -> Vec<Vec<Vec3>> {
-    let poses = forward_kinematics(clip);
+    features_with(rig, clip, &forward_kinematics(clip))
+}
+
+/// [`features`] from poses already computed.
+pub fn features_with(rig: &Rig, clip: &Clip, poses: &crate::kinematics::ModelPoses) -> Vec<Vec<Vec3>> {
     (0..clip.frame_count())
-        .map(|f| {
-            rig.features_of(
-                poses.frame_positions(f),
-                &RootPose::of_pose(rig, clip, &clip.pose(f)),
-            )
-        })
+        .map(|f| rig.features_of(poses.frame_positions(f), &RootPose::of_frame(rig, clip, f)))
         .collect()
 }
 
 fn pose_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
-    (a.iter()
-        .zip(b)
-        .map(|(x, y)| x.distance_squared(*y))
-        .sum::<f32>()
-        / a.len() as f32)
-        .sqrt()
+    (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
 }
 
 /// Seam figures of `looped` against `original` (the raw cycle cut from the capture, the same
 /// span of time).
 pub fn seam_figures(rig: &Rig, looped: &Piece, original: &Piece) -> SeamFigures {
+    seam_figures_against(rig, looped, &Reference::new(rig, original))
+}
+
+/// What the figures compare a loop with, computed once for many loops of the same cycle.
+#[derive(Clone, Debug)]
+pub struct Reference {
+    pub piece: Piece,
+    features: Vec<Vec<Vec3>>,
+    skate: f32,
+}
+
+impl Reference {
+    pub fn new(rig: &Rig, original: &Piece) -> Reference {
+        Reference {
+            features: features(rig, &original.clip),
+            skate: foot_skate(rig, original, 1),
+            piece: original.clone(),
+        }
+    }
+}
+
+/// [`seam_figures`] against a prepared reference.
+pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) -> SeamFigures {
+    let original = &reference.piece;
     let fa = features(rig, &looped.clip);
-    let fo = features(rig, &original.clip);
+    let fo = &reference.features;
     let n = fa.len();
     let joints = rig.body_joints.len();
-    let steps: Vec<f32> = (0..n.saturating_sub(1))
-        .map(|k| pose_distance(&fa[k + 1], &fa[k]))
-        .collect();
+    let steps: Vec<f32> = (0..n.saturating_sub(1)).map(|k| pose_distance(&fa[k + 1], &fa[k])).collect();
     let median_step = percentile(&steps, 0.5).max(1e-9);
     let seam_step = pose_distance(&fa[0], &fa[n - 1]);
     let step_ratio = seam_step / median_step;
     // Second differences, cyclic.
     let second = |k: usize| -> f32 {
         let (a, b, c) = (&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]);
-        (a.iter()
-            .zip(b)
-            .zip(c)
-            .map(|((a, b), c)| (*a - 2.0 * *b + *c).length_squared())
-            .sum::<f32>()
-            / joints as f32)
+        (a.iter().zip(b).zip(c).map(|((a, b), c)| (*a - 2.0 * *b + *c).length_squared()).sum::<f32>() / joints as f32)
             .sqrt()
     };
     let inner: Vec<f32> = (1..n.saturating_sub(1)).map(second).collect();
     let accel_ratio = second(0).max(second(n - 1)) / percentile(&inner, 0.95).max(1e-9);
     let joint_ratio = |j: usize| {
-        let js: Vec<f32> = (0..n.saturating_sub(1))
-            .map(|k| fa[k + 1][j].distance(fa[k][j]))
-            .collect();
+        let js: Vec<f32> = (0..n.saturating_sub(1)).map(|k| fa[k + 1][j].distance(fa[k][j])).collect();
         let denom = percentile(&js, 0.5).max(0.1 * median_step);
         fa[0][j].distance(fa[n - 1][j]) / denom
     };
@@ -103,12 +112,7 @@ pub fn seam_figures(rig: &Rig, looped: &Piece, original: &Piece) -> SeamFigures 
         * (0..n)
             .map(|k| {
                 let o = &fo[((k as f64 / n as f64) * m as f64).round() as usize % m];
-                fa[k]
-                    .iter()
-                    .zip(o)
-                    .map(|(a, b)| a.distance(*b))
-                    .sum::<f32>()
-                    / joints as f32
+                fa[k].iter().zip(o).map(|(a, b)| a.distance(*b)).sum::<f32>() / joints as f32
             })
             .sum::<f32>()
         / n as f32;
@@ -121,7 +125,7 @@ pub fn seam_figures(rig: &Rig, looped: &Piece, original: &Piece) -> SeamFigures 
         max_joint_step_ratio: max_joint,
         deviation,
         foot_skate: foot_skate(rig, looped, 2),
-        foot_skate_original: foot_skate(rig, original, 1),
+        foot_skate_original: reference.skate,
         joint_range_ok: range_ok,
         joint_range_excess_deg: excess,
         loop_delta_distance: d.length() / rig.body.height,
@@ -139,25 +143,15 @@ pub fn foot_skate(rig: &Rig, piece: &Piece, repeats: usize) -> f32 {
     let contacts = detect_contacts(&poses, &rig.body, dt);
     let mut total = 0.0;
     let mut count = 0usize;
-    for (foot, flags) in [
-        (rig.body.feet.left, &contacts.left),
-        (rig.body.feet.right, &contacts.right),
-    ] {
+    for (foot, flags) in [(rig.body.feet.left, &contacts.left), (rig.body.feet.right, &contacts.right)] {
         for f in 1..poses.frame_count() {
             if flags[f] && flags[f - 1] {
-                total += rig
-                    .ground(poses.position(f, foot) - poses.position(f - 1, foot))
-                    .length()
-                    / dt as f32;
+                total += rig.ground(poses.position(f, foot) - poses.position(f - 1, foot)).length() / dt as f32;
                 count += 1;
             }
         }
     }
-    if count == 0 {
-        0.0
-    } else {
-        total / count as f32 / rig.body.height
-    }
+    if count == 0 { 0.0 } else { total / count as f32 / rig.body.height }
 }
 
 /// Per joint, the rotation over the loop relative to the original cycle's mean rotation, in
@@ -173,18 +167,13 @@ fn joint_range(looped: &Clip, original: &Clip) -> (f32, f32) {
         let id = JointId(j);
         let reference = original.rotation(0, id);
         let comps = |clip: &Clip| -> Vec<Vec3> {
-            (0..clip.frame_count())
-                .map(|f| to_scaled_axis(reference.inverse() * clip.rotation(f, id)))
-                .collect()
+            (0..clip.frame_count()).map(|f| to_scaled_axis(reference.inverse() * clip.rotation(f, id))).collect()
         };
         let (a, o) = (comps(looped), comps(original));
         for axis in 0..3 {
             let lo = o.iter().map(|v| v[axis]).fold(f32::INFINITY, f32::min) - tol;
             let hi = o.iter().map(|v| v[axis]).fold(f32::NEG_INFINITY, f32::max) + tol;
-            let excess = a
-                .iter()
-                .map(|v| (lo - v[axis]).max(v[axis] - hi).max(0.0))
-                .fold(0f32, f32::max);
+            let excess = a.iter().map(|v| (lo - v[axis]).max(v[axis] - hi).max(0.0)).fold(0f32, f32::max);
             total += 1;
             if excess <= 0.0 {
                 ok += 1;

@@ -12,30 +12,24 @@ mod rig;
 mod root;
 mod techniques;
 
-pub use auto::{
-    CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method,
-    MethodResult,
-};
+pub use auto::{CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, MethodResult};
 pub use baselines::{crossfade, inertialize, offset_linear, raw_cut};
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
 pub use footlock::lock_feet;
-pub use metrics::{SeamFigures, features, foot_skate, seam_figures};
+pub use metrics::{Reference, SeamFigures, features, foot_skate, seam_figures, seam_figures_against};
 pub use ops::{
-    Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, resample,
-    sample_clip, sync_blend,
+    Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, resample, sample_clip, sync_blend,
 };
 pub use rig::Rig;
 pub use root::{GroundTransform, RootPose, wrap_angle};
 pub use techniques::{CycleEvents, guided, mirrored, reversed};
 
-use crate::model::{Clip, LocalPose, ModelError};
+use crate::model::{Clip, ModelError};
 
 /// Why a loop could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum CyclifyError {
-    #[error(
-        "the two segments have {first} and {second} key events; a synchronised blend needs the same number"
-    )]
+    #[error("the two segments have {first} and {second} key events; a synchronised blend needs the same number")]
     EventCountMismatch { first: usize, second: usize },
     #[error("bad key events: {0}")]
     BadEvents(String),
@@ -45,14 +39,8 @@ pub enum CyclifyError {
     NotApplicable { method: &'static str, needs: String },
     #[error("nothing to append")]
     Empty,
-    #[error(
-        "the cycle {start_secs:.3}..{end_secs:.3} s lies outside the clip (0..{duration_secs:.3} s) or is empty"
-    )]
-    BadCycle {
-        start_secs: f64,
-        end_secs: f64,
-        duration_secs: f64,
-    },
+    #[error("the cycle {start_secs:.3}..{end_secs:.3} s lies outside the clip (0..{duration_secs:.3} s) or is empty")]
+    BadCycle { start_secs: f64, end_secs: f64, duration_secs: f64 },
     #[error(transparent)]
     Body(#[from] crate::kinematics::BodyError),
     #[error(transparent)]
@@ -72,30 +60,23 @@ pub enum RootMode {
 
 /// `repeats` plays of a loop, the root carried on from one to the next (Travel), or the loop
 /// with its travel and heading drift removed and repeated in place (InPlace).
-pub fn stream(
-    rig: &Rig,
-    piece: &Piece,
-    repeats: usize,
-    mode: RootMode,
-) -> Result<Clip, CyclifyError> {
+pub fn stream(rig: &Rig, piece: &Piece, repeats: usize, mode: RootMode) -> Result<Clip, CyclifyError> {
     let sk = piece.clip.skeleton_arc().clone();
     let n = piece.clip.frame_count();
     let start = piece.root(rig, 0);
-    let delta = GroundTransform::between(
-        rig,
-        (start.ground, start.yaw),
-        (piece.next_root.ground, piece.next_root.yaw),
-    );
-    let mut poses: Vec<LocalPose> = Vec::with_capacity(n * repeats.max(1));
+    let delta = GroundTransform::between(rig, (start.ground, start.yaw), (piece.next_root.ground, piece.next_root.yaw));
     let (travel, drift) = {
         let (d, dy) = start.step_to(rig, &piece.next_root);
         (rig.yaw_rotation(start.yaw) * d, dy)
     };
+    let root_slot = sk.translation_slot(rig.root);
+    let reps = repeats.max(1);
+    let mut rotations = Vec::with_capacity(n * reps * sk.len());
+    let mut translations = Vec::with_capacity(n * reps * sk.translated_joints().len());
     let mut t = GroundTransform::IDENTITY;
-    for _ in 0..repeats.max(1) {
+    for _ in 0..reps {
         for k in 0..n {
-            let mut pose = piece.clip.pose(k);
-            let mut r = RootPose::of_pose(rig, &piece.clip, &pose);
+            let mut r = RootPose::of_frame(rig, &piece.clip, k);
             match mode {
                 RootMode::Travel => r = t.apply(rig, &r),
                 RootMode::InPlace => {
@@ -104,12 +85,17 @@ pub fn stream(
                     r.yaw -= drift * u;
                 }
             }
-            r.apply(rig, &sk, &mut pose);
-            poses.push(pose);
+            let (rb, tb) = (rotations.len(), translations.len());
+            rotations.extend_from_slice(piece.clip.frame_rotations(k));
+            translations.extend_from_slice(piece.clip.frame_translations(k));
+            rotations[rb + rig.root.0] = (rig.yaw_rotation(r.yaw) * r.relative).normalize();
+            if let Some(slot) = root_slot {
+                translations[tb + slot] = r.ground + rig.up * r.height;
+            }
         }
         t = delta.after(rig, &t);
     }
-    Ok(Clip::from_poses(sk, piece.clip.frame_time_secs(), &poses)?)
+    Ok(Clip::new(sk, piece.clip.frame_time_secs(), rotations, translations)?)
 }
 
 /// The loop with the pose that follows its last frame appended (the first frame of the next

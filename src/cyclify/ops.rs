@@ -20,19 +20,10 @@ pub struct Segment<'a> {
 impl<'a> Segment<'a> {
     /// A forward segment; `events` must hold at least the two ends.
     pub fn new(clip: &'a Clip, events: Vec<f64>) -> Result<Segment<'a>, CyclifyError> {
-        if events.len() < 2
-            || events.windows(2).any(|w| w[1] <= w[0])
-            || events.iter().any(|t| !t.is_finite())
-        {
-            return Err(CyclifyError::BadEvents(format!(
-                "segment events must increase: {events:?}"
-            )));
+        if events.len() < 2 || events.windows(2).any(|w| w[1] <= w[0]) || events.iter().any(|t| !t.is_finite()) {
+            return Err(CyclifyError::BadEvents(format!("segment events must increase: {events:?}")));
         }
-        Ok(Segment {
-            clip,
-            events,
-            reversed: false,
-        })
+        Ok(Segment { clip, events, reversed: false })
     }
 
     /// A forward segment with no inner events.
@@ -65,11 +56,7 @@ impl<'a> Segment<'a> {
 
     /// The clip time shown at segment time `t`.
     fn clip_time(&self, t: f64) -> f64 {
-        if self.reversed {
-            self.start() + self.end() - t
-        } else {
-            t
-        }
+        if self.reversed { self.start() + self.end() - t } else { t }
     }
 
     /// The pose at segment time `t` (interpolated; beyond the clip's last frame the root keeps
@@ -77,16 +64,28 @@ impl<'a> Segment<'a> {
     pub fn sample(&self, rig: &Rig, t: f64) -> (LocalPose, RootPose) {
         sample_clip(rig, self.clip, self.clip_time(t))
     }
+
+    /// [`Segment::sample`] into a pose whose buffers are reused; returns the root.
+    pub fn sample_into(&self, rig: &Rig, t: f64, pose: &mut LocalPose) -> RootPose {
+        sample_clip_into(rig, self.clip, self.clip_time(t), pose)
+    }
 }
 
 /// A clip's pose and root at time `t`; past the last frame, the root is extrapolated by the
 /// last step (so the pose that would follow the final frame is defined).
 pub fn sample_clip(rig: &Rig, clip: &Clip, t: f64) -> (LocalPose, RootPose) {
+    let mut pose = LocalPose { rotations: Vec::new(), translations: Vec::new() };
+    let root = sample_clip_into(rig, clip, t, &mut pose);
+    (pose, root)
+}
+
+/// [`sample_clip`] into a pose whose buffers are reused; returns the root.
+pub fn sample_clip_into(rig: &Rig, clip: &Clip, t: f64, pose: &mut LocalPose) -> RootPose {
     let dt = clip.frame_time_secs();
     let f = t / dt;
     let last = (clip.frame_count() - 1) as f64;
-    let pose = clip.sample(f);
-    let mut root = RootPose::of_pose(rig, clip, &pose);
+    clip.sample_into(f, pose);
+    let mut root = RootPose::of_pose(rig, clip, pose);
     if f > last && clip.frame_count() >= 2 {
         let a = RootPose::of_pose(rig, clip, &clip.pose(clip.frame_count() - 2));
         let (d, dy) = a.step_to(rig, &root);
@@ -102,7 +101,7 @@ pub fn sample_clip(rig: &Rig, clip: &Clip, t: f64) -> (LocalPose, RootPose) {
         root.ground = g;
         root.yaw = y;
     }
-    (pose, root)
+    root
 }
 
 /// Frames with the root pose that would follow the last one (where the next piece, or the next
@@ -120,14 +119,15 @@ impl Piece {
         let dt = clip.frame_time_secs();
         let frames = ((end - start) / dt).round().max(1.0) as usize;
         let step = (end - start) / frames as f64;
-        let poses: Vec<LocalPose> = (0..frames)
-            .map(|k| sample_clip(rig, clip, start + k as f64 * step).0)
-            .collect();
-        let next_root = sample_clip(rig, clip, end).1;
-        Ok(Piece {
-            clip: Clip::from_poses(clip.skeleton_arc().clone(), dt, &poses)?,
-            next_root,
-        })
+        let mut pose = LocalPose { rotations: Vec::new(), translations: Vec::new() };
+        let (mut rotations, mut translations) = (Vec::new(), Vec::new());
+        for k in 0..frames {
+            clip.sample_into((start + k as f64 * step) / dt, &mut pose);
+            rotations.extend_from_slice(&pose.rotations);
+            translations.extend_from_slice(&pose.translations);
+        }
+        let next_root = sample_clip_into(rig, clip, end, &mut pose);
+        Ok(Piece { clip: Clip::new(clip.skeleton_arc().clone(), dt, rotations, translations)?, next_root })
     }
 
     /// The root of frame `k`.
@@ -182,19 +182,12 @@ pub struct TimeWarp {
 
 impl TimeWarp {
     pub fn new(from: Vec<f64>, to: Vec<f64>) -> Result<TimeWarp, CyclifyError> {
-        let inc = |v: &[f64]| {
-            v.len() >= 2 && v.windows(2).all(|w| w[1] > w[0]) && v.iter().all(|x| x.is_finite())
-        };
+        let inc = |v: &[f64]| v.len() >= 2 && v.windows(2).all(|w| w[1] > w[0]) && v.iter().all(|x| x.is_finite());
         if from.len() != to.len() {
-            return Err(CyclifyError::EventCountMismatch {
-                first: from.len(),
-                second: to.len(),
-            });
+            return Err(CyclifyError::EventCountMismatch { first: from.len(), second: to.len() });
         }
         if !inc(&from) || !inc(&to) {
-            return Err(CyclifyError::BadEvents(
-                "time-warp events must increase".into(),
-            ));
+            return Err(CyclifyError::BadEvents("time-warp events must increase".into()));
         }
         Ok(TimeWarp { from, to })
     }
@@ -228,10 +221,7 @@ pub fn sync_blend(
 ) -> Result<Piece, CyclifyError> {
     let n = s1.intervals();
     if s2.intervals() != n {
-        return Err(CyclifyError::EventCountMismatch {
-            first: s1.events.len(),
-            second: s2.events.len(),
-        });
+        return Err(CyclifyError::EventCountMismatch { first: s1.events.len(), second: s2.events.len() });
     }
     let phases: Vec<f64> = (0..=n).map(|k| k as f64).collect();
     let tau1 = TimeWarp::new(phases.clone(), s1.events.clone())?;
@@ -248,10 +238,7 @@ pub fn sync_blend(
     };
     let mut t_out = vec![0.0f64; grid + 1];
     for g in 1..=grid {
-        let (p0, p1) = (
-            (g - 1) as f64 / PER_INTERVAL as f64,
-            g as f64 / PER_INTERVAL as f64,
-        );
+        let (p0, p1) = ((g - 1) as f64 / PER_INTERVAL as f64, g as f64 / PER_INTERVAL as f64);
         // Sample the rate just inside each cell so that interval ends use their own interval.
         let r = 0.5 * (rate(p0 + 1e-9) + rate(p1 - 1e-9));
         t_out[g] = t_out[g - 1] + r * (p1 - p0);
@@ -266,36 +253,28 @@ pub fn sync_blend(
         ((g - 1) as f64 + frac.clamp(0.0, 1.0)) / PER_INTERVAL as f64
     };
     let sk = s1.clip.skeleton();
-    let mut poses = Vec::with_capacity(frames);
+    let (nj, nt) = (sk.len(), sk.translated_joints().len());
+    let root_slot = sk.translation_slot(rig.root);
+    let mut rotations = Vec::with_capacity(frames * nj);
+    let mut translations = Vec::with_capacity(frames * nt);
+    let empty = || LocalPose { rotations: Vec::with_capacity(nj), translations: Vec::with_capacity(nt) };
+    let (mut pose1, mut pose2) = (empty(), empty());
     let mut prev: Option<(RootPose, RootPose, f64)> = None;
     let mut track = (Vec3::ZERO, 0.0f32);
     let mut next_root = None;
     for k in 0..=frames {
         let p = phase_at(total * k as f64 / frames as f64);
         let wk = w(p);
-        let (pose1, r1) = s1.sample(rig, tau1.apply(p));
-        let (pose2, r2) = s2.sample(rig, tau2.apply(p));
-        let wr = if root == RootBlend::FollowFirst {
-            1.0
-        } else {
-            wk
-        } as f32;
+        let r1 = s1.sample_into(rig, tau1.apply(p), &mut pose1);
+        let r2 = s2.sample_into(rig, tau2.apply(p), &mut pose2);
+        let wr = if root == RootBlend::FollowFirst { 1.0 } else { wk } as f32;
         track = match prev {
             None => (r1.ground, r1.yaw),
             Some((p1, p2, wp)) => {
                 let (d1, y1) = p1.step_to(rig, &r1);
                 let (d2, y2) = p2.step_to(rig, &r2);
-                let ws = if root == RootBlend::FollowFirst {
-                    1.0
-                } else {
-                    (0.5 * (wp + wk)) as f32
-                };
-                let here = RootPose {
-                    yaw: track.1,
-                    ground: track.0,
-                    height: 0.0,
-                    relative: Quat::IDENTITY,
-                };
+                let ws = if root == RootBlend::FollowFirst { 1.0 } else { (0.5 * (wp + wk)) as f32 };
+                let here = RootPose { yaw: track.1, ground: track.0, height: 0.0, relative: Quat::IDENTITY };
                 here.advanced(rig, d2.lerp(d1, ws), y2 + (y1 - y2) * ws)
             }
         };
@@ -311,28 +290,17 @@ pub fn sync_blend(
             break;
         }
         let wf = wk as f32;
-        let mut pose = LocalPose {
-            rotations: pose2
-                .rotations
-                .iter()
-                .zip(&pose1.rotations)
-                .map(|(b, a)| nlerp_short(*b, *a, wf))
-                .collect(),
-            translations: pose2
-                .translations
-                .iter()
-                .zip(&pose1.translations)
-                .map(|(b, a)| b.lerp(*a, wf))
-                .collect(),
-        };
-        blended_root.apply(rig, sk, &mut pose);
-        poses.push(pose);
+        let base = rotations.len();
+        rotations.extend(pose2.rotations.iter().zip(&pose1.rotations).map(|(b, a)| nlerp_short(*b, *a, wf)));
+        rotations[base + rig.root.0] = (rig.yaw_rotation(blended_root.yaw) * blended_root.relative).normalize();
+        let base = translations.len();
+        translations.extend(pose2.translations.iter().zip(&pose1.translations).map(|(b, a)| b.lerp(*a, wf)));
+        if let Some(slot) = root_slot {
+            translations[base + slot] = blended_root.ground + rig.up * blended_root.height;
+        }
     }
-    let clip = Clip::from_poses(s1.clip.skeleton_arc().clone(), dt, &poses)?;
-    Ok(Piece {
-        clip,
-        next_root: next_root.unwrap_or_else(|| RootPose::of_pose(rig, s1.clip, &s1.clip.pose(0))),
-    })
+    let clip = Clip::new(s1.clip.skeleton_arc().clone(), dt, rotations, translations)?;
+    Ok(Piece { clip, next_root: next_root.unwrap_or_else(|| RootPose::of_pose(rig, s1.clip, &s1.clip.pose(0))) })
 }
 
 /// `Append(S1, S2, ...)`: concatenation, each piece's trajectory turned and moved so that its
@@ -341,25 +309,29 @@ pub fn append(rig: &Rig, pieces: &[Piece]) -> Result<Piece, CyclifyError> {
     let first = pieces.first().ok_or(CyclifyError::Empty)?;
     let sk = first.clip.skeleton_arc().clone();
     let dt = first.clip.frame_time_secs();
-    let mut poses: Vec<LocalPose> = (0..first.clip.frame_count())
-        .map(|k| first.clip.pose(k))
-        .collect();
+    let root_slot = sk.translation_slot(rig.root);
+    let (nj, nt) = (sk.len(), sk.translated_joints().len());
+    let mut rotations = first.clip.rotations().to_vec();
+    let mut translations = first.clip.translations().to_vec();
     let mut next = first.next_root;
     for piece in &pieces[1..] {
-        let start = piece.root(rig, 0);
+        let start = RootPose::of_frame(rig, &piece.clip, 0);
         let t = GroundTransform::between(rig, (start.ground, start.yaw), (next.ground, next.yaw));
         for k in 0..piece.clip.frame_count() {
-            let mut pose = piece.clip.pose(k);
-            let r = t.apply(rig, &RootPose::of_pose(rig, &piece.clip, &pose));
-            r.apply(rig, &sk, &mut pose);
-            poses.push(pose);
+            let r = t.apply(rig, &RootPose::of_frame(rig, &piece.clip, k));
+            let (rb, tb) = (rotations.len(), translations.len());
+            rotations.extend_from_slice(piece.clip.frame_rotations(k));
+            translations.extend_from_slice(piece.clip.frame_translations(k));
+            rotations[rb + rig.root.0] = (rig.yaw_rotation(r.yaw) * r.relative).normalize();
+            if let Some(slot) = root_slot {
+                translations[tb + slot] = r.ground + rig.up * r.height;
+            }
         }
         next = t.apply(rig, &piece.next_root);
     }
-    Ok(Piece {
-        clip: Clip::from_poses(sk, dt, &poses)?,
-        next_root: next,
-    })
+    debug_assert_eq!(rotations.len() % nj, 0);
+    debug_assert!(nt == 0 || translations.len() % nt == 0);
+    Ok(Piece { clip: Clip::new(sk, dt, rotations, translations)?, next_root: next })
 }
 
 /// `Mirror(S)`: left and right swapped and everything reflected across the sagittal plane (the
@@ -378,60 +350,60 @@ pub fn mirror(rig: &Rig, clip: &Clip) -> Result<Clip, CyclifyError> {
     let m_world = super::rig::reflection(normal);
     let origin = rig.ground(clip.translation(0, rig.root));
     let k = &rig.reflect;
-    let mut poses = Vec::with_capacity(frames);
-    for f in 0..frames {
-        let mut rotations = Vec::with_capacity(sk.len());
-        for j in 0..sk.len() {
+    // Every reflection is minus a proper rotation (K = -P), and two minus signs cancel, so
+    // `K_p^T R K_j = P_p^-1 R P_j` and `M_w R K_root = Q_w R P_root` with `Q_w = -M_w`:
+    // quaternion products only.
+    let proper = |m: Mat3| Quat::from_mat3(&(-m)).normalize();
+    let p: Vec<Quat> = k.iter().map(|m| proper(*m)).collect();
+    let q_world = proper(m_world);
+    enum Rule {
+        Keep,
+        Root,
+        Child(usize),
+    }
+    let rules: Vec<Rule> = (0..sk.len())
+        .map(|j| {
             let id = JointId(j);
-            let m = sk.mirror_of(id);
-            let r = Mat3::from_quat(clip.rotation(f, m));
-            // Joints above the root are static and stay; the root takes the world reflection;
-            // every other joint goes through its parent's and its own fitted reflection.
-            let q = if id == rig.root {
-                m_world * r * k[j]
-            } else if let Some(p) = sk
-                .parent(id)
-                .filter(|_| sk.ancestors(id).any(|a| a == rig.root))
-            {
-                k[p.0].transpose() * r * k[j]
+            if id == rig.root {
+                Rule::Root
+            } else if let Some(par) = sk.parent(id).filter(|_| sk.ancestors(id).any(|a| a == rig.root)) {
+                Rule::Child(par.0)
             } else {
-                r
-            };
-            rotations.push(Quat::from_mat3(&q).normalize());
+                Rule::Keep
+            }
+        })
+        .collect();
+    let mirror_of: Vec<usize> = (0..sk.len()).map(|j| sk.mirror_of(JointId(j)).0).collect();
+    let mut rotations = Vec::with_capacity(frames * sk.len());
+    let mut translations = Vec::with_capacity(frames * sk.translated_joints().len());
+    for f in 0..frames {
+        let src = clip.frame_rotations(f);
+        for (j, rule) in rules.iter().enumerate() {
+            let r = src[mirror_of[j]];
+            rotations.push(match rule {
+                Rule::Root => q_world * r * p[j],
+                Rule::Child(par) => p[*par].inverse() * r * p[j],
+                Rule::Keep => r,
+            });
         }
-        let mut translations = Vec::with_capacity(sk.translated_joints().len());
         for &j in sk.translated_joints() {
             let t = clip.translation(f, sk.mirror_of(j));
             translations.push(if j == rig.root {
                 origin + m_world * (t - origin)
             } else {
                 match sk.parent(j) {
-                    Some(p) => k[p.0].transpose() * t,
+                    Some(par) => k[par.0].transpose() * t,
                     None => t,
                 }
             });
         }
-        poses.push(LocalPose {
-            rotations,
-            translations,
-        });
     }
-    Ok(Clip::from_poses(
-        clip.skeleton_arc().clone(),
-        clip.frame_time_secs(),
-        &poses,
-    )?)
+    Ok(Clip::new(clip.skeleton_arc().clone(), clip.frame_time_secs(), rotations, translations)?)
 }
 
 /// Key events of a mirrored clip: the same times, left and right swapped.
 pub fn mirror_events(events: &[KeyEvent]) -> Vec<KeyEvent> {
-    events
-        .iter()
-        .map(|e| KeyEvent {
-            side: e.side.map(Side::other),
-            ..*e
-        })
-        .collect()
+    events.iter().map(|e| KeyEvent { side: e.side.map(Side::other), ..*e }).collect()
 }
 
 /// Resamples a clip to `frames` frames over the same span `[0, F*dt)` (a change of duration of
@@ -440,9 +412,5 @@ pub fn resample(clip: &Clip, frames: usize) -> Result<Clip, CyclifyError> {
     let frames = frames.max(1);
     let scale = clip.frame_count() as f64 / frames as f64;
     let poses: Vec<LocalPose> = (0..frames).map(|k| clip.sample(k as f64 * scale)).collect();
-    Ok(Clip::from_poses(
-        clip.skeleton_arc().clone(),
-        clip.frame_time_secs(),
-        &poses,
-    )?)
+    Ok(Clip::from_poses(clip.skeleton_arc().clone(), clip.frame_time_secs(), &poses)?)
 }

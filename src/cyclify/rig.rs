@@ -38,40 +38,26 @@ pub struct Rig {
 impl Rig {
     /// Measures a clip's rig (feet as chosen).
     pub fn new(clip: &Clip, feet: &FootChoice) -> Result<Rig, BodyError> {
-        let poses = forward_kinematics(clip);
-        let body = Body::measure(clip, &poses, feet)?;
+        Rig::with_poses(clip, &forward_kinematics(clip), feet)
+    }
+
+    /// [`Rig::new`] with the clip's forward kinematics already computed.
+    pub fn with_poses(clip: &Clip, poses: &crate::kinematics::ModelPoses, feet: &FootChoice) -> Result<Rig, BodyError> {
+        let body = Body::measure(clip, poses, feet)?;
         let sk = clip.skeleton();
-        let root = sk
-            .ancestors(body.pelvis)
-            .find(|j| sk.translation_slot(*j).is_some())
-            .unwrap_or(JointId(0));
+        let root = sk.ancestors(body.pelvis).find(|j| sk.translation_slot(*j).is_some()).unwrap_or(JointId(0));
         let up = body.up;
         let reference_forward = any_perpendicular(up);
-        let rest_in_root = |j: JointId| -> Vec3 {
-            sk.ancestors(j)
-                .take_while(|a| *a != root)
-                .map(|a| sk.joint(a).offset)
-                .sum()
-        };
+        let rest_in_root =
+            |j: JointId| -> Vec3 { sk.ancestors(j).take_while(|a| *a != root).map(|a| sk.joint(a).offset).sum() };
         let mut rest_lateral = rest_in_root(body.hips.0) - rest_in_root(body.hips.1);
         if rest_lateral.length() < 1e-6 {
             rest_lateral = rest_in_root(body.feet.left) - rest_in_root(body.feet.right);
         }
         let rest_lateral = rest_lateral.normalize_or(Vec3::X);
         let reflect = fit_reflections(clip, rest_lateral);
-        let body_joints = (0..sk.len())
-            .map(JointId)
-            .filter(|j| sk.ancestors(*j).any(|a| a == root))
-            .collect();
-        Ok(Rig {
-            body,
-            root,
-            up,
-            reference_forward,
-            rest_lateral,
-            reflect,
-            body_joints,
-        })
+        let body_joints = (0..sk.len()).map(JointId).filter(|j| sk.ancestors(*j).any(|a| a == root)).collect();
+        Ok(Rig { body, root, up, reference_forward, rest_lateral, reflect, body_joints })
     }
 
     /// Heading yaw (radians about `up`, from `reference_forward`) of a facing direction.
@@ -96,10 +82,7 @@ impl Rig {
     /// ground position, turned to heading zero, in body heights.
     pub fn features_of(&self, positions: &[Vec3], root: &super::RootPose) -> Vec<Vec3> {
         let inv = self.yaw_rotation(root.yaw).inverse();
-        self.body_joints
-            .iter()
-            .map(|j| inv * (positions[j.0] - root.ground) / self.body.height)
-            .collect()
+        self.body_joints.iter().map(|j| inv * (positions[j.0] - root.ground) / self.body.height).collect()
     }
 
     /// Ground-plane part of a vector.
@@ -146,14 +129,7 @@ fn offset_pairs(sk: &Skeleton, j: JointId) -> Vec<(Vec3, Vec3)> {
 /// axes onto model axes).
 fn improper_axis_maps() -> Vec<Mat3> {
     let mut out = Vec::new();
-    let perms = [
-        [0, 1, 2],
-        [0, 2, 1],
-        [1, 0, 2],
-        [1, 2, 0],
-        [2, 0, 1],
-        [2, 1, 0],
-    ];
+    let perms = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
     for p in perms {
         for signs in 0..8u8 {
             let col = |k: usize| {
@@ -180,9 +156,7 @@ fn fit_reflections(clip: &Clip, rest_lateral: Vec3) -> Vec<Mat3> {
     let sk = clip.skeleton();
     let default = reflection(rest_lateral);
     let axis_maps = improper_axis_maps();
-    let frames: Vec<usize> = (0..clip.frame_count())
-        .step_by((clip.frame_count() / 40).max(1))
-        .collect();
+    let frames: Vec<usize> = (0..clip.frame_count()).step_by((clip.frame_count() / 40).max(1)).collect();
     let mut out = vec![default; sk.len()];
     for j in 0..sk.len() {
         let id = JointId(j);
@@ -192,11 +166,7 @@ fn fit_reflections(clip: &Clip, rest_lateral: Vec3) -> Vec<Mat3> {
         }
         let pairs = offset_pairs(sk, id);
         let parent_k = sk.parent(id).map_or(default, |p| out[p.0]);
-        let fits = |k: &Mat3| {
-            pairs
-                .iter()
-                .all(|(a, b)| (*k * *a - *b).length() <= 0.1 * b.length().max(a.length()))
-        };
+        let fits = |k: &Mat3| pairs.iter().all(|(a, b)| (*k * *a - *b).length() <= 0.1 * b.length().max(a.length()));
         let mut candidates: Vec<Mat3> = Vec::new();
         if m == id {
             let mut n = Vec3::ZERO;
@@ -209,12 +179,7 @@ fn fit_reflections(clip: &Clip, rest_lateral: Vec3) -> Vec<Mat3> {
             if n.length() > 1e-6 {
                 candidates.push(reflection(n.normalize()));
             }
-            candidates.extend(
-                [Vec3::X, Vec3::Y, Vec3::Z]
-                    .map(reflection)
-                    .into_iter()
-                    .filter(|k| fits(k)),
-            );
+            candidates.extend([Vec3::X, Vec3::Y, Vec3::Z].map(reflection).into_iter().filter(|k| fits(k)));
             if candidates.is_empty() {
                 candidates.push(parent_k);
             }
@@ -237,11 +202,7 @@ fn fit_reflections(clip: &Clip, rest_lateral: Vec3) -> Vec<Mat3> {
         let best = if candidates.len() == 1 || sk.parent(id).is_none() {
             candidates[0]
         } else {
-            candidates
-                .iter()
-                .copied()
-                .min_by(|a, b| cost(a).total_cmp(&cost(b)))
-                .unwrap_or(default)
+            candidates.iter().copied().min_by(|a, b| cost(a).total_cmp(&cost(b))).unwrap_or(default)
         };
         out[j] = best;
         out[m.0] = best.transpose();
@@ -299,17 +260,11 @@ mod tests {
     fn improper_fit_maps_offsets() {
         let d = reflection(Vec3::X);
         // Bones that point +X on the left and -X on the right (a Maya-style arm).
-        let k = fit_improper(
-            &[(Vec3::new(24.0, 0.0, 0.0), Vec3::new(-24.0, 0.0, 0.0))],
-            reflection(Vec3::Z),
-        );
+        let k = fit_improper(&[(Vec3::new(24.0, 0.0, 0.0), Vec3::new(-24.0, 0.0, 0.0))], reflection(Vec3::Z));
         assert!((k * Vec3::new(24.0, 0.0, 0.0) - Vec3::new(-24.0, 0.0, 0.0)).length() < 1e-3);
         assert!(k.determinant() < 0.0);
         // Offsets already mirror images under the default: the default is kept.
-        let k = fit_improper(
-            &[(Vec3::new(1.0, -2.0, 0.5), Vec3::new(-1.0, -2.0, 0.5))],
-            d,
-        );
+        let k = fit_improper(&[(Vec3::new(1.0, -2.0, 0.5), Vec3::new(-1.0, -2.0, 0.5))], d);
         assert!((k - d).abs_diff_eq(Mat3::ZERO, 1e-4) || (k.col(0) - d.col(0)).length() < 1e-3);
     }
 }

@@ -38,12 +38,15 @@ impl RootPose {
             None => clip.skeleton().joint(rig.root).offset,
         };
         let yaw = rig.yaw_of(rig.facing(q));
-        RootPose {
-            yaw,
-            ground: rig.ground(p),
-            height: p.dot(rig.up),
-            relative: rig.yaw_rotation(yaw).inverse() * q,
-        }
+        RootPose { yaw, ground: rig.ground(p), height: p.dot(rig.up), relative: rig.yaw_rotation(yaw).inverse() * q }
+    }
+
+    /// The root pose of frame `f` of a clip (no pose is built).
+    pub fn of_frame(rig: &Rig, clip: &Clip, f: usize) -> RootPose {
+        let q = clip.rotation(f, rig.root);
+        let p = clip.translation(f, rig.root);
+        let yaw = rig.yaw_of(rig.facing(q));
+        RootPose { yaw, ground: rig.ground(p), height: p.dot(rig.up), relative: rig.yaw_rotation(yaw).inverse() * q }
     }
 
     /// Writes this root into a local pose.
@@ -73,10 +76,7 @@ impl RootPose {
 
     /// `self` moved by a local displacement and yaw change (the inverse of [`RootPose::step_to`]).
     pub fn advanced(&self, rig: &Rig, local: Vec3, dyaw: f32) -> (Vec3, f32) {
-        (
-            self.ground + rig.yaw_rotation(self.yaw) * local,
-            self.yaw + dyaw,
-        )
+        (self.ground + rig.yaw_rotation(self.yaw) * local, self.yaw + dyaw)
     }
 }
 
@@ -89,10 +89,7 @@ pub struct GroundTransform {
 }
 
 impl GroundTransform {
-    pub const IDENTITY: GroundTransform = GroundTransform {
-        yaw: 0.0,
-        shift: Vec3::ZERO,
-    };
+    pub const IDENTITY: GroundTransform = GroundTransform { yaw: 0.0, shift: Vec3::ZERO };
 
     /// The transform that carries pose `from` (its yaw and ground) onto `to`.
     pub fn between(rig: &Rig, from: (Vec3, f32), to: (Vec3, f32)) -> GroundTransform {
@@ -102,18 +99,11 @@ impl GroundTransform {
     }
 
     pub fn apply(&self, rig: &Rig, r: &RootPose) -> RootPose {
-        RootPose {
-            yaw: r.yaw + self.yaw,
-            ground: rig.yaw_rotation(self.yaw) * r.ground + self.shift,
-            ..*r
-        }
+        RootPose { yaw: r.yaw + self.yaw, ground: rig.yaw_rotation(self.yaw) * r.ground + self.shift, ..*r }
     }
 
     /// `self` after `other` (apply `other` first).
     pub fn after(&self, rig: &Rig, other: &GroundTransform) -> GroundTransform {
-        GroundTransform {
-            yaw: self.yaw + other.yaw,
-            shift: rig.yaw_rotation(self.yaw) * other.shift + self.shift,
-        }
+        GroundTransform { yaw: self.yaw + other.yaw, shift: rig.yaw_rotation(self.yaw) * other.shift + self.shift }
     }
 }

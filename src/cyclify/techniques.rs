@@ -16,8 +16,7 @@ impl CycleEvents {
     /// Checks that there are at least two intervals, an even number, in increasing order.
     pub fn new(events: Vec<f64>) -> Result<CycleEvents, CyclifyError> {
         let n = events.len();
-        if n < 3 || n.is_multiple_of(2) || events.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan())
-        {
+        if n < 3 || n.is_multiple_of(2) || events.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan()) {
             return Err(CyclifyError::BadEvents(format!(
                 "a cycle needs an odd number (at least 3) of increasing event times, got {events:?}"
             )));
@@ -28,13 +27,7 @@ impl CycleEvents {
     /// Events `[start, mid, end]` with the halves split evenly again (KET2 and KET4 at the
     /// half-way points) when only the boundaries and the split are known.
     pub fn from_three(start: f64, mid: f64, end: f64) -> Result<CycleEvents, CyclifyError> {
-        CycleEvents::new(vec![
-            start,
-            0.5 * (start + mid),
-            mid,
-            0.5 * (mid + end),
-            end,
-        ])
+        CycleEvents::new(vec![start, 0.5 * (start + mid), mid, 0.5 * (mid + end), end])
     }
 
     pub fn start(&self) -> f64 {
@@ -120,18 +113,28 @@ pub fn reversed(
 /// spans of `Mirror(M)`; `M1 = SyncBlend(Br, A)`, `M2 = SyncBlend(B, Ar)`, result
 /// `Append(M1, M2)`. Both ends are the mirror of the mid pose, so the seam closes; frames
 /// near the boundaries are replaced by blended data, which also repairs them.
-pub fn mirrored(
-    rig: &Rig,
-    clip: &Clip,
-    cycle: &CycleEvents,
-    curve: WeightCurve,
-) -> Result<Piece, CyclifyError> {
-    let mirrored_clip = mirror(rig, clip)?;
+pub fn mirrored(rig: &Rig, clip: &Clip, cycle: &CycleEvents, curve: WeightCurve) -> Result<Piece, CyclifyError> {
+    // Only the cycle's span (and a frame either side) needs mirroring.
+    let (span, offset) = span_of(clip, cycle.start(), cycle.end());
+    let mirrored_clip = mirror(rig, &span)?;
+    let shift = |v: Vec<f64>| v.into_iter().map(|t| t - offset).collect::<Vec<_>>();
     let a = Segment::new(clip, cycle.first_half())?;
     let b = Segment::new(clip, cycle.second_half())?;
-    let ar = Segment::new(&mirrored_clip, cycle.first_half())?;
-    let br = Segment::new(&mirrored_clip, cycle.second_half())?;
-    let m1 = sync_blend(rig, &br, &a, curve, RootBlend::Blend)?;
-    let m2 = sync_blend(rig, &b, &ar, curve, RootBlend::Blend)?;
-    append(rig, &[m1, m2])
+    let ar = Segment::new(&mirrored_clip, shift(cycle.first_half()))?;
+    let br = Segment::new(&mirrored_clip, shift(cycle.second_half()))?;
+    // The two halves are independent.
+    let (m1, m2) = rayon::join(
+        || sync_blend(rig, &br, &a, curve, RootBlend::Blend),
+        || sync_blend(rig, &b, &ar, curve, RootBlend::Blend),
+    );
+    append(rig, &[m1?, m2?])
+}
+
+/// Frames covering `[start, end]` with a frame of margin either side, and the time of the
+/// slice's first frame in the clip.
+pub(crate) fn span_of(clip: &Clip, start: f64, end: f64) -> (Clip, f64) {
+    let dt = clip.frame_time_secs();
+    let first = ((start / dt).floor() as usize).saturating_sub(1);
+    let last = ((end / dt).ceil() as usize + 2).min(clip.frame_count());
+    (clip.slice(first, last), first as f64 * dt)
 }

@@ -12,19 +12,11 @@ pub struct Contacts {
 
 /// Ankle: low within half its swing height, slower than a tenth of its 95th percentile speed
 /// (and at least 10% of body height per second).
-const ANKLE: Thresholds = Thresholds {
-    height_fraction: 0.5,
-    speed_fraction: 0.1,
-    speed_min: 0.1,
-};
+const ANKLE: Thresholds = Thresholds { height_fraction: 0.5, speed_fraction: 0.1, speed_min: 0.1 };
 /// Toe: low within a third of its swing height, slower than a quarter of its 95th percentile
 /// speed (and at least 40% of body height per second); the forefoot of a runner is still while
 /// the ankle above it rolls.
-const TOE: Thresholds = Thresholds {
-    height_fraction: 0.33,
-    speed_fraction: 0.25,
-    speed_min: 0.4,
-};
+const TOE: Thresholds = Thresholds { height_fraction: 0.33, speed_fraction: 0.25, speed_min: 0.4 };
 
 struct Thresholds {
     height_fraction: f32,
@@ -43,10 +35,7 @@ struct Thresholds {
 pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     let frames = poses.frame_count();
     if frames < 3 {
-        return Contacts {
-            left: vec![true; frames],
-            right: vec![true; frames],
-        };
+        return Contacts { left: vec![true; frames], right: vec![true; frames] };
     }
     // The slower of the backward and forward difference, so that the first and last frame
     // of a stance count as still even at low frame rates.
@@ -72,11 +61,7 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     // Height above the local floor: the lowest the joint gets within a second either side.
     let above_floor = |track: &[Vec3]| -> Vec<f32> {
         let h: Vec<f32> = track.iter().map(|p| body.height_of(*p)).collect();
-        sliding_min(&h, window)
-            .iter()
-            .zip(&h)
-            .map(|(floor, h)| h - floor)
-            .collect()
+        sliding_min(&h, window).iter().zip(&h).map(|(floor, h)| h - floor).collect()
     };
     // Per joint: height above the local floor and velocity, computed once.
     let measure = |j: crate::model::JointId| {
@@ -97,15 +82,8 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
         [None, None]
     };
     let feet = [measured.swap_remove(0), measured.swap_remove(0)];
-    let lower_v: Vec<Vec3> = (0..frames)
-        .map(|f| {
-            if feet[0].0[f] <= feet[1].0[f] {
-                feet[0].1[f]
-            } else {
-                feet[1].1[f]
-            }
-        })
-        .collect();
+    let lower_v: Vec<Vec3> =
+        (0..frames).map(|f| if feet[0].0[f] <= feet[1].0[f] { feet[0].1[f] } else { feet[1].1[f] }).collect();
     let median = |c: fn(&Vec3) -> f32| percentile(&lower_v.iter().map(c).collect::<Vec<_>>(), 0.5);
     let v_ground = body.ground(Vec3::new(median(|v| v.x), median(|v| v.y), median(|v| v.z)));
     let min_run = ((0.05 / dt).round() as usize).max(1);
@@ -113,17 +91,12 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
         let speed: Vec<f32> = vel.iter().map(|v| (*v - v_ground).length()).collect();
         let h_max = (percentile(above, 0.95) * t.height_fraction).min(0.05 * body.height);
         let v_max = (t.speed_fraction * percentile(&speed, 0.95)).max(t.speed_min * body.height);
-        (0..frames)
-            .map(|f| above[f] <= h_max && speed[f] < v_max)
-            .collect()
+        (0..frames).map(|f| above[f] <= h_max && speed[f] < v_max).collect()
     };
     let side = |k: usize| {
         let mut flags = low_and_still(&feet[k], &ANKLE);
         if let Some(toe) = &toes[k] {
-            flags
-                .iter_mut()
-                .zip(low_and_still(toe, &TOE))
-                .for_each(|(f, t)| *f |= t);
+            flags.iter_mut().zip(low_and_still(toe, &TOE)).for_each(|(f, t)| *f |= t);
         }
         clean_runs(flags, min_run)
     };
@@ -155,9 +128,7 @@ fn clean_runs(mut flags: Vec<bool>, min_run: usize) -> Vec<bool> {
 
 /// Frames where a contact begins (a run of `true` that does not start on frame 0).
 pub fn contact_onsets(flags: &[bool]) -> Vec<usize> {
-    (1..flags.len())
-        .filter(|&f| flags[f] && !flags[f - 1])
-        .collect()
+    (1..flags.len()).filter(|&f| flags[f] && !flags[f - 1]).collect()
 }
 
 #[cfg(test)]
@@ -166,18 +137,8 @@ mod tests {
 
     #[test]
     fn short_runs_are_merged() {
-        let f = clean_runs(
-            vec![
-                true, true, false, true, true, true, false, false, false, true,
-            ],
-            2,
-        );
-        assert_eq!(
-            f,
-            vec![
-                true, true, true, true, true, true, false, false, false, true
-            ]
-        );
+        let f = clean_runs(vec![true, true, false, true, true, true, false, false, false, true], 2);
+        assert_eq!(f, vec![true, true, true, true, true, true, false, false, false, true]);
         assert_eq!(contact_onsets(&f), vec![9]);
     }
 }

@@ -145,13 +145,13 @@ pub fn find_extrema(x: &[f32], threshold: f32, min_spacing: f32) -> Vec<(f64, bo
     // Enforce the spacing: a max-min pair closer than that is a wiggle; drop it and keep the
     // more extreme of the neighbours it separated.
     let too_close = |found: &[(usize, bool)]| {
-        (0..found.len().saturating_sub(1))
-            .filter(|&k| ((found[k + 1].0 - found[k].0) as f32) < min_spacing)
-            .min_by(|&a, &b| {
+        (0..found.len().saturating_sub(1)).filter(|&k| ((found[k + 1].0 - found[k].0) as f32) < min_spacing).min_by(
+            |&a, &b| {
                 let da = (x[found[a].0] - x[found[a + 1].0]).abs();
                 let db = (x[found[b].0] - x[found[b + 1].0]).abs();
                 da.total_cmp(&db)
-            })
+            },
+        )
     };
     while let Some(k) = too_close(&found) {
         let (a, b) = (found[k], found[k + 1]);
@@ -175,30 +175,18 @@ pub fn find_extrema(x: &[f32], threshold: f32, min_spacing: f32) -> Vec<(f64, bo
 }
 
 fn better(x: &[f32], cand: (usize, bool), cur: (usize, bool)) -> bool {
-    if cand.1 {
-        x[cand.0] > x[cur.0]
-    } else {
-        x[cand.0] < x[cur.0]
-    }
+    if cand.1 { x[cand.0] > x[cur.0] } else { x[cand.0] < x[cur.0] }
 }
 
 /// Finds the feet, the foot distance, its extrema and their labels, the cycles and contacts.
-pub fn analyse(
-    clip: &Clip,
-    poses: &ModelPoses,
-    opts: &EventOptions,
-) -> Result<EventAnalysis, BodyError> {
+pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<EventAnalysis, BodyError> {
     let body = Body::measure(clip, poses, &opts.feet)?;
     let dt = clip.frame_time_secs();
     let raw = foot_distance(poses, &body, opts.distance);
     let smooth = gaussian_smooth(&raw, (opts.smoothing_secs as f64 / dt) as f32);
     let range = percentile(&smooth, 0.95) - percentile(&smooth, 0.05);
     let threshold = (opts.min_prominence * range).max(opts.min_prominence_height * body.height);
-    let extrema = find_extrema(
-        &smooth,
-        threshold,
-        (opts.min_spacing_secs as f64 / dt) as f32,
-    );
+    let extrema = find_extrema(&smooth, threshold, (opts.min_spacing_secs as f64 / dt) as f32);
     let contacts = detect_contacts(poses, &body, dt);
 
     let frames = poses.frame_count();
@@ -214,16 +202,8 @@ pub fn analyse(
     let mut events = Vec::with_capacity(extrema.len());
     let mut leads = Vec::new();
     for (k, &(f, is_max)) in extrema.iter().enumerate() {
-        let f_prev = if k > 0 {
-            extrema[k - 1].0
-        } else {
-            (f - 0.25 / dt).max(0.0)
-        };
-        let f_next = if k + 1 < extrema.len() {
-            extrema[k + 1].0
-        } else {
-            (f + 0.25 / dt).min((frames - 1) as f64)
-        };
+        let f_prev = if k > 0 { extrema[k - 1].0 } else { (f - 0.25 / dt).max(0.0) };
+        let f_next = if k + 1 < extrema.len() { extrema[k + 1].0 } else { (f + 0.25 / dt).min((frames - 1) as f64) };
         let mut travel = body.ground(at(&pelvis, f_next) - at(&pelvis, f_prev));
         if travel.length() < 0.02 * body.height {
             // Moving in place: use the facing direction from the hip-level left-right axis.
@@ -233,71 +213,33 @@ pub fn analyse(
         let side = if is_max {
             let ahead = (at(&left, f) - at(&right, f)).dot(travel);
             leads.push(ahead);
-            if ahead >= 0.0 {
-                Side::Left
-            } else {
-                Side::Right
-            }
+            if ahead >= 0.0 { Side::Left } else { Side::Right }
         } else {
             // The swinging foot is the faster one.
             let speed = |track: &[glam::Vec3]| {
-                body.ground(
-                    at(track, (f + 1.0).min((frames - 1) as f64)) - at(track, (f - 1.0).max(0.0)),
-                )
-                .length()
+                body.ground(at(track, (f + 1.0).min((frames - 1) as f64)) - at(track, (f - 1.0).max(0.0))).length()
             };
-            if speed(&left) >= speed(&right) {
-                Side::Left
-            } else {
-                Side::Right
-            }
+            if speed(&left) >= speed(&right) { Side::Left } else { Side::Right }
         };
-        events.push(KeyEvent {
-            kind: EventKind::Extremum,
-            side: Some(side),
-            t_secs: f * dt,
-            is_max,
-        });
+        events.push(KeyEvent { kind: EventKind::Extremum, side: Some(side), t_secs: f * dt, is_max });
     }
-    let sides = |is_max: bool| -> Vec<Side> {
-        events
-            .iter()
-            .filter(|e| e.is_max == is_max)
-            .filter_map(|e| e.side)
-            .collect()
-    };
-    let alternating = |s: &[Side]| {
-        s.len() >= 2
-            && s.windows(2).filter(|w| w[0] != w[1]).count() as f32 >= 0.7 * (s.len() - 1) as f32
-    };
+    let sides =
+        |is_max: bool| -> Vec<Side> { events.iter().filter(|e| e.is_max == is_max).filter_map(|e| e.side).collect() };
+    let alternating =
+        |s: &[Side]| s.len() >= 2 && s.windows(2).filter(|w| w[0] != w[1]).count() as f32 >= 0.7 * (s.len() - 1) as f32;
     let (maxima, minima) = (sides(true), sides(false));
     // Gait: the legs swing apart by a good part of the body's height, and the leading foot
     // alternates at the maxima (or, in a clip with a single maximum, the swinging foot
     // alternates at the minima).
     let is_gait = range >= 0.08 * body.height
-        && if maxima.len() >= 2 {
-            alternating(&maxima)
-        } else {
-            maxima.len() == 1 && alternating(&minima)
-        };
+        && if maxima.len() >= 2 { alternating(&maxima) } else { maxima.len() == 1 && alternating(&minima) };
     for e in &mut events {
         if is_gait {
-            e.kind = if e.is_max {
-                EventKind::Strike
-            } else {
-                EventKind::MidSwing
-            };
+            e.kind = if e.is_max { EventKind::Strike } else { EventKind::MidSwing };
         } else {
             e.side = None;
         }
     }
     let cycles = cycles_from_events(&events);
-    Ok(EventAnalysis {
-        body,
-        distance: FootDistance { raw, smooth },
-        events,
-        cycles,
-        contacts,
-        is_gait,
-    })
+    Ok(EventAnalysis { body, distance: FootDistance { raw, smooth }, events, cycles, contacts, is_gait })
 }

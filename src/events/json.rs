@@ -28,27 +28,11 @@ pub struct EventRecord {
 #[derive(Debug, thiserror::Error)]
 pub enum EventsJsonError {
     #[error("line {line}, column {column}: {message}")]
-    Syntax {
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    #[error(
-        "event {index}: the time {t_secs} is not finite or lies outside the clip (0 to {duration_secs} s)"
-    )]
-    OutOfRange {
-        index: usize,
-        t_secs: f64,
-        duration_secs: f64,
-    },
-    #[error(
-        "event {index}: events must be sorted by time ({t_secs} s comes after {previous_secs} s)"
-    )]
-    Unsorted {
-        index: usize,
-        t_secs: f64,
-        previous_secs: f64,
-    },
+    Syntax { line: usize, column: usize, message: String },
+    #[error("event {index}: the time {t_secs} is not finite or lies outside the clip (0 to {duration_secs} s)")]
+    OutOfRange { index: usize, t_secs: f64, duration_secs: f64 },
+    #[error("event {index}: events must be sorted by time ({t_secs} s comes after {previous_secs} s)")]
+    Unsorted { index: usize, t_secs: f64, previous_secs: f64 },
     #[error("event {index}: a {kind} needs a side (\"left\" or \"right\")")]
     MissingSide { index: usize, kind: &'static str },
 }
@@ -91,20 +75,12 @@ impl EventsDocument {
         let mut out: Vec<KeyEvent> = Vec::with_capacity(self.events.len());
         for (index, r) in self.events.iter().enumerate() {
             if !r.t_secs.is_finite() || r.t_secs < 0.0 || r.t_secs > duration_secs + 1e-9 {
-                return Err(EventsJsonError::OutOfRange {
-                    index,
-                    t_secs: r.t_secs,
-                    duration_secs,
-                });
+                return Err(EventsJsonError::OutOfRange { index, t_secs: r.t_secs, duration_secs });
             }
             if let Some(prev) = out.last()
                 && r.t_secs < prev.t_secs
             {
-                return Err(EventsJsonError::Unsorted {
-                    index,
-                    t_secs: r.t_secs,
-                    previous_secs: prev.t_secs,
-                });
+                return Err(EventsJsonError::Unsorted { index, t_secs: r.t_secs, previous_secs: prev.t_secs });
             }
             let is_max = match (r.kind, r.max) {
                 (EventKind::Strike, _) => true,
@@ -113,19 +89,10 @@ impl EventsDocument {
                 (EventKind::Extremum, None) => out.last().is_none_or(|p| !p.is_max),
             };
             if r.kind != EventKind::Extremum && r.side.is_none() {
-                let kind = if r.kind == EventKind::Strike {
-                    "strike"
-                } else {
-                    "midswing"
-                };
+                let kind = if r.kind == EventKind::Strike { "strike" } else { "midswing" };
                 return Err(EventsJsonError::MissingSide { index, kind });
             }
-            out.push(KeyEvent {
-                kind: r.kind,
-                side: r.side,
-                t_secs: r.t_secs,
-                is_max,
-            });
+            out.push(KeyEvent { kind: r.kind, side: r.side, t_secs: r.t_secs, is_max });
         }
         Ok(out)
     }
@@ -138,35 +105,16 @@ mod tests {
     #[test]
     fn round_trip_and_errors() {
         let events = vec![
-            KeyEvent {
-                kind: EventKind::Strike,
-                side: Some(Side::Left),
-                t_secs: 0.1,
-                is_max: true,
-            },
-            KeyEvent {
-                kind: EventKind::MidSwing,
-                side: Some(Side::Right),
-                t_secs: 0.4,
-                is_max: false,
-            },
+            KeyEvent { kind: EventKind::Strike, side: Some(Side::Left), t_secs: 0.1, is_max: true },
+            KeyEvent { kind: EventKind::MidSwing, side: Some(Side::Right), t_secs: 0.4, is_max: false },
         ];
         let doc = EventsDocument::new(&events, 0.1);
         let text = doc.to_json();
         assert!(text.contains("\"midswing\"") && text.contains("\"left\""));
-        let back = EventsDocument::parse(&text)
-            .unwrap()
-            .to_events(1.0)
-            .unwrap();
+        let back = EventsDocument::parse(&text).unwrap().to_events(1.0).unwrap();
         assert_eq!(back, events);
-        assert!(matches!(
-            doc.to_events(0.2),
-            Err(EventsJsonError::OutOfRange { index: 1, .. })
-        ));
-        assert!(matches!(
-            EventsDocument::parse("{\"events\": [}"),
-            Err(EventsJsonError::Syntax { line: 1, .. })
-        ));
+        assert!(matches!(doc.to_events(0.2), Err(EventsJsonError::OutOfRange { index: 1, .. })));
+        assert!(matches!(EventsDocument::parse("{\"events\": [}"), Err(EventsJsonError::Syntax { line: 1, .. })));
         let unsorted = r#"{"events":[{"kind":"extremum","side":null,"t_secs":0.5,"frame":5},{"kind":"extremum","side":null,"t_secs":0.2,"frame":2}]}"#;
         assert!(matches!(
             EventsDocument::parse(unsorted).unwrap().to_events(1.0),

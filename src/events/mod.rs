@@ -7,9 +7,7 @@ mod detect;
 mod json;
 
 pub use contacts::{Contacts, contact_onsets, detect_contacts};
-pub use detect::{
-    DistanceMode, EventAnalysis, EventOptions, FootDistance, analyse, find_extrema, foot_distance,
-};
+pub use detect::{DistanceMode, EventAnalysis, EventOptions, FootDistance, analyse, find_extrema, foot_distance};
 pub use json::{EventsDocument, EventsJsonError};
 
 /// Which foot.
@@ -83,29 +81,15 @@ pub fn cycles_from_events(events: &[KeyEvent]) -> Vec<Cycle> {
                 && w[2].kind == EventKind::Strike
                 && w[3].kind == EventKind::MidSwing
                 && w[4].kind == EventKind::Strike;
-            let sides_ok = w[0].side.is_some()
-                && w[2].side == w[0].side.map(Side::other)
-                && w[4].side == w[0].side;
+            let sides_ok = w[0].side.is_some() && w[2].side == w[0].side.map(Side::other) && w[4].side == w[0].side;
             if kinds_ok && sides_ok {
-                out.push(Cycle {
-                    start_secs: w[0].t_secs,
-                    mid_secs: w[2].t_secs,
-                    end_secs: w[4].t_secs,
-                });
+                out.push(Cycle { start_secs: w[0].t_secs, mid_secs: w[2].t_secs, end_secs: w[4].t_secs });
             }
         }
         if e.kind == EventKind::Extremum && !e.is_max && i + 2 < events.len() {
             let w = &events[i..i + 3];
-            if w[1].kind == EventKind::Extremum
-                && w[1].is_max
-                && w[2].kind == EventKind::Extremum
-                && !w[2].is_max
-            {
-                out.push(Cycle {
-                    start_secs: w[0].t_secs,
-                    mid_secs: w[1].t_secs,
-                    end_secs: w[2].t_secs,
-                });
+            if w[1].kind == EventKind::Extremum && w[1].is_max && w[2].kind == EventKind::Extremum && !w[2].is_max {
+                out.push(Cycle { start_secs: w[0].t_secs, mid_secs: w[1].t_secs, end_secs: w[2].t_secs });
             }
         }
     }
@@ -118,12 +102,7 @@ mod tests {
     use super::*;
 
     fn ev(kind: EventKind, side: Option<Side>, t: f64, is_max: bool) -> KeyEvent {
-        KeyEvent {
-            kind,
-            side,
-            t_secs: t,
-            is_max,
-        }
+        KeyEvent { kind, side, t_secs: t, is_max }
     }
 
     #[test]
@@ -140,31 +119,14 @@ mod tests {
             ev(Strike, Some(Left), 1.5, true),
         ];
         let cycles = cycles_from_events(&events);
-        assert_eq!(
-            cycles,
-            vec![Cycle {
-                start_secs: 0.0,
-                mid_secs: 0.5,
-                end_secs: 1.0
-            }]
-        );
+        assert_eq!(cycles, vec![Cycle { start_secs: 0.0, mid_secs: 0.5, end_secs: 1.0 }]);
     }
 
     #[test]
     fn other_motion_cycles_are_min_max_min() {
         use EventKind::*;
-        let events = vec![
-            ev(Extremum, None, 0.1, false),
-            ev(Extremum, None, 0.4, true),
-            ev(Extremum, None, 0.9, false),
-        ];
-        assert_eq!(
-            cycles_from_events(&events),
-            vec![Cycle {
-                start_secs: 0.1,
-                mid_secs: 0.4,
-                end_secs: 0.9
-            }]
-        );
+        let events =
+            vec![ev(Extremum, None, 0.1, false), ev(Extremum, None, 0.4, true), ev(Extremum, None, 0.9, false)];
+        assert_eq!(cycles_from_events(&events), vec![Cycle { start_secs: 0.1, mid_secs: 0.4, end_secs: 0.9 }]);
     }
 }

@@ -23,21 +23,13 @@ pub struct BvhFile {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum BvhWarning {
     /// The `Frames:` line disagrees with the number of frame lines; the lines present are used.
-    FrameCountMismatch {
-        line: usize,
-        declared: u64,
-        found: usize,
-    },
+    FrameCountMismatch { line: usize, declared: u64, found: usize },
 }
 
 impl std::fmt::Display for BvhWarning {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            BvhWarning::FrameCountMismatch {
-                line,
-                declared,
-                found,
-            } => write!(
+            BvhWarning::FrameCountMismatch { line, declared, found } => write!(
                 f,
                 "line {line}: the header declares {declared} frames but the file holds {found}; using the {found} present"
             ),
@@ -62,13 +54,8 @@ pub enum BvhErrorKind {
     #[error("the file is binary or not UTF-8 text, not BVH")]
     Binary,
     #[error("expected {expected}, found {found}")]
-    Expected {
-        expected: &'static str,
-        found: String,
-    },
-    #[error(
-        "unknown channel '{0}' (expected Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation)"
-    )]
+    Expected { expected: &'static str, found: String },
+    #[error("unknown channel '{0}' (expected Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation)")]
     UnknownChannel(String),
     #[error("'{0}' is not a number")]
     BadNumber(String),
@@ -125,13 +112,7 @@ impl<'a> Header<'a> {
 
     fn next(&mut self, expected: &'static str) -> Result<Token<'a>, BvhError> {
         let t = self.peek().ok_or_else(|| {
-            err(
-                self.last_line,
-                BvhErrorKind::Expected {
-                    expected,
-                    found: "the end of the file".into(),
-                },
-            )
+            err(self.last_line, BvhErrorKind::Expected { expected, found: "the end of the file".into() })
         })?;
         self.pos += 1;
         Ok(t)
@@ -142,13 +123,7 @@ impl<'a> Header<'a> {
         if t.text.eq_ignore_ascii_case(word) {
             Ok(t)
         } else {
-            Err(err(
-                t.line,
-                BvhErrorKind::Expected {
-                    expected: word,
-                    found: format!("'{}'", shorten(t.text)),
-                },
-            ))
+            Err(err(t.line, BvhErrorKind::Expected { expected: word, found: format!("'{}'", shorten(t.text)) }))
         }
     }
 
@@ -207,10 +182,7 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
         return Err(err(0, BvhErrorKind::Binary));
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = 1 + bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
+        let line = 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count();
         err(line, BvhErrorKind::Binary)
     })?;
 
@@ -228,24 +200,16 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
             if word.eq_ignore_ascii_case("MOTION") {
                 seen_motion = true;
             }
-            if seen_motion
-                && (word.eq_ignore_ascii_case("Time:") || word.eq_ignore_ascii_case("Time"))
-            {
+            if seen_motion && (word.eq_ignore_ascii_case("Time:") || word.eq_ignore_ascii_case("Time")) {
                 frame_time_line = Some(line);
             }
             // Split braces glued to names ("Hips{").
             let mut w = word;
             while let Some(p) = w.find(['{', '}']) {
                 if p > 0 {
-                    tokens.push(Token {
-                        text: &w[..p],
-                        line,
-                    });
+                    tokens.push(Token { text: &w[..p], line });
                 }
-                tokens.push(Token {
-                    text: &w[p..p + 1],
-                    line,
-                });
+                tokens.push(Token { text: &w[p..p + 1], line });
                 w = &w[p + 1..];
             }
             if !w.is_empty() {
@@ -259,11 +223,7 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
         }
     }
     let last_line = tokens.last().map_or(1, |t| t.line);
-    let mut h = Header {
-        tokens,
-        pos: 0,
-        last_line,
-    };
+    let mut h = Header { tokens, pos: 0, last_line };
     h.keyword("HIERARCHY")?;
     let root = h.keyword("ROOT")?;
     let mut joints = Vec::new();
@@ -284,10 +244,7 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
         _ => {
             return Err(err(
                 frames_tok.line,
-                BvhErrorKind::Expected {
-                    expected: "Frames:",
-                    found: format!("'{}'", shorten(frames_tok.text)),
-                },
+                BvhErrorKind::Expected { expected: "Frames:", found: format!("'{}'", shorten(frames_tok.text)) },
             ));
         }
     };
@@ -308,10 +265,7 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
         } else {
             return Err(err(
                 time_tok.line,
-                BvhErrorKind::Expected {
-                    expected: "Time:",
-                    found: format!("'{}'", shorten(time_tok.text)),
-                },
+                BvhErrorKind::Expected { expected: "Time:", found: format!("'{}'", shorten(time_tok.text)) },
             ));
         }
     }
@@ -323,15 +277,11 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
     if let Some(t) = h.peek() {
         return Err(err(
             t.line,
-            BvhErrorKind::Expected {
-                expected: "the end of the header line",
-                found: format!("'{}'", shorten(t.text)),
-            },
+            BvhErrorKind::Expected { expected: "the end of the header line", found: format!("'{}'", shorten(t.text)) },
         ));
     }
 
-    let skeleton =
-        Arc::new(Skeleton::new(joints).map_err(|e| err(root.line, BvhErrorKind::Model(e)))?);
+    let skeleton = Arc::new(Skeleton::new(joints).map_err(|e| err(root.line, BvhErrorKind::Model(e)))?);
     let plan = FramePlan::new(&skeleton);
 
     // Frame lines: one per non-blank line after the header.
@@ -357,13 +307,7 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
             let mut values = Vec::with_capacity(plan.values_per_frame);
             for (k, (line_no, line)) in chunk.iter().enumerate() {
                 let tr = &mut trans[k * nt..(k + 1) * nt];
-                plan.parse_line(
-                    line,
-                    *line_no,
-                    &mut values,
-                    &mut rot[k * nj..(k + 1) * nj],
-                    tr,
-                )?;
+                plan.parse_line(line, *line_no, &mut values, &mut rot[k * nj..(k + 1) * nj], tr)?;
             }
             Ok((rot, trans))
         })
@@ -382,8 +326,7 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
             found: lines.len(),
         });
     }
-    let clip = Clip::new(skeleton, dt, rotations, translations)
-        .map_err(|e| err(data_line, BvhErrorKind::Model(e)))?;
+    let clip = Clip::new(skeleton, dt, rotations, translations).map_err(|e| err(data_line, BvhErrorKind::Model(e)))?;
     Ok(BvhFile { clip, warnings })
 }
 
@@ -399,30 +342,16 @@ fn parse_joint(
     }
     let (name, mut brace) = h.rest_of_line(line);
     if name.is_empty() {
-        return Err(err(
-            line,
-            BvhErrorKind::Expected {
-                expected: "a joint name",
-                found: "nothing".into(),
-            },
-        ));
+        return Err(err(line, BvhErrorKind::Expected { expected: "a joint name", found: "nothing".into() }));
     }
     if !brace {
         h.keyword("{")?;
     }
     brace = true;
     let id = JointId(joints.len());
-    joints.push(Joint {
-        name,
-        parent,
-        offset: Vec3::ZERO,
-        channels: Vec::new(),
-        end_site: None,
-    });
+    joints.push(Joint { name, parent, offset: Vec3::ZERO, channels: Vec::new(), end_site: None });
     while brace {
-        let t = h
-            .peek()
-            .ok_or_else(|| err(h.last_line, BvhErrorKind::UnclosedBrace(line)))?;
+        let t = h.peek().ok_or_else(|| err(h.last_line, BvhErrorKind::UnclosedBrace(line)))?;
         let word = t.text.to_ascii_lowercase();
         match word.as_str() {
             "offset" => {
@@ -444,9 +373,10 @@ fn parse_joint(
                 let mut channels = Vec::with_capacity(n);
                 for _ in 0..n {
                     let c = h.next("a channel name")?;
-                    channels.push(Channel::from_bvh_name(c.text).ok_or_else(|| {
-                        err(c.line, BvhErrorKind::UnknownChannel(shorten(c.text)))
-                    })?);
+                    channels.push(
+                        Channel::from_bvh_name(c.text)
+                            .ok_or_else(|| err(c.line, BvhErrorKind::UnknownChannel(shorten(c.text))))?,
+                    );
                 }
                 joints[id.0].channels = channels;
             }
@@ -519,18 +449,10 @@ impl FramePlan {
                 }
                 index += 1;
             }
-            let translation = skeleton
-                .translation_slot(JointId(j))
-                .map(|s| (s, comps, joint.offset));
-            joints.push(JointPlan {
-                rotations,
-                translation,
-            });
+            let translation = skeleton.translation_slot(JointId(j)).map(|s| (s, comps, joint.offset));
+            joints.push(JointPlan { rotations, translation });
         }
-        FramePlan {
-            values_per_frame: index,
-            joints,
-        }
+        FramePlan { values_per_frame: index, joints }
     }
 
     fn parse_line(
@@ -553,9 +475,7 @@ impl FramePlan {
                 break;
             }
             match fast_float2::parse_partial::<f64, _>(&bytes[i..]) {
-                Ok((v, used))
-                    if used > 0 && (i + used == n || bytes[i + used].is_ascii_whitespace()) =>
-                {
+                Ok((v, used)) if used > 0 && (i + used == n || bytes[i + used].is_ascii_whitespace()) => {
                     if !v.is_finite() {
                         return Err(err(line_no, BvhErrorKind::NonFinite(token_at(line, i))));
                     }
@@ -568,10 +488,7 @@ impl FramePlan {
         if values.len() != self.values_per_frame {
             return Err(err(
                 line_no,
-                BvhErrorKind::WrongValueCount {
-                    expected: self.values_per_frame,
-                    got: values.len(),
-                },
+                BvhErrorKind::WrongValueCount { expected: self.values_per_frame, got: values.len() },
             ));
         }
         for (j, plan) in self.joints.iter().enumerate() {
@@ -596,9 +513,7 @@ impl FramePlan {
 
 fn token_at(line: &str, start: usize) -> String {
     let rest = &line[start..];
-    let end = rest
-        .find(|c: char| c.is_ascii_whitespace())
-        .unwrap_or(rest.len());
+    let end = rest.find(|c: char| c.is_ascii_whitespace()).unwrap_or(rest.len());
     shorten(&rest[..end])
 }
 
@@ -609,12 +524,7 @@ pub fn write_bvh(clip: &Clip) -> String {
     let mut out = String::with_capacity(clip.frame_count() * skeleton.len() * 30 + 4096);
     out.push_str("HIERARCHY\n");
     write_joint(&mut out, skeleton, JointId(0), 0);
-    let _ = writeln!(
-        out,
-        "MOTION\nFrames: {}\nFrame Time: {}",
-        clip.frame_count(),
-        clip.frame_time_secs()
-    );
+    let _ = writeln!(out, "MOTION\nFrames: {}\nFrame Time: {}", clip.frame_count(), clip.frame_time_secs());
     let mut previous: Vec<Option<[f64; 3]>> = vec![None; skeleton.len()];
     for f in 0..clip.frame_count() {
         let mut first = true;
@@ -670,27 +580,15 @@ fn write_joint(out: &mut String, skeleton: &Skeleton, id: JointId, depth: usize)
     let indent = "\t".repeat(depth);
     let kind = if depth == 0 { "ROOT" } else { "JOINT" };
     let o = joint.offset;
-    let _ = writeln!(
-        out,
-        "{indent}{kind} {}\n{indent}{{\n{indent}\tOFFSET {} {} {}",
-        joint.name, o.x, o.y, o.z
-    );
+    let _ = writeln!(out, "{indent}{kind} {}\n{indent}{{\n{indent}\tOFFSET {} {} {}", joint.name, o.x, o.y, o.z);
     let names: Vec<&str> = joint.channels.iter().map(|c| c.bvh_name()).collect();
-    let _ = writeln!(
-        out,
-        "{indent}\tCHANNELS {} {}",
-        names.len(),
-        names.join(" ")
-    );
+    let _ = writeln!(out, "{indent}\tCHANNELS {} {}", names.len(), names.join(" "));
     for &child in skeleton.children(id) {
         write_joint(out, skeleton, child, depth + 1);
     }
     if let Some(e) = joint.end_site {
-        let _ = writeln!(
-            out,
-            "{indent}\tEnd Site\n{indent}\t{{\n{indent}\t\tOFFSET {} {} {}\n{indent}\t}}",
-            e.x, e.y, e.z
-        );
+        let _ =
+            writeln!(out, "{indent}\tEnd Site\n{indent}\t{{\n{indent}\t\tOFFSET {} {} {}\n{indent}\t}}", e.x, e.y, e.z);
     }
     let _ = writeln!(out, "{indent}}}");
 }

@@ -77,40 +77,16 @@ pub struct Body {
     pub unit: LengthUnit,
 }
 
-const LEFT_FEET: &[&str] = &[
-    "leftfoot",
-    "footl",
-    "lfoot",
-    "leftankle",
-    "anklel",
-    "lankle",
-    "lefttalus",
-];
-const RIGHT_FEET: &[&str] = &[
-    "rightfoot",
-    "footr",
-    "rfoot",
-    "rightankle",
-    "ankler",
-    "rankle",
-    "righttalus",
-];
+const LEFT_FEET: &[&str] = &["leftfoot", "footl", "lfoot", "leftankle", "anklel", "lankle", "lefttalus"];
+const RIGHT_FEET: &[&str] = &["rightfoot", "footr", "rfoot", "rightankle", "ankler", "rankle", "righttalus"];
 
 fn normalised(name: &str) -> String {
-    base_name(name)
-        .chars()
-        .filter(|c| c.is_ascii_alphanumeric())
-        .map(|c| c.to_ascii_lowercase())
-        .collect()
+    base_name(name).chars().filter(|c| c.is_ascii_alphanumeric()).map(|c| c.to_ascii_lowercase()).collect()
 }
 
 impl Body {
     /// Finds feet, pelvis and head, and measures up axis and height from the clip's poses.
-    pub fn measure(
-        clip: &Clip,
-        poses: &ModelPoses,
-        choice: &FootChoice,
-    ) -> Result<Body, BodyError> {
+    pub fn measure(clip: &Clip, poses: &ModelPoses, choice: &FootChoice) -> Result<Body, BodyError> {
         let skeleton = clip.skeleton();
         let feet = find_feet(skeleton, poses, choice)?;
         let pelvis = skeleton.common_ancestor(feet.left, feet.right);
@@ -123,9 +99,7 @@ impl Body {
             up_sum += top - mid_feet;
         }
         let up = dominant_axis(up_sum);
-        let leg = 0.5
-            * (skeleton.chain_length(feet.left, pelvis)
-                + skeleton.chain_length(feet.right, pelvis));
+        let leg = 0.5 * (skeleton.chain_length(feet.left, pelvis) + skeleton.chain_length(feet.right, pelvis));
         let upper = head.map(|h| {
             let top = skeleton.joint(h).end_site.map_or(0.0, |e| e.length());
             skeleton.chain_length(h, pelvis) + top
@@ -143,16 +117,7 @@ impl Body {
         let hips = (hip_of(feet.left), hip_of(feet.right));
         let toe = |foot: JointId| skeleton.children(foot).first().copied();
         let toes = toe(feet.left).zip(toe(feet.right));
-        Ok(Body {
-            feet,
-            pelvis,
-            hips,
-            toes,
-            head,
-            up,
-            height,
-            unit: guess_unit(height),
-        })
+        Ok(Body { feet, pelvis, hips, toes, head, up, height, unit: guess_unit(height) })
     }
 
     /// The component of `v` along the ground plane.
@@ -164,8 +129,7 @@ impl Body {
     /// axis (unit length, or zero if the hips coincide).
     pub fn facing(&self, poses: &ModelPoses, frame: usize) -> Vec3 {
         let frame = frame.min(poses.frame_count().saturating_sub(1));
-        let lr =
-            self.ground(poses.position(frame, self.hips.0) - poses.position(frame, self.hips.1));
+        let lr = self.ground(poses.position(frame, self.hips.0) - poses.position(frame, self.hips.1));
         lr.cross(self.up).normalize_or_zero()
     }
 
@@ -199,51 +163,27 @@ fn guess_unit(height: f32) -> LengthUnit {
 }
 
 fn find_head(skeleton: &Skeleton) -> Option<JointId> {
-    let names: Vec<String> = skeleton
-        .joints()
-        .iter()
-        .map(|j| normalised(&j.name))
-        .collect();
+    let names: Vec<String> = skeleton.joints().iter().map(|j| normalised(&j.name)).collect();
     names
         .iter()
         .position(|n| n == "head")
-        .or_else(|| {
-            names
-                .iter()
-                .position(|n| n.contains("head") && !n.contains("end"))
-        })
+        .or_else(|| names.iter().position(|n| n.contains("head") && !n.contains("end")))
         .map(JointId)
 }
 
 /// The feet by the given choice: an explicit pair, else by name, else by topology (the lowest
 /// end of each of two branches below the first joint that branches).
-pub fn find_feet(
-    skeleton: &Skeleton,
-    poses: &ModelPoses,
-    choice: &FootChoice,
-) -> Result<Feet, BodyError> {
+pub fn find_feet(skeleton: &Skeleton, poses: &ModelPoses, choice: &FootChoice) -> Result<Feet, BodyError> {
     if let FootChoice::Named { left, right } = choice {
-        let l = skeleton
-            .find_loose(left)
-            .ok_or_else(|| BodyError::NoSuchJoint(left.clone()))?;
-        let r = skeleton
-            .find_loose(right)
-            .ok_or_else(|| BodyError::NoSuchJoint(right.clone()))?;
+        let l = skeleton.find_loose(left).ok_or_else(|| BodyError::NoSuchJoint(left.clone()))?;
+        let r = skeleton.find_loose(right).ok_or_else(|| BodyError::NoSuchJoint(right.clone()))?;
         if l == r {
             return Err(BodyError::SameFoot(left.clone()));
         }
         return Ok(Feet { left: l, right: r });
     }
-    let names: Vec<String> = skeleton
-        .joints()
-        .iter()
-        .map(|j| normalised(&j.name))
-        .collect();
-    let by_list = |list: &[&str]| {
-        list.iter()
-            .find_map(|want| names.iter().position(|n| n == want))
-            .map(JointId)
-    };
+    let names: Vec<String> = skeleton.joints().iter().map(|j| normalised(&j.name)).collect();
+    let by_list = |list: &[&str]| list.iter().find_map(|want| names.iter().position(|n| n == want)).map(JointId);
     if let (Some(left), Some(right)) = (by_list(LEFT_FEET), by_list(RIGHT_FEET)) {
         return Ok(Feet { left, right });
     }
@@ -259,12 +199,7 @@ fn topology_feet(skeleton: &Skeleton, poses: &ModelPoses) -> Option<Feet> {
         pelvis = skeleton.children(pelvis)[0];
     }
     let frames = poses.frame_count().max(1);
-    let mean_y = |j: JointId| {
-        (0..poses.frame_count())
-            .map(|f| poses.position(f, j).y)
-            .sum::<f32>()
-            / frames as f32
-    };
+    let mean_y = |j: JointId| (0..poses.frame_count()).map(|f| poses.position(f, j).y).sum::<f32>() / frames as f32;
     let mut ends: Vec<(f32, JointId)> = Vec::new();
     for &branch in skeleton.children(pelvis) {
         let mut lowest: Option<(f32, JointId)> = None;
@@ -294,10 +229,6 @@ fn topology_feet(skeleton: &Skeleton, poses: &ModelPoses) -> Option<Feet> {
     let (a, b) = (foot_of(ends[0].1), foot_of(ends[1].1));
     // The foot on the +X side of the pelvis in the first frame is taken as the left one.
     let px = poses.position(0, pelvis).x;
-    let (left, right) = if poses.position(0, a).x - px >= poses.position(0, b).x - px {
-        (a, b)
-    } else {
-        (b, a)
-    };
+    let (left, right) = if poses.position(0, a).x - px >= poses.position(0, b).x - px { (a, b) } else { (b, a) };
     Some(Feet { left, right })
 }

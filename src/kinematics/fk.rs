@@ -55,11 +55,7 @@ pub fn forward_kinematics(clip: &Clip) -> ModelPoses {
     let frames = clip.frame_count();
     let mut positions = vec![Vec3::ZERO; frames * joints];
     let mut rotations = vec![Quat::IDENTITY; frames * joints];
-    let parents: Vec<Option<usize>> = skeleton
-        .joints()
-        .iter()
-        .map(|j| j.parent.map(|p| p.0))
-        .collect();
+    let parents: Vec<Option<usize>> = skeleton.joints().iter().map(|j| j.parent.map(|p| p.0)).collect();
     for f in 0..frames {
         let local_r = clip.frame_rotations(f);
         let base = f * joints;
@@ -78,12 +74,7 @@ pub fn forward_kinematics(clip: &Clip) -> ModelPoses {
             }
         }
     }
-    ModelPoses {
-        frames,
-        joints,
-        positions,
-        rotations,
-    }
+    ModelPoses { frames, joints, positions, rotations }
 }
 
 /// Model-space positions and rotations of one local pose.

@@ -109,11 +109,7 @@ impl EulerOrder {
         };
         let second = [a + PI, PI - b, c + PI];
         let near = |cand: [f64; 3]| -> [f64; 3] {
-            [
-                wrap_near(cand[0], prev[0]),
-                wrap_near(cand[1], prev[1]),
-                wrap_near(cand[2], prev[2]),
-            ]
+            [wrap_near(cand[0], prev[0]), wrap_near(cand[1], prev[1]), wrap_near(cand[2], prev[2])]
         };
         let cost = |v: [f64; 3]| (0..3).map(|n| (v[n] - prev[n]).powi(2)).sum::<f64>();
         let (n1, n2) = (near(first), near(second));
@@ -133,17 +129,10 @@ mod tests {
 
     fn all_orders() -> Vec<EulerOrder> {
         use Axis::*;
-        [
-            [X, Y, Z],
-            [X, Z, Y],
-            [Y, X, Z],
-            [Y, Z, X],
-            [Z, X, Y],
-            [Z, Y, X],
-        ]
-        .into_iter()
-        .map(|a| EulerOrder::new(a).unwrap())
-        .collect()
+        [[X, Y, Z], [X, Z, Y], [Y, X, Z], [Y, Z, X], [Z, X, Y], [Z, Y, X]]
+            .into_iter()
+            .map(|a| EulerOrder::new(a).unwrap())
+            .collect()
     }
 
     #[test]
@@ -159,10 +148,7 @@ mod tests {
                 let qf = Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
                 let back = order.from_quat(qf, None);
                 let q2 = order.to_quat(back);
-                assert!(
-                    q.dot(q2).abs() > 1.0 - 1e-9,
-                    "{order:?} {angles:?} -> {back:?}"
-                );
+                assert!(q.dot(q2).abs() > 1.0 - 1e-9, "{order:?} {angles:?} -> {back:?}");
             }
         }
     }

@@ -50,21 +50,13 @@ pub fn angle_between(a: Quat, b: Quat) -> f32 {
 pub fn to_scaled_axis(q: Quat) -> Vec3 {
     let q = if q.w < 0.0 { -q } else { q };
     let (axis, angle) = q.to_axis_angle();
-    if angle.abs() < 1e-9 {
-        Vec3::ZERO
-    } else {
-        axis * angle
-    }
+    if angle.abs() < 1e-9 { Vec3::ZERO } else { axis * angle }
 }
 
 /// Inverse of [`to_scaled_axis`].
 pub fn from_scaled_axis(v: Vec3) -> Quat {
     let angle = v.length();
-    if angle < 1e-12 {
-        Quat::IDENTITY
-    } else {
-        Quat::from_axis_angle(v / angle, angle)
-    }
+    if angle < 1e-12 { Quat::IDENTITY } else { Quat::from_axis_angle(v / angle, angle) }
 }
 
 #[cfg(test)]

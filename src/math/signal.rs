@@ -7,9 +7,7 @@ pub fn gaussian_smooth(x: &[f32], sigma: f32) -> Vec<f32> {
         return x.to_vec();
     }
     let radius = (3.0 * sigma).ceil() as isize;
-    let kernel: Vec<f32> = (-radius..=radius)
-        .map(|i| (-(i as f32).powi(2) / (2.0 * sigma * sigma)).exp())
-        .collect();
+    let kernel: Vec<f32> = (-radius..=radius).map(|i| (-(i as f32).powi(2) / (2.0 * sigma * sigma)).exp()).collect();
     let norm: f32 = kernel.iter().sum();
     let n = x.len() as isize;
     let reflect = |mut i: isize| {
@@ -30,11 +28,7 @@ pub fn gaussian_smooth(x: &[f32], sigma: f32) -> Vec<f32> {
                 let window = &x[(c - radius) as usize..=(c + radius) as usize];
                 window.iter().zip(&kernel).map(|(v, w)| v * w).sum()
             } else {
-                kernel
-                    .iter()
-                    .enumerate()
-                    .map(|(k, w)| w * x[reflect(c + k as isize - radius)])
-                    .sum()
+                kernel.iter().enumerate().map(|(k, w)| w * x[reflect(c + k as isize - radius)]).sum()
             };
             acc / norm
         })
@@ -82,27 +76,15 @@ pub fn sliding_min(x: &[f32], radius: usize) -> Vec<f32> {
     // Pad by `radius` on both sides so every window lies inside.
     let len = n + 2 * radius;
     let at = |i: usize| {
-        if i < radius || i >= radius + n {
-            f32::INFINITY
-        } else {
-            x[i - radius]
-        }
+        if i < radius || i >= radius + n { f32::INFINITY } else { x[i - radius] }
     };
     let mut prefix = vec![0f32; len];
     let mut suffix = vec![0f32; len];
     for i in 0..len {
-        prefix[i] = if i % w == 0 {
-            at(i)
-        } else {
-            prefix[i - 1].min(at(i))
-        };
+        prefix[i] = if i % w == 0 { at(i) } else { prefix[i - 1].min(at(i)) };
     }
     for i in (0..len).rev() {
-        suffix[i] = if i % w == w - 1 || i == len - 1 {
-            at(i)
-        } else {
-            suffix[i + 1].min(at(i))
-        };
+        suffix[i] = if i % w == w - 1 || i == len - 1 { at(i) } else { suffix[i + 1].min(at(i)) };
     }
     // Window of padded indices [i, i + w - 1] for output i.
     (0..n).map(|i| suffix[i].min(prefix[i + w - 1])).collect()
@@ -122,18 +104,12 @@ mod tests {
     #[test]
     fn smoothing_keeps_constants() {
         let x = vec![2.0; 10];
-        assert!(
-            gaussian_smooth(&x, 2.0)
-                .iter()
-                .all(|v| (v - 2.0).abs() < 1e-6)
-        );
+        assert!(gaussian_smooth(&x, 2.0).iter().all(|v| (v - 2.0).abs() < 1e-6));
     }
 
     #[test]
     fn sliding_min_matches_brute_force() {
-        let x: Vec<f32> = (0..50)
-            .map(|i| ((i * 37) % 11) as f32 - (i as f32) * 0.1)
-            .collect();
+        let x: Vec<f32> = (0..50).map(|i| ((i * 37) % 11) as f32 - (i as f32) * 0.1).collect();
         for r in [0, 1, 3, 60] {
             let fast = sliding_min(&x, r);
             for (i, got) in fast.iter().enumerate() {

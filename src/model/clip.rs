@@ -52,11 +52,7 @@ impl Clip {
         let frames = rotations.len() / joints;
         let expected = frames * skeleton.translated_joints().len();
         if translations.len() != expected {
-            return Err(ModelError::WrongLength {
-                what: "translations",
-                expected,
-                got: translations.len(),
-            });
+            return Err(ModelError::WrongLength { what: "translations", expected, got: translations.len() });
         }
         for (i, q) in rotations.iter_mut().enumerate() {
             let len = q.length();
@@ -78,29 +74,13 @@ impl Clip {
             });
         }
         make_sign_continuous(&mut rotations, joints);
-        Ok(Clip {
-            skeleton,
-            frame_time_secs,
-            frames,
-            rotations,
-            translations,
-        })
+        Ok(Clip { skeleton, frame_time_secs, frames, rotations, translations })
     }
 
     /// Builds a clip from poses, one per frame.
-    pub fn from_poses(
-        skeleton: Arc<Skeleton>,
-        frame_time_secs: f64,
-        poses: &[LocalPose],
-    ) -> Result<Clip, ModelError> {
-        let rotations = poses
-            .iter()
-            .flat_map(|p| p.rotations.iter().copied())
-            .collect();
-        let translations = poses
-            .iter()
-            .flat_map(|p| p.translations.iter().copied())
-            .collect();
+    pub fn from_poses(skeleton: Arc<Skeleton>, frame_time_secs: f64, poses: &[LocalPose]) -> Result<Clip, ModelError> {
+        let rotations = poses.iter().flat_map(|p| p.rotations.iter().copied()).collect();
+        let translations = poses.iter().flat_map(|p| p.translations.iter().copied()).collect();
         Clip::new(skeleton, frame_time_secs, rotations, translations)
     }
 
@@ -173,23 +153,28 @@ impl Clip {
     /// The pose at fractional frame `f`, interpolated between its two neighbours (clamped to
     /// the clip): nlerp for rotations, lerp for translations.
     pub fn sample(&self, f: f64) -> LocalPose {
+        let mut out = LocalPose { rotations: Vec::new(), translations: Vec::new() };
+        self.sample_into(f, &mut out);
+        out
+    }
+
+    /// [`Clip::sample`] into a pose whose buffers are reused.
+    pub fn sample_into(&self, f: f64, out: &mut LocalPose) {
         let last = self.frames - 1;
         let f = f.clamp(0.0, last as f64);
         let i = (f.floor() as usize).min(last);
         let k = (i + 1).min(last);
         let t = (f - i as f64) as f32;
-        if t <= 0.0 || i == k {
-            return self.pose(i);
-        }
         let (ra, rb) = (self.frame_rotations(i), self.frame_rotations(k));
         let (ta, tb) = (self.frame_translations(i), self.frame_translations(k));
-        LocalPose {
-            rotations: ra
-                .iter()
-                .zip(rb)
-                .map(|(a, b)| nlerp_short(*a, *b, t))
-                .collect(),
-            translations: ta.iter().zip(tb).map(|(a, b)| a.lerp(*b, t)).collect(),
+        out.rotations.clear();
+        out.translations.clear();
+        if t <= 0.0 || i == k {
+            out.rotations.extend_from_slice(ra);
+            out.translations.extend_from_slice(ta);
+        } else {
+            out.rotations.extend(ra.iter().zip(rb).map(|(a, b)| nlerp_short(*a, *b, t)));
+            out.translations.extend(ta.iter().zip(tb).map(|(a, b)| a.lerp(*b, t)));
         }
     }
 
@@ -221,12 +206,7 @@ mod tests {
                     name: "Hips".into(),
                     parent: None,
                     offset: Vec3::ZERO,
-                    channels: vec![
-                        Channel::Xposition,
-                        Channel::Yposition,
-                        Channel::Zposition,
-                        Channel::Zrotation,
-                    ],
+                    channels: vec![Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Zrotation],
                     end_site: None,
                 },
                 Joint {
@@ -244,13 +224,7 @@ mod tests {
     #[test]
     fn constructor_normalises_and_makes_sign_continuous() {
         let q = Quat::from_rotation_x(0.2);
-        let clip = Clip::new(
-            skeleton(),
-            0.1,
-            vec![q * 2.0, q, q, -q],
-            vec![Vec3::ZERO, Vec3::X],
-        )
-        .unwrap();
+        let clip = Clip::new(skeleton(), 0.1, vec![q * 2.0, q, q, -q], vec![Vec3::ZERO, Vec3::X]).unwrap();
         assert!((clip.rotation(0, JointId(0)).length() - 1.0).abs() < 1e-6);
         assert!(clip.rotation(1, JointId(1)).dot(q) > 0.99);
         assert_eq!(clip.translation(1, JointId(1)), Vec3::new(0.0, -1.0, 0.0));
@@ -260,31 +234,14 @@ mod tests {
     #[test]
     fn constructor_rejects_bad_input() {
         let q = Quat::IDENTITY;
+        assert!(matches!(Clip::new(skeleton(), 0.0, vec![q, q], vec![Vec3::ZERO]), Err(ModelError::BadFrameTime(_))));
+        assert!(matches!(Clip::new(skeleton(), 0.1, vec![], vec![]), Err(ModelError::NoFrames)));
+        assert!(matches!(Clip::new(skeleton(), 0.1, vec![q, q, q], vec![]), Err(ModelError::WrongLength { .. })));
         assert!(matches!(
-            Clip::new(skeleton(), 0.0, vec![q, q], vec![Vec3::ZERO]),
-            Err(ModelError::BadFrameTime(_))
-        ));
-        assert!(matches!(
-            Clip::new(skeleton(), 0.1, vec![], vec![]),
-            Err(ModelError::NoFrames)
-        ));
-        assert!(matches!(
-            Clip::new(skeleton(), 0.1, vec![q, q, q], vec![]),
-            Err(ModelError::WrongLength { .. })
-        ));
-        assert!(matches!(
-            Clip::new(
-                skeleton(),
-                0.1,
-                vec![q, Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)],
-                vec![Vec3::ZERO]
-            ),
+            Clip::new(skeleton(), 0.1, vec![q, Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)], vec![Vec3::ZERO]),
             Err(ModelError::BadValue { .. })
         ));
-        assert!(matches!(
-            Clip::new(skeleton(), 0.1, vec![q, q], vec![Vec3::NAN]),
-            Err(ModelError::BadValue { .. })
-        ));
+        assert!(matches!(Clip::new(skeleton(), 0.1, vec![q, q], vec![Vec3::NAN]), Err(ModelError::BadValue { .. })));
     }
 
     #[test]
@@ -292,12 +249,7 @@ mod tests {
         let clip = Clip::new(
             skeleton(),
             0.1,
-            vec![
-                Quat::IDENTITY,
-                Quat::IDENTITY,
-                Quat::IDENTITY,
-                Quat::from_rotation_x(1.0),
-            ],
+            vec![Quat::IDENTITY, Quat::IDENTITY, Quat::IDENTITY, Quat::from_rotation_x(1.0)],
             vec![Vec3::ZERO, Vec3::X * 2.0],
         )
         .unwrap();

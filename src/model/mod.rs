@@ -15,11 +15,7 @@ pub enum ModelError {
     #[error("the skeleton has no joints")]
     NoJoints,
     #[error("joint {joint} ('{name}') names parent {parent}, which does not come before it")]
-    BadParent {
-        joint: usize,
-        name: String,
-        parent: usize,
-    },
+    BadParent { joint: usize, name: String, parent: usize },
     #[error("joint 0 ('{0}') must be the root and have no parent")]
     RootHasParent(String),
     #[error("two joints are named '{0}'")]
@@ -33,15 +29,7 @@ pub enum ModelError {
     #[error("the clip has no frames")]
     NoFrames,
     #[error("{what}: expected {expected} values, got {got}")]
-    WrongLength {
-        what: &'static str,
-        expected: usize,
-        got: usize,
-    },
+    WrongLength { what: &'static str, expected: usize, got: usize },
     #[error("frame {frame}, joint '{joint}': {what} is not finite or not a rotation")]
-    BadValue {
-        frame: usize,
-        joint: String,
-        what: &'static str,
-    },
+    BadValue { frame: usize, joint: String, what: &'static str },
 }

@@ -55,10 +55,7 @@ impl Channel {
 
     /// True for the three rotation channels.
     pub fn is_rotation(self) -> bool {
-        matches!(
-            self,
-            Channel::Xrotation | Channel::Yrotation | Channel::Zrotation
-        )
+        matches!(self, Channel::Xrotation | Channel::Yrotation | Channel::Zrotation)
     }
 }
 
@@ -113,19 +110,11 @@ impl Skeleton {
             }
             match j.parent {
                 Some(JointId(p)) if p >= i => {
-                    return Err(ModelError::BadParent {
-                        joint: i,
-                        name: j.name.clone(),
-                        parent: p,
-                    });
+                    return Err(ModelError::BadParent { joint: i, name: j.name.clone(), parent: p });
                 }
                 Some(JointId(p)) => children[p].push(JointId(i)),
                 None if i > 0 => {
-                    return Err(ModelError::BadParent {
-                        joint: i,
-                        name: j.name.clone(),
-                        parent: usize::MAX,
-                    });
+                    return Err(ModelError::BadParent { joint: i, name: j.name.clone(), parent: usize::MAX });
                 }
                 None => {}
             }
@@ -134,19 +123,10 @@ impl Skeleton {
             }
             for (k, c) in j.channels.iter().enumerate() {
                 if j.channels[..k].contains(c) {
-                    return Err(ModelError::DuplicateChannel {
-                        name: j.name.clone(),
-                        channel: *c,
-                    });
+                    return Err(ModelError::DuplicateChannel { name: j.name.clone(), channel: *c });
                 }
             }
-            rotation_axes.push(
-                j.channels
-                    .iter()
-                    .filter(|c| c.is_rotation())
-                    .map(|c| c.axis())
-                    .collect(),
-            );
+            rotation_axes.push(j.channels.iter().filter(|c| c.is_rotation()).map(|c| c.axis()).collect());
             if j.channels.iter().any(|c| !c.is_rotation()) {
                 translation_slot.push(Some(translated.len()));
                 translated.push(JointId(i));
@@ -205,10 +185,7 @@ impl Skeleton {
     pub fn find_loose(&self, name: &str) -> Option<JointId> {
         self.find(name).or_else(|| {
             let want = base_name(name).to_ascii_lowercase();
-            self.joints
-                .iter()
-                .position(|j| base_name(&j.name).to_ascii_lowercase() == want)
-                .map(JointId)
+            self.joints.iter().position(|j| base_name(&j.name).to_ascii_lowercase() == want).map(JointId)
         })
     }
 
@@ -254,28 +231,19 @@ impl Skeleton {
     /// The deepest joint that is an ancestor of both (or either of them).
     pub fn common_ancestor(&self, a: JointId, b: JointId) -> JointId {
         let up: Vec<JointId> = self.ancestors(a).collect();
-        self.ancestors(b)
-            .find(|j| up.contains(j))
-            .unwrap_or(JointId(0))
+        self.ancestors(b).find(|j| up.contains(j)).unwrap_or(JointId(0))
     }
 
     /// Sum of rest-offset lengths from `from` up to (not including) its ancestor `to`.
     pub fn chain_length(&self, from: JointId, to: JointId) -> f32 {
-        self.ancestors(from)
-            .take_while(|j| *j != to)
-            .map(|j| self.joint(j).offset.length())
-            .sum()
+        self.ancestors(from).take_while(|j| *j != to).map(|j| self.joint(j).offset.length()).sum()
     }
 
     /// Pairs joints whose names differ only in a left/right marker, and keeps a pair only when
     /// its rest offsets agree in length (the symmetry check).
     fn pair_left_right(&self) -> Vec<JointId> {
-        let lower: HashMap<String, usize> = self
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| (j.name.to_ascii_lowercase(), i))
-            .collect();
+        let lower: HashMap<String, usize> =
+            self.joints.iter().enumerate().map(|(i, j)| (j.name.to_ascii_lowercase(), i)).collect();
         let mut mirror: Vec<JointId> = (0..self.joints.len()).map(JointId).collect();
         for (i, joint) in self.joints.iter().enumerate() {
             if mirror[i].0 != i {
@@ -297,10 +265,7 @@ impl Skeleton {
     }
 
     fn symmetric(&self, a: usize, b: usize) -> bool {
-        let (la, lb) = (
-            self.joints[a].offset.length(),
-            self.joints[b].offset.length(),
-        );
+        let (la, lb) = (self.joints[a].offset.length(), self.joints[b].offset.length());
         let scale = la.max(lb);
         scale < 1e-6 || (la - lb).abs() <= 0.25 * scale
     }
@@ -326,19 +291,11 @@ fn swapped_names(name: &str) -> Vec<String> {
             let rep = if orig.starts_with(|c: char| c.is_ascii_uppercase()) {
                 let mut t = to.to_string();
                 t[..1].make_ascii_uppercase();
-                if orig.chars().all(|c| c.is_ascii_uppercase()) {
-                    to.to_ascii_uppercase()
-                } else {
-                    t
-                }
+                if orig.chars().all(|c| c.is_ascii_uppercase()) { to.to_ascii_uppercase() } else { t }
             } else {
                 to.to_string()
             };
-            out.push(format!(
-                "{ns}{}{rep}{}",
-                &base[..p],
-                &base[p + from.len()..]
-            ));
+            out.push(format!("{ns}{}{rep}{}", &base[..p], &base[p + from.len()..]));
         }
     }
     // A one-letter marker at the start (lfoot, LHipJoint, l_foot) or the end (Foot_L, foot.l).
@@ -418,15 +375,9 @@ mod tests {
     #[test]
     fn rejects_bad_hierarchies() {
         assert_eq!(Skeleton::new(vec![]), Err(ModelError::NoJoints));
-        let dup = Skeleton::new(vec![
-            joint("A", None, [0.0; 3]),
-            joint("A", Some(0), [0.0; 3]),
-        ]);
+        let dup = Skeleton::new(vec![joint("A", None, [0.0; 3]), joint("A", Some(0), [0.0; 3])]);
         assert!(matches!(dup, Err(ModelError::DuplicateName(_))));
-        let fwd = Skeleton::new(vec![
-            joint("A", None, [0.0; 3]),
-            joint("B", Some(1), [0.0; 3]),
-        ]);
+        let fwd = Skeleton::new(vec![joint("A", None, [0.0; 3]), joint("B", Some(1), [0.0; 3])]);
         assert!(matches!(fwd, Err(ModelError::BadParent { .. })));
         let nan = Skeleton::new(vec![joint("A", None, [f32::NAN, 0.0, 0.0])]);
         assert!(matches!(nan, Err(ModelError::NonFiniteOffset(_))));

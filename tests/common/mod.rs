@@ -32,11 +32,7 @@ pub fn all_shared_clips() -> Vec<PathBuf> {
         }
     }
     out.sort();
-    assert!(
-        out.len() >= 40,
-        "expected the 44 shared clips, found {}",
-        out.len()
-    );
+    assert!(out.len() >= 40, "expected the 44 shared clips, found {}", out.len());
     out
 }
 
@@ -129,17 +125,16 @@ impl Walker {
         let rot = vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
         let mut hips_channels = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition];
         hips_channels.extend(rot.iter().copied());
-        let j = |name: &str,
-                 parent: Option<usize>,
-                 offset: [f32; 3],
-                 channels: &Vec<Channel>,
-                 end: Option<[f32; 3]>| Joint {
-            name: name.to_string(),
-            parent: parent.map(JointId),
-            offset: Vec3::from(offset),
-            channels: channels.clone(),
-            end_site: end.map(Vec3::from),
-        };
+        let j =
+            |name: &str, parent: Option<usize>, offset: [f32; 3], channels: &Vec<Channel>, end: Option<[f32; 3]>| {
+                Joint {
+                    name: name.to_string(),
+                    parent: parent.map(JointId),
+                    offset: Vec3::from(offset),
+                    channels: channels.clone(),
+                    end_site: end.map(Vec3::from),
+                }
+            };
         let n = &self.names;
         Arc::new(
             Skeleton::new(vec![
@@ -147,23 +142,11 @@ impl Walker {
                 j(n[1], Some(0), [0.1, 0.0, 0.0], &rot, None),
                 j(n[2], Some(1), [0.0, -0.45, 0.0], &rot, None),
                 j(n[3], Some(2), [0.0, -0.45, 0.0], &rot, None),
-                j(
-                    n[4],
-                    Some(3),
-                    [0.0, -0.05, 0.12],
-                    &rot,
-                    Some([0.0, 0.0, 0.05]),
-                ),
+                j(n[4], Some(3), [0.0, -0.05, 0.12], &rot, Some([0.0, 0.0, 0.05])),
                 j(n[5], Some(0), [-0.1, 0.0, 0.0], &rot, None),
                 j(n[6], Some(5), [0.0, -0.45, 0.0], &rot, None),
                 j(n[7], Some(6), [0.0, -0.45, 0.0], &rot, None),
-                j(
-                    n[8],
-                    Some(7),
-                    [0.0, -0.05, 0.12],
-                    &rot,
-                    Some([0.0, 0.0, 0.05]),
-                ),
+                j(n[8], Some(7), [0.0, -0.05, 0.12], &rot, Some([0.0, 0.0, 0.05])),
             ])
             .expect("walker skeleton"),
         )
@@ -187,20 +170,9 @@ impl Walker {
         for f in 0..self.frames {
             let t = f as f64 * dt;
             let (a, b) = (self.left_angle(t), self.right_angle(t));
-            let q = [
-                Quat::IDENTITY,
-                Quat::from_rotation_x(a),
-                Quat::IDENTITY,
-                Quat::IDENTITY,
-                Quat::IDENTITY,
-            ];
+            let q = [Quat::IDENTITY, Quat::from_rotation_x(a), Quat::IDENTITY, Quat::IDENTITY, Quat::IDENTITY];
             rotations.extend_from_slice(&q);
-            rotations.extend_from_slice(&[
-                Quat::from_rotation_x(b),
-                Quat::IDENTITY,
-                Quat::IDENTITY,
-                Quat::IDENTITY,
-            ]);
+            rotations.extend_from_slice(&[Quat::from_rotation_x(b), Quat::IDENTITY, Quat::IDENTITY, Quat::IDENTITY]);
             translations.push(Vec3::new(0.0, 0.95, self.speed * t as f32));
         }
         Clip::new(skeleton, dt, rotations, translations).expect("walker clip")

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
-    /// Every applicable technique; the best by [`MethodResult::score`].
+    /// Every applicable technique, the best kept (see `MethodResult::score`).
     Auto,
     /// Guided by part of a neighbouring cycle.
     Guided,

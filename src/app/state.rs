@@ -1,0 +1,284 @@
+//! The editor's state, free of any UI: the open document, its editable key events and settings,
+//! undo and redo, the sidecar file that keeps hand edits, and the recent-files list.
+
+use crate::cyclify::{CycleChoice, CyclifyOptions, FootLock, Method, RootBlend, RootMode, WeightCurve};
+use crate::events::{EventKind, EventOptions, EventsDocument, KeyEvent, Side, analyse};
+use crate::io::{read_clip, write_atomic};
+use crate::kinematics::forward_kinematics;
+use crate::model::Clip;
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+
+/// Settings that drive the core; saved beside the clip with the events.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Settings {
+    pub method: Method,
+    pub blend: WeightCurve,
+    pub neighbour_fraction: f64,
+    pub root_mode: RootMode,
+    /// The reverse technique's root: true to let it follow the original (jump-turns).
+    pub root_follows: bool,
+    pub foot_lock: FootLock,
+    /// `None`: automatic; `Some(i)`: candidate `i`; a span by hand otherwise.
+    pub cycle: CycleSetting,
+}
+
+/// The cycle choice in a form that can be saved.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CycleSetting {
+    #[default]
+    Auto,
+    Candidate(usize),
+    Span {
+        start_secs: f64,
+        end_secs: f64,
+    },
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            method: Method::Auto,
+            blend: WeightCurve::Smoothstep,
+            neighbour_fraction: 0.2,
+            root_mode: RootMode::Travel,
+            root_follows: false,
+            foot_lock: FootLock::Auto,
+            cycle: CycleSetting::Auto,
+        }
+    }
+}
+
+impl Settings {
+    pub fn options(&self) -> CyclifyOptions {
+        CyclifyOptions {
+            method: self.method,
+            cycle: match &self.cycle {
+                CycleSetting::Auto => CycleChoice::Auto,
+                CycleSetting::Candidate(i) => CycleChoice::Candidate(*i),
+                CycleSetting::Span { start_secs, end_secs } => {
+                    CycleChoice::Span { start_secs: *start_secs, end_secs: *end_secs }
+                }
+            },
+            blend: self.blend,
+            neighbour_fraction: self.neighbour_fraction,
+            reverse_root: if self.root_follows { RootBlend::FollowFirst } else { RootBlend::Blend },
+            foot_lock: self.foot_lock,
+            events: EventOptions::default(),
+        }
+    }
+}
+
+/// What undo restores.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    pub events: Vec<KeyEvent>,
+    pub settings: Settings,
+}
+
+/// The sidecar file `NAME.bvh.cyclify.json`: the events (in the format `cyclify events --json`
+/// prints) and the settings.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Sidecar {
+    #[serde(flatten)]
+    pub events: EventsDocument,
+    #[serde(default)]
+    pub settings: Settings,
+}
+
+/// An open clip with its edits.
+pub struct Document {
+    pub path: PathBuf,
+    pub clip: Clip,
+    pub events: Vec<KeyEvent>,
+    /// The events as detected when the clip was opened.
+    pub detected: Vec<KeyEvent>,
+    pub settings: Settings,
+    /// Foot distance per frame (body heights), for the plot.
+    pub distance: Vec<f32>,
+    pub undo: Vec<Snapshot>,
+    pub redo: Vec<Snapshot>,
+    /// Edits not yet saved to the sidecar.
+    pub dirty: bool,
+    /// Bumped on every change of events or settings: the result shown is for this revision.
+    pub revision: u64,
+    /// Warnings from reading the file.
+    pub warnings: Vec<String>,
+}
+
+/// `clip.bvh` -> `clip.bvh.cyclify.json`.
+pub fn sidecar_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".cyclify.json");
+    path.with_file_name(name)
+}
+
+impl Document {
+    /// Reads a clip, its sidecar if there is one (hand edits come back), else detects events.
+    pub fn open(path: &Path) -> Result<Document> {
+        let file = read_clip(path)?;
+        let clip = file.clip;
+        let poses = forward_kinematics(&clip);
+        let analysis = analyse(&clip, &poses, &EventOptions::default()).with_context(|| path.display().to_string())?;
+        let h = analysis.body.height;
+        let distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
+        let mut doc = Document {
+            path: path.to_owned(),
+            detected: analysis.events.clone(),
+            events: analysis.events,
+            settings: Settings::default(),
+            distance,
+            undo: Vec::new(),
+            redo: Vec::new(),
+            dirty: false,
+            revision: 0,
+            warnings: file.warnings.iter().map(|w| w.to_string()).collect(),
+            clip,
+        };
+        let side = sidecar_path(path);
+        if side.exists() {
+            let text = std::fs::read_to_string(&side).with_context(|| side.display().to_string())?;
+            let sidecar: Sidecar = serde_json::from_str(&text).with_context(|| side.display().to_string())?;
+            doc.events =
+                sidecar.events.to_events(doc.clip.duration_secs()).with_context(|| side.display().to_string())?;
+            doc.settings = sidecar.settings;
+        }
+        Ok(doc)
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        Snapshot { events: self.events.clone(), settings: self.settings.clone() }
+    }
+
+    fn changed(&mut self, before: Snapshot) {
+        if before == self.snapshot() {
+            return;
+        }
+        self.undo.push(before);
+        self.redo.clear();
+        self.dirty = true;
+        self.revision += 1;
+    }
+
+    /// Applies an edit to the settings as one undo step.
+    pub fn edit_settings(&mut self, f: impl FnOnce(&mut Settings)) {
+        let before = self.snapshot();
+        f(&mut self.settings);
+        self.changed(before);
+    }
+
+    /// Moves event `i` to `t_secs`, kept between its neighbours and inside the clip.
+    pub fn move_event(&mut self, i: usize, t_secs: f64) {
+        let Some(e) = self.events.get(i) else { return };
+        let dt = self.clip.frame_time_secs();
+        let lo = if i > 0 { self.events[i - 1].t_secs + dt } else { 0.0 };
+        let hi = self.events.get(i + 1).map_or(self.clip.duration_secs() - dt, |n| n.t_secs - dt);
+        let t = t_secs.clamp(lo, hi.max(lo));
+        if (t - e.t_secs).abs() < 1e-9 {
+            return;
+        }
+        let before = self.snapshot();
+        self.events[i].t_secs = t;
+        self.changed(before);
+    }
+
+    /// Adds an event at `t_secs`: the kind the alternation there asks for.
+    pub fn add_event(&mut self, t_secs: f64) {
+        let t = t_secs.clamp(0.0, self.clip.duration_secs() - self.clip.frame_time_secs());
+        let before = self.snapshot();
+        let at = self.events.partition_point(|e| e.t_secs < t);
+        let prev = at.checked_sub(1).map(|i| self.events[i]);
+        let is_max = prev.is_none_or(|p| !p.is_max);
+        let gait = self.events.iter().any(|e| e.kind == EventKind::Strike);
+        let (kind, side) = if gait {
+            let side = prev.and_then(|p| p.side).map_or(Side::Left, |s| if is_max { s.other() } else { s });
+            (if is_max { EventKind::Strike } else { EventKind::MidSwing }, Some(side))
+        } else {
+            (EventKind::Extremum, None)
+        };
+        self.events.insert(at, KeyEvent { kind, side, t_secs: t, is_max });
+        self.changed(before);
+    }
+
+    pub fn delete_event(&mut self, i: usize) {
+        if i >= self.events.len() {
+            return;
+        }
+        let before = self.snapshot();
+        self.events.remove(i);
+        self.changed(before);
+    }
+
+    pub fn undo(&mut self) -> bool {
+        let Some(s) = self.undo.pop() else { return false };
+        let now = self.snapshot();
+        self.redo.push(now);
+        self.events = s.events;
+        self.settings = s.settings;
+        self.dirty = true;
+        self.revision += 1;
+        true
+    }
+
+    pub fn redo(&mut self) -> bool {
+        let Some(s) = self.redo.pop() else { return false };
+        let now = self.snapshot();
+        self.undo.push(now);
+        self.events = s.events;
+        self.settings = s.settings;
+        self.dirty = true;
+        self.revision += 1;
+        true
+    }
+
+    /// Writes the sidecar (atomically).
+    pub fn save_sidecar(&mut self) -> Result<PathBuf> {
+        let path = sidecar_path(&self.path);
+        let sidecar = Sidecar {
+            events: EventsDocument::new(&self.events, self.clip.frame_time_secs()),
+            settings: self.settings.clone(),
+        };
+        let text = serde_json::to_string_pretty(&sidecar)?;
+        write_atomic(&path, text.as_bytes())?;
+        self.dirty = false;
+        Ok(path)
+    }
+}
+
+/// The recent-files list, kept in the user's configuration folder.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Recent {
+    pub files: Vec<PathBuf>,
+}
+
+impl Recent {
+    const MAX: usize = 10;
+
+    /// `$XDG_CONFIG_HOME/cyclify/recent.json` or `~/.config/cyclify/recent.json`.
+    pub fn default_path() -> Option<PathBuf> {
+        std::env::var_os("XDG_CONFIG_HOME")
+            .map(PathBuf::from)
+            .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))
+            .map(|d| d.join("cyclify").join("recent.json"))
+    }
+
+    pub fn load(path: &Path) -> Recent {
+        std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default()
+    }
+
+    pub fn add(&mut self, file: &Path) {
+        let file = std::fs::canonicalize(file).unwrap_or_else(|_| file.to_owned());
+        self.files.retain(|f| f != &file);
+        self.files.insert(0, file);
+        self.files.truncate(Self::MAX);
+    }
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
+        }
+        write_atomic(path, serde_json::to_string_pretty(self)?.as_bytes())?;
+        Ok(())
+    }
+}

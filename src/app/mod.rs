@@ -61,6 +61,8 @@ pub struct EditorApp {
     dragging: Option<usize>,
     pub export_repeats: usize,
     pub export_closing_frame: bool,
+    /// Where the plot was last drawn (value-to-screen map), for tests that drag events.
+    pub plot_transform: Option<egui_plot::PlotTransform>,
     worker: Option<Worker>,
     file_dialog: Option<std::sync::mpsc::Receiver<Option<PathBuf>>>,
     pub last_export: Option<PathBuf>,
@@ -103,6 +105,7 @@ impl EditorApp {
             dragging: None,
             export_repeats: 4,
             export_closing_frame: false,
+            plot_transform: None,
             worker,
             file_dialog: None,
             last_export: None,
@@ -479,6 +482,12 @@ impl EditorApp {
             ui.label("Open a BVH file (File > Open, drop one on the window, or pass its path).");
             return;
         };
+        ui.label(format!(
+            "{} frames at {:.0} fps, {} key events",
+            doc.clip.frame_count(),
+            1.0 / doc.clip.frame_time_secs(),
+            doc.events.len()
+        ));
         let mut s = doc.settings.clone();
         ui.heading("Cyclification");
         egui::ComboBox::from_label("Method").selected_text(s.method.name()).show_ui(ui, |ui| {
@@ -529,8 +538,8 @@ impl EditorApp {
             doc.edit_settings(|x| *x = s);
         }
         ui.horizontal(|ui| {
-            ui.label("Stream loops");
-            ui.add(egui::DragValue::new(&mut self.export_repeats).range(1..=1000));
+            let label = ui.label("Stream loops");
+            ui.add(egui::DragValue::new(&mut self.export_repeats).range(1..=1000)).labelled_by(label.id);
             ui.checkbox(&mut self.export_closing_frame, "Closing frame");
         });
         ui.separator();
@@ -613,7 +622,7 @@ impl EditorApp {
                 }
             });
         });
-        ui.small(format!("computed in {:.1} ms", 1000.0 * c.seconds));
+        ui.small("timing").on_hover_text(format!("computed in {:.1} ms", 1000.0 * c.seconds));
     }
 
     fn plot_ui(&mut self, ui: &mut egui::Ui) {
@@ -684,9 +693,11 @@ impl EditorApp {
                 }
                 let pointer = plot.pointer_coordinate();
                 let resp = plot.response().clone();
-                (pointer, resp, plot.transform().dpos_dvalue_x())
+                (pointer, resp, *plot.transform())
             });
-        let (pointer, resp, px_per_sec) = response.inner;
+        let (pointer, resp, transform) = response.inner;
+        self.plot_transform = Some(transform);
+        let px_per_sec = transform.dpos_dvalue_x();
         let Some(p) = pointer else { return };
         let nearest = events
             .iter()
@@ -697,6 +708,14 @@ impl EditorApp {
             .map(|(i, _)| i);
         if resp.drag_started() {
             self.dragging = nearest;
+            if let Some(doc) = self.document.as_mut() {
+                doc.begin_gesture();
+            }
+        }
+        if resp.drag_stopped()
+            && let Some(doc) = self.document.as_mut()
+        {
+            doc.end_gesture();
         }
         if resp.dragged()
             && let Some(i) = self.dragging
@@ -736,18 +755,15 @@ impl EditorApp {
             if ui.button(">").on_hover_text("One frame on (Right)").clicked() {
                 self.step_frames(1);
             }
-            ui.label("Speed");
-            egui::ComboBox::from_id_salt("speed").selected_text(format!("{}x", self.playback.speed)).show_ui(
-                ui,
-                |ui| {
-                    for s in [0.1, 0.25, 0.5, 1.0, 2.0] {
-                        ui.selectable_value(&mut self.playback.speed, s, format!("{s}x"));
-                    }
-                },
-            );
+            egui::ComboBox::from_label("Speed").selected_text(format!("{}x", self.playback.speed)).show_ui(ui, |ui| {
+                for s in [0.1, 0.25, 0.5, 1.0, 2.0] {
+                    ui.selectable_value(&mut self.playback.speed, s, format!("{s}x"));
+                }
+            });
             ui.checkbox(&mut self.playback.seam_mode, "Seam").on_hover_text("Play the second either side of the wrap");
             let before = self.playback.repeats;
-            ui.add(egui::DragValue::new(&mut self.playback.repeats).range(1..=20).prefix("loops "));
+            let label = ui.label("Loops");
+            ui.add(egui::DragValue::new(&mut self.playback.repeats).range(1..=20)).labelled_by(label.id);
             if before != self.playback.repeats {
                 self.request();
             }

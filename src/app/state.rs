@@ -105,6 +105,8 @@ pub struct Document {
     pub revision: u64,
     /// Warnings from reading the file.
     pub warnings: Vec<String>,
+    /// The state before a drag began: a whole drag is one undo step.
+    gesture: Option<Snapshot>,
 }
 
 /// `clip.bvh` -> `clip.bvh.cyclify.json`.
@@ -134,6 +136,7 @@ impl Document {
             dirty: false,
             revision: 0,
             warnings: file.warnings.iter().map(|w| w.to_string()).collect(),
+            gesture: None,
             clip,
         };
         let side = sidecar_path(path);
@@ -151,14 +154,31 @@ impl Document {
         Snapshot { events: self.events.clone(), settings: self.settings.clone() }
     }
 
+    /// Starts a gesture (a drag): the edits until [`Document::end_gesture`] undo as one.
+    pub fn begin_gesture(&mut self) {
+        self.gesture = Some(self.snapshot());
+    }
+
+    pub fn end_gesture(&mut self) {
+        if let Some(before) = self.gesture.take()
+            && before != self.snapshot()
+        {
+            self.undo.push(before);
+            self.redo.clear();
+        }
+    }
+
     fn changed(&mut self, before: Snapshot) {
         if before == self.snapshot() {
             return;
         }
-        self.undo.push(before);
-        self.redo.clear();
         self.dirty = true;
         self.revision += 1;
+        if self.gesture.is_some() {
+            return;
+        }
+        self.undo.push(before);
+        self.redo.clear();
     }
 
     /// Applies an edit to the settings as one undo step.

@@ -146,3 +146,17 @@ fn window_snapshot() {
     h.run();
     h.snapshot("editor_window");
 }
+
+#[test]
+fn unsaved_edits_survive_a_crash() {
+    let path = bundled_copy("crash");
+    let mut h = harness(&path);
+    h.state_mut().document.as_mut().unwrap().delete_event(1);
+    let n = h.state().document.as_ref().unwrap().events.len();
+    // The window goes without saving (as in a crash): the edit is back on reopening.
+    std::mem::forget(h);
+    let h2 = harness(&path);
+    let doc = h2.state().document.as_ref().unwrap();
+    assert_eq!(doc.events.len(), n);
+    assert!(doc.dirty && doc.warnings.iter().any(|w| w.contains("restored unsaved edits")));
+}

@@ -818,7 +818,7 @@ impl EditorApp {
                     }
                     if ui.button("Discard and open").clicked() {
                         if let Some(d) = self.document.as_mut() {
-                            d.dirty = false;
+                            d.discard_edits();
                         }
                         self.open(&p);
                     }

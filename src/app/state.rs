@@ -116,6 +116,14 @@ pub fn sidecar_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
+/// `clip.bvh` -> `clip.bvh.cyclify.recovery.json`: unsaved edits, written after every edit so
+/// that they survive a crash; removed when the edits are saved or discarded.
+pub fn recovery_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".cyclify.recovery.json");
+    path.with_file_name(name)
+}
+
 impl Document {
     /// Reads a clip, its sidecar if there is one (hand edits come back), else detects events.
     pub fn open(path: &Path) -> Result<Document> {
@@ -139,7 +147,14 @@ impl Document {
             gesture: None,
             clip,
         };
-        let side = sidecar_path(path);
+        let recovery = recovery_path(path);
+        let side = if recovery.exists() {
+            doc.warnings.push(format!("restored unsaved edits from {}", recovery.display()));
+            doc.dirty = true;
+            recovery
+        } else {
+            sidecar_path(path)
+        };
         if side.exists() {
             let text = std::fs::read_to_string(&side).with_context(|| side.display().to_string())?;
             let sidecar: Sidecar = serde_json::from_str(&text).with_context(|| side.display().to_string())?;
@@ -174,6 +189,7 @@ impl Document {
         }
         self.dirty = true;
         self.revision += 1;
+        self.write_recovery();
         if self.gesture.is_some() {
             return;
         }
@@ -238,6 +254,7 @@ impl Document {
         self.settings = s.settings;
         self.dirty = true;
         self.revision += 1;
+        self.write_recovery();
         true
     }
 
@@ -249,20 +266,38 @@ impl Document {
         self.settings = s.settings;
         self.dirty = true;
         self.revision += 1;
+        self.write_recovery();
         true
     }
 
-    /// Writes the sidecar (atomically).
-    pub fn save_sidecar(&mut self) -> Result<PathBuf> {
-        let path = sidecar_path(&self.path);
+    fn sidecar_text(&self) -> Result<String> {
         let sidecar = Sidecar {
             events: EventsDocument::new(&self.events, self.clip.frame_time_secs()),
             settings: self.settings.clone(),
         };
-        let text = serde_json::to_string_pretty(&sidecar)?;
-        write_atomic(&path, text.as_bytes())?;
+        Ok(serde_json::to_string_pretty(&sidecar)?)
+    }
+
+    /// Best effort: a failure to write the recovery file must not stop an edit.
+    fn write_recovery(&self) {
+        if let Ok(text) = self.sidecar_text() {
+            let _ = write_atomic(&recovery_path(&self.path), text.as_bytes());
+        }
+    }
+
+    /// Writes the sidecar (atomically) and drops the recovery file.
+    pub fn save_sidecar(&mut self) -> Result<PathBuf> {
+        let path = sidecar_path(&self.path);
+        write_atomic(&path, self.sidecar_text()?.as_bytes())?;
         self.dirty = false;
+        let _ = std::fs::remove_file(recovery_path(&self.path));
         Ok(path)
+    }
+
+    /// Forgets unsaved edits (the recovery file goes; the sidecar stays as it was).
+    pub fn discard_edits(&mut self) {
+        self.dirty = false;
+        let _ = std::fs::remove_file(recovery_path(&self.path));
     }
 }
 

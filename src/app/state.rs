@@ -247,27 +247,31 @@ impl Document {
     }
 
     pub fn undo(&mut self) -> bool {
-        let Some(s) = self.undo.pop() else { return false };
-        let now = self.snapshot();
-        self.redo.push(now);
-        self.events = s.events;
-        self.settings = s.settings;
-        self.dirty = true;
-        self.revision += 1;
-        self.write_recovery();
+        let (from, to) = (&mut self.undo, &mut self.redo);
+        let Some(s) = step_history(from, to, Snapshot { events: self.events.clone(), settings: self.settings.clone() })
+        else {
+            return false;
+        };
+        self.restore(s);
         true
     }
 
     pub fn redo(&mut self) -> bool {
-        let Some(s) = self.redo.pop() else { return false };
-        let now = self.snapshot();
-        self.undo.push(now);
+        let (from, to) = (&mut self.redo, &mut self.undo);
+        let Some(s) = step_history(from, to, Snapshot { events: self.events.clone(), settings: self.settings.clone() })
+        else {
+            return false;
+        };
+        self.restore(s);
+        true
+    }
+
+    fn restore(&mut self, s: Snapshot) {
         self.events = s.events;
         self.settings = s.settings;
         self.dirty = true;
         self.revision += 1;
         self.write_recovery();
-        true
     }
 
     fn sidecar_text(&self) -> Result<String> {
@@ -336,4 +340,11 @@ impl Recent {
         write_atomic(path, serde_json::to_string_pretty(self)?.as_bytes())?;
         Ok(())
     }
+}
+
+/// Pops the newest snapshot of `from`, pushing `now` onto `to` (one step of undo or redo).
+fn step_history(from: &mut Vec<Snapshot>, to: &mut Vec<Snapshot>, now: Snapshot) -> Option<Snapshot> {
+    let s = from.pop()?;
+    to.push(now);
+    Some(s)
 }

@@ -69,7 +69,6 @@ pub fn stream(rig: &Rig, piece: &Piece, repeats: usize, mode: RootMode) -> Resul
         let (d, dy) = start.step_to(rig, &piece.next_root);
         (rig.yaw_rotation(start.yaw) * d, dy)
     };
-    let root_slot = sk.translation_slot(rig.root);
     let reps = repeats.max(1);
     let mut rotations = Vec::with_capacity(n * reps * sk.len());
     let mut translations = Vec::with_capacity(n * reps * sk.translated_joints().len());
@@ -85,13 +84,7 @@ pub fn stream(rig: &Rig, piece: &Piece, repeats: usize, mode: RootMode) -> Resul
                     r.yaw -= drift * u;
                 }
             }
-            let (rb, tb) = (rotations.len(), translations.len());
-            rotations.extend_from_slice(piece.clip.frame_rotations(k));
-            translations.extend_from_slice(piece.clip.frame_translations(k));
-            rotations[rb + rig.root.0] = (rig.yaw_rotation(r.yaw) * r.relative).normalize();
-            if let Some(slot) = root_slot {
-                translations[tb + slot] = r.ground + rig.up * r.height;
-            }
+            r.push_frame(rig, &piece.clip, k, &mut rotations, &mut translations);
         }
         t = delta.after(rig, &t);
     }

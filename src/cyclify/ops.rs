@@ -309,7 +309,6 @@ pub fn append(rig: &Rig, pieces: &[Piece]) -> Result<Piece, CyclifyError> {
     let first = pieces.first().ok_or(CyclifyError::Empty)?;
     let sk = first.clip.skeleton_arc().clone();
     let dt = first.clip.frame_time_secs();
-    let root_slot = sk.translation_slot(rig.root);
     let (nj, nt) = (sk.len(), sk.translated_joints().len());
     let mut rotations = first.clip.rotations().to_vec();
     let mut translations = first.clip.translations().to_vec();
@@ -318,14 +317,13 @@ pub fn append(rig: &Rig, pieces: &[Piece]) -> Result<Piece, CyclifyError> {
         let start = RootPose::of_frame(rig, &piece.clip, 0);
         let t = GroundTransform::between(rig, (start.ground, start.yaw), (next.ground, next.yaw));
         for k in 0..piece.clip.frame_count() {
-            let r = t.apply(rig, &RootPose::of_frame(rig, &piece.clip, k));
-            let (rb, tb) = (rotations.len(), translations.len());
-            rotations.extend_from_slice(piece.clip.frame_rotations(k));
-            translations.extend_from_slice(piece.clip.frame_translations(k));
-            rotations[rb + rig.root.0] = (rig.yaw_rotation(r.yaw) * r.relative).normalize();
-            if let Some(slot) = root_slot {
-                translations[tb + slot] = r.ground + rig.up * r.height;
-            }
+            t.apply(rig, &RootPose::of_frame(rig, &piece.clip, k)).push_frame(
+                rig,
+                &piece.clip,
+                k,
+                &mut rotations,
+                &mut translations,
+            );
         }
         next = t.apply(rig, &piece.next_root);
     }

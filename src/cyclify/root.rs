@@ -57,6 +57,24 @@ impl RootPose {
         }
     }
 
+    /// Appends frame `k` of `clip` to flat `[frame][joint]` arrays with this root written in.
+    pub fn push_frame(
+        &self,
+        rig: &Rig,
+        clip: &Clip,
+        k: usize,
+        rotations: &mut Vec<Quat>,
+        translations: &mut Vec<Vec3>,
+    ) {
+        let (rb, tb) = (rotations.len(), translations.len());
+        rotations.extend_from_slice(clip.frame_rotations(k));
+        translations.extend_from_slice(clip.frame_translations(k));
+        rotations[rb + rig.root.0] = (rig.yaw_rotation(self.yaw) * self.relative).normalize();
+        if let Some(slot) = clip.skeleton().translation_slot(rig.root) {
+            translations[tb + slot] = self.ground + rig.up * self.height;
+        }
+    }
+
     /// Interpolation (yaw along the short way from `a`).
     pub fn lerp(a: &RootPose, b: &RootPose, t: f32) -> RootPose {
         RootPose {

@@ -160,3 +160,20 @@ fn unsaved_edits_survive_a_crash() {
     assert_eq!(doc.events.len(), n);
     assert!(doc.dirty && doc.warnings.iter().any(|w| w.contains("restored unsaved edits")));
 }
+
+/// The whole window with the 3-D view drawn by the wgpu renderer (own depth and MSAA target) on
+/// the CPU Vulkan adapter.
+#[test]
+fn window_snapshot_with_the_wgpu_view() {
+    let mut h = Harness::builder().with_size([1400.0, 900.0]).wgpu().build_eframe(|cc| {
+        let mut app = EditorApp::headless(None);
+        app.renderer = cc.wgpu_render_state.as_ref().map(cyclify::app::render::SkeletonRenderer::new);
+        assert!(app.renderer.is_some(), "the harness has no wgpu device");
+        app.playback.playing = false;
+        app.open(std::path::Path::new(BUNDLED_CLIP));
+        app.status.clear();
+        app
+    });
+    h.run();
+    h.snapshot("editor_window_wgpu");
+}

@@ -1,5 +1,6 @@
 //! The editor (eframe + egui, wgpu renderer): a thin shell over [`state`] and [`worker`].
 
+pub mod render;
 pub mod state;
 pub mod view;
 pub mod worker;
@@ -63,16 +64,21 @@ pub struct EditorApp {
     pub export_closing_frame: bool,
     /// Where the plot was last drawn (value-to-screen map), for tests that drag events.
     pub plot_transform: Option<egui_plot::PlotTransform>,
+    /// The wgpu view renderer (none without a wgpu device: the view is then drawn with egui's
+    /// painter).
+    pub renderer: Option<render::SkeletonRenderer>,
     worker: Option<Worker>,
     file_dialog: Option<std::sync::mpsc::Receiver<Option<PathBuf>>>,
     pub last_export: Option<PathBuf>,
 }
 
 impl EditorApp {
-    /// An editor with a background worker that wakes `ctx` when results arrive.
-    pub fn new(ctx: &egui::Context, path: &Path) -> EditorApp {
+    /// An editor with a background worker that wakes `ctx` when results arrive, drawing its
+    /// view with wgpu when the window has a wgpu device.
+    pub fn new(ctx: &egui::Context, render_state: Option<&egui_wgpu::RenderState>, path: &Path) -> EditorApp {
         let wake = ctx.clone();
         let mut app = EditorApp::headless(Some(Worker::start(move || wake.request_repaint())));
+        app.renderer = render_state.map(render::SkeletonRenderer::new);
         app.recent_path = Recent::default_path();
         if let Some(p) = &app.recent_path {
             app.recent = Recent::load(p);
@@ -106,6 +112,7 @@ impl EditorApp {
             export_repeats: 4,
             export_closing_frame: false,
             plot_transform: None,
+            renderer: None,
             worker,
             file_dialog: None,
             last_export: None,
@@ -793,15 +800,8 @@ impl EditorApp {
             ui.centered_and_justified(|ui| ui.label(if self.document.is_some() { "computing…" } else { "" }));
             return;
         };
-        view::skeleton_view_ui(
-            ui,
-            c,
-            &mut self.camera,
-            &self.playback,
-            self.layout,
-            self.show_contacts,
-            self.follow_camera,
-        );
+        let opts = view::ViewOptions { layout: self.layout, contacts: self.show_contacts, follow: self.follow_camera };
+        view::skeleton_view_ui(ui, c, &mut self.camera, &self.playback, &opts, self.renderer.as_mut());
     }
 
     fn dialogs_ui(&mut self, ctx: &egui::Context) {
@@ -906,6 +906,10 @@ pub fn run(file: Option<PathBuf>) -> Result<()> {
             .with_drag_and_drop(true),
         ..Default::default()
     };
-    eframe::run_native("cyclify", options, Box::new(move |cc| Ok(Box::new(EditorApp::new(&cc.egui_ctx, &path)))))
-        .map_err(|e| anyhow::anyhow!("the editor could not start: {e}"))
+    eframe::run_native(
+        "cyclify",
+        options,
+        Box::new(move |cc| Ok(Box::new(EditorApp::new(&cc.egui_ctx, cc.wgpu_render_state.as_ref(), &path)))),
+    )
+    .map_err(|e| anyhow::anyhow!("the editor could not start: {e}"))
 }

@@ -62,6 +62,10 @@ pub struct EditorApp {
     dragging: Option<usize>,
     pub export_repeats: usize,
     pub export_closing_frame: bool,
+    /// The span typed in for a cycle by hand (seconds).
+    pub hand_span: (f64, f64),
+    /// The joint whose rotation curves are plotted, original against corrected.
+    pub picked_joint: Option<usize>,
     /// Where the plot was last drawn (value-to-screen map), for tests that drag events.
     pub plot_transform: Option<egui_plot::PlotTransform>,
     /// The wgpu view renderer (none without a wgpu device: the view is then drawn with egui's
@@ -111,6 +115,8 @@ impl EditorApp {
             dragging: None,
             export_repeats: 4,
             export_closing_frame: false,
+            hand_span: (0.0, 1.0),
+            picked_joint: None,
             plot_transform: None,
             renderer: None,
             worker,
@@ -541,6 +547,17 @@ impl EditorApp {
             }
             let _ = candidates;
         });
+        ui.horizontal(|ui| {
+            let from = ui.label("By hand");
+            ui.add(egui::DragValue::new(&mut self.hand_span.0).speed(0.01).suffix(" s").range(0.0..=1e4))
+                .labelled_by(from.id);
+            let to = ui.label("to");
+            ui.add(egui::DragValue::new(&mut self.hand_span.1).speed(0.01).suffix(" s").range(0.0..=1e4))
+                .labelled_by(to.id);
+            if ui.button("Use span").clicked() && self.hand_span.1 > self.hand_span.0 {
+                s.cycle = CycleSetting::Span { start_secs: self.hand_span.0, end_secs: self.hand_span.1 };
+            }
+        });
         if s != doc.settings {
             doc.edit_settings(|x| *x = s);
         }
@@ -630,6 +647,52 @@ impl EditorApp {
             });
         });
         ui.small("timing").on_hover_text(format!("computed in {:.1} ms", 1000.0 * c.seconds));
+        ui.separator();
+        self.joint_curves_ui(ui);
+    }
+
+    /// The picked joint's rotation (scaled-angle-axis components, degrees) over two repetitions
+    /// across the seam: original (raw cut) dashed, corrected solid.
+    fn joint_curves_ui(&mut self, ui: &mut egui::Ui) {
+        use egui_plot::{Line, LineStyle, Plot, PlotPoints, VLine};
+        let Some(c) = &self.computed else { return };
+        let sk = c.corrected_stream.skeleton();
+        let name = |j: usize| sk.joints()[j].name.clone();
+        let current = self.picked_joint.map(name).unwrap_or_else(|| "(pick a joint)".into());
+        egui::ComboBox::from_label("Joint curves").selected_text(current).show_ui(ui, |ui| {
+            for j in &c.rig.body_joints {
+                ui.selectable_value(&mut self.picked_joint, Some(j.0), name(j.0));
+            }
+        });
+        let Some(j) = self.picked_joint else { return };
+        let id = crate::model::JointId(j);
+        let dt = c.corrected_stream.frame_time_secs();
+        let curves = |clip: &crate::model::Clip, frames: usize| -> [Vec<[f64; 2]>; 3] {
+            let n = frames.min(clip.frame_count());
+            let reference = clip.rotation(0, id);
+            let v: Vec<glam::Vec3> =
+                (0..n).map(|f| crate::math::to_scaled_axis(reference.inverse() * clip.rotation(f, id))).collect();
+            [0, 1, 2].map(|k| v.iter().enumerate().map(|(f, x)| [f as f64 * dt, x[k].to_degrees() as f64]).collect())
+        };
+        let loop_o = c.report.raw.clip.frame_count();
+        let loop_c = c.report.result.clip.frame_count();
+        let (o, r) = (curves(&c.original_stream, 2 * loop_o), curves(&c.corrected_stream, 2 * loop_c));
+        let colors = [
+            egui::Color32::from_rgb(230, 90, 80),
+            egui::Color32::from_rgb(90, 200, 120),
+            egui::Color32::from_rgb(90, 150, 240),
+        ];
+        Plot::new("joint curves").height(160.0).legend(egui_plot::Legend::default()).show(ui, |plot| {
+            for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                plot.line(
+                    Line::new(format!("original {axis}"), PlotPoints::new(o[k].clone()))
+                        .color(colors[k])
+                        .style(LineStyle::dashed_loose()),
+                );
+                plot.line(Line::new(format!("corrected {axis}"), PlotPoints::new(r[k].clone())).color(colors[k]));
+            }
+            plot.vline(VLine::new("seam", loop_c as f64 * dt).color(egui::Color32::GRAY));
+        });
     }
 
     fn plot_ui(&mut self, ui: &mut egui::Ui) {
@@ -675,23 +738,24 @@ impl EditorApp {
                     (Some(Side::Right), egui::Color32::from_rgb(255, 160, 60), "right"),
                     (None, egui::Color32::GRAY, "extremum"),
                 ] {
-                    let pts: Vec<[f64; 2]> = events
-                        .iter()
-                        .filter(|e| e.side == side)
-                        .map(|e| {
-                            [
-                                e.t_secs,
-                                doc.distance[((e.t_secs / dt).round() as usize).min(doc.distance.len() - 1)] as f64,
-                            ]
-                        })
-                        .collect();
-                    let shape = egui_plot::MarkerShape::Circle;
-                    plot.points(
-                        Points::new(format!("{name} events"), PlotPoints::new(pts))
-                            .color(color)
-                            .radius(5.0)
-                            .shape(shape),
-                    );
+                    for (max, shape, what) in [
+                        (true, egui_plot::MarkerShape::Circle, "strikes"),
+                        (false, egui_plot::MarkerShape::Diamond, "mid-swings"),
+                    ] {
+                        let pts: Vec<[f64; 2]> = events
+                            .iter()
+                            .filter(|e| e.side == side && e.is_max == max)
+                            .map(|e| {
+                                let f = ((e.t_secs / dt).round() as usize).min(doc.distance.len() - 1);
+                                [e.t_secs, doc.distance[f] as f64]
+                            })
+                            .collect();
+                        let label = match side {
+                            Some(_) => format!("{name} {what}"),
+                            None => format!("{name} {}", if max { "maxima" } else { "minima" }),
+                        };
+                        plot.points(Points::new(label, PlotPoints::new(pts)).color(color).radius(5.0).shape(shape));
+                    }
                 }
                 for e in &events {
                     if e.kind == EventKind::Strike {

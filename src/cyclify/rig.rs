@@ -236,20 +236,29 @@ fn fit_improper(pairs: &[(Vec3, Vec3)], default: Mat3) -> Mat3 {
         [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
         [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
     ];
-    // Starting from the identity (w = 1), the iteration ends at the solution nearest it when
-    // the best fit is not unique (a twist about a single bone).
     let shift = 4.0 + pairs.len() as f64;
-    let mut v = [1.0f64, 0.0, 0.0, 0.0];
-    for _ in 0..200 {
-        let mut next = [0f64; 4];
-        for r in 0..4 {
-            next[r] = shift * v[r] + (0..4).map(|c| n[r][c] * v[c]).sum::<f64>();
+    let iterate = |mut v: [f64; 4]| -> Mat3 {
+        for _ in 0..200 {
+            let mut next = [0f64; 4];
+            for r in 0..4 {
+                next[r] = shift * v[r] + (0..4).map(|c| n[r][c] * v[c]).sum::<f64>();
+            }
+            let len = next.iter().map(|x| x * x).sum::<f64>().sqrt();
+            v = next.map(|x| x / len);
         }
-        let len = next.iter().map(|x| x * x).sum::<f64>().sqrt();
-        v = next.map(|x| x / len);
+        let q = Quat::from_xyzw(v[1] as f32, v[2] as f32, v[3] as f32, v[0] as f32).normalize();
+        Mat3::from_quat(q) * default
+    };
+    let error = |k: &Mat3| pairs.iter().map(|(a, b)| (*k * a.normalize() - b.normalize()).length()).sum::<f32>();
+    // From the identity (w = 1) the iteration ends at the solution nearest it when the best fit
+    // is not unique (a twist about a single bone). A half-turn solution has no identity
+    // component to grow from, so when that start fails, start again from a mixed vector.
+    let from_identity = iterate([1.0, 0.0, 0.0, 0.0]);
+    if error(&from_identity) < 1e-3 * pairs.len() as f32 {
+        return from_identity;
     }
-    let q = Quat::from_xyzw(v[1] as f32, v[2] as f32, v[3] as f32, v[0] as f32).normalize();
-    Mat3::from_quat(q) * default
+    let mixed = iterate([0.97, 0.14, 0.14, 0.14]);
+    if error(&mixed) < error(&from_identity) { mixed } else { from_identity }
 }
 
 #[cfg(test)]

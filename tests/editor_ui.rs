@@ -177,3 +177,25 @@ fn window_snapshot_with_the_wgpu_view() {
     h.run();
     h.snapshot("editor_window_wgpu");
 }
+
+/// The 3-D view alone, drawn by the wgpu renderer on the CPU Vulkan adapter, half a second into
+/// the bundled clip's loops (so the avatars are mid-stride).
+#[test]
+fn viewport_snapshot() {
+    struct ViewOnly(EditorApp);
+    impl eframe::App for ViewOnly {
+        fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+            egui::CentralPanel::default().show(ui, |ui| self.0.viewport_ui(ui));
+        }
+    }
+    let mut h = Harness::builder().with_size([800.0, 500.0]).wgpu().build_eframe(|cc| {
+        let mut app = EditorApp::headless(None);
+        app.renderer = cc.wgpu_render_state.as_ref().map(cyclify::app::render::SkeletonRenderer::new);
+        app.playback.playing = false;
+        app.open(std::path::Path::new(BUNDLED_CLIP));
+        app.playback.t_secs = 0.5;
+        ViewOnly(app)
+    });
+    h.run();
+    h.snapshot("viewport");
+}

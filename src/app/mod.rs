@@ -859,7 +859,8 @@ impl EditorApp {
         });
     }
 
-    fn viewport_ui(&mut self, ui: &mut egui::Ui) {
+    /// The 3-D view alone (what the viewport snapshot test shows).
+    pub fn viewport_ui(&mut self, ui: &mut egui::Ui) {
         let Some(c) = &self.computed else {
             ui.centered_and_justified(|ui| ui.label(if self.document.is_some() { "computing…" } else { "" }));
             return;

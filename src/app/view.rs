@@ -37,6 +37,7 @@ pub struct ViewOptions {
 /// grid lines; and the camera looking at it.
 struct Scene {
     bones: Vec<(Vec3, Vec3, Color32)>,
+    joints: Vec<(Vec3, Color32)>,
     contacts: Vec<Vec3>,
     lines: Vec<(Vec3, Vec3, Color32)>,
     eye: Vec3,
@@ -113,11 +114,13 @@ fn scene(c: &Computed, camera: &Camera, playback: &Playback, opts: &ViewOptions)
     // Side by side: each avatar shifted half a body height to its side of the view.
     let shift = |sign: f32| if opts.layout == Layout::SideBySide { right * (sign * 0.45 * h) } else { Vec3::ZERO };
     let mut bones = Vec::new();
+    let mut joints = Vec::new();
     let mut contacts = Vec::new();
     let sk = c.corrected_stream.skeleton();
     let mut add =
         |poses: &crate::kinematics::ModelPoses, f: usize, s: Vec3, color: Color32, flags: &crate::events::Contacts| {
             for &j in &rig.body_joints {
+                joints.push((poses.position(f, j) + s, darker(color)));
                 if let Some(p) = sk.parent(j)
                     && rig.body_joints.contains(&p)
                 {
@@ -163,7 +166,7 @@ fn scene(c: &Computed, camera: &Camera, playback: &Playback, opts: &ViewOptions)
         fc % loop_frames,
         fc / loop_frames + 1
     );
-    Scene { bones, contacts, lines, eye, target, up, height: h, label }
+    Scene { bones, joints, contacts, lines, eye, target, up, height: h, label }
 }
 
 fn rgba(c: Color32) -> [f32; 4] {
@@ -183,6 +186,11 @@ fn draw_wgpu(ui: &mut egui::Ui, rect: egui::Rect, scene: &Scene, r: &mut super::
     let radius = 0.018 * scene.height;
     let mut bones: Vec<BoneInstance> =
         scene.bones.iter().map(|(a, b, c)| BoneInstance::new(*a, *b, radius, rgba(*c))).collect();
+    // Joints: short, wide boxes, darker than the bones, so the chain's articulation shows.
+    for (p, c) in &scene.joints {
+        let d = scene.up * (0.012 * scene.height);
+        bones.push(BoneInstance::new(*p - d, *p + d, 0.026 * scene.height, rgba(*c)));
+    }
     for p in &scene.contacts {
         let d = scene.up * (0.01 * scene.height);
         bones.push(BoneInstance::new(*p - d, *p + d, 0.04 * scene.height, rgba(Color32::YELLOW)));
@@ -230,9 +238,20 @@ fn draw_painter(ui: &mut egui::Ui, rect: egui::Rect, scene: &Scene) {
     for (a, b, c) in &scene.bones {
         segment(*a, *b, 4.0, *c);
     }
+    for (p, c) in &scene.joints {
+        if let Some(q) = project(*p) {
+            painter.circle_filled(q, 3.0, *c);
+        }
+    }
     for p in &scene.contacts {
         if let Some(q) = project(*p) {
             painter.circle_stroke(q, 7.0, Stroke::new(2.0, Color32::YELLOW));
         }
     }
+}
+
+/// The same colour at 60% brightness, opaque.
+fn darker(c: Color32) -> Color32 {
+    let k = |v: u8| (v as f32 * 0.6) as u8;
+    Color32::from_rgb(k(c.r()), k(c.g()), k(c.b()))
 }

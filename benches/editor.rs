@@ -2,6 +2,8 @@
 //! runs on the worker thread), and the UI's own frame (layout, plots, view) with that take
 //! loaded. They read `../shared/clips`.
 
+mod common;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use cyclify::app::EditorApp;
 use cyclify::app::worker::{Job, compute};
@@ -11,19 +13,7 @@ use std::sync::Arc;
 
 /// Writes the slow walk three times over (62 s at 120 fps) as a BVH file and returns its path.
 fn one_minute_file() -> PathBuf {
-    let dir = std::env::var_os("CYCLIFY_CLIPS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/clips"));
-    let c = cyclify::io::read_clip(&dir.join("animation-toolkit/nikki/120_Nikki_SlowWalk.bvh"))
-        .unwrap_or_else(|e| panic!("the benchmarks need the shared clips: {e}"))
-        .clip;
-    let mut r = Vec::new();
-    let mut t = Vec::new();
-    for _ in 0..3 {
-        r.extend_from_slice(c.rotations());
-        t.extend_from_slice(c.translations());
-    }
-    let take = cyclify::model::Clip::new(c.skeleton_arc().clone(), c.frame_time_secs(), r, t).unwrap();
+    let take = common::one_minute_take();
     let path = std::env::temp_dir().join(format!("cyclify-bench-{}.bvh", std::process::id()));
     cyclify::io::write_clip(&path, &take).unwrap();
     path

@@ -1,38 +1,18 @@
 //! Foundation benchmarks: BVH parsing, forward kinematics, key events.
 //! They read `../shared/clips` (or `$CYCLIFY_CLIPS`).
 
+mod common;
+
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use cyclify::events::{EventOptions, analyse};
 use cyclify::formats::read_bvh;
 use cyclify::kinematics::forward_kinematics;
-use cyclify::model::Clip;
 use std::hint::black_box;
-use std::path::PathBuf;
 
-fn clips_dir() -> PathBuf {
-    let dir = std::env::var_os("CYCLIFY_CLIPS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/clips"));
-    assert!(dir.is_dir(), "the benchmarks need the shared clips at {}", dir.display());
-    dir
-}
-
-/// The largest shared clip (120_Nikki_SlowWalk.bvh, 3.1 MB).
+/// The largest shared clip's name and bytes.
 fn largest() -> (String, Vec<u8>) {
-    let path = clips_dir().join("animation-toolkit/nikki/120_Nikki_SlowWalk.bvh");
+    let path = common::clips_dir().join(common::LARGEST);
     (path.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&path).expect("read clip"))
-}
-
-/// A one-minute take at 120 fps: the slow walk (20.8 s) three times over.
-pub fn one_minute_take() -> Clip {
-    let clip = read_bvh(&largest().1).unwrap().clip;
-    let mut rotations = Vec::new();
-    let mut translations = Vec::new();
-    for _ in 0..3 {
-        rotations.extend_from_slice(clip.rotations());
-        translations.extend_from_slice(clip.translations());
-    }
-    Clip::new(clip.skeleton_arc().clone(), clip.frame_time_secs(), rotations, translations).unwrap()
 }
 
 fn parse(c: &mut Criterion) {
@@ -52,7 +32,7 @@ fn kinematics(c: &mut Criterion) {
 }
 
 fn key_events(c: &mut Criterion) {
-    let clip = one_minute_take();
+    let clip = common::one_minute_take();
     let poses = forward_kinematics(&clip);
     let opts = EventOptions::default();
     c.bench_function("key_events_one_minute_120fps", |b| b.iter(|| analyse(black_box(&clip), &poses, &opts).unwrap()));

@@ -413,7 +413,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
         })
         .collect();
     let mut table = String::from(
-        "clip,method,step_ratio,accel_ratio,max_joint_step_ratio,deviation_pct,foot_skate,foot_skate_original,joint_range_ok,loop_delta_distance,loop_delta_yaw_deg,chosen\n",
+        "clip,method,step_ratio,accel_ratio,max_joint_step_ratio,deviation_pct,foot_skate,foot_skate_original,joint_range_ok,joint_range_excess_deg,loop_delta_distance,loop_delta_yaw_deg,chosen\n",
     );
     for (path, r) in &rows {
         println!("\n{}", path.display());
@@ -426,22 +426,9 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
                     if let Ok((_, f)) = &m.outcome {
                         println!("  {}", figures_row(m.method.name(), f));
                         use std::fmt::Write as _;
-                        let _ = writeln!(
-                            table,
-                            "{},{},{},{},{},{},{},{},{},{},{},{}",
-                            path.display(),
-                            m.method.name(),
-                            f.step_ratio,
-                            f.accel_ratio,
-                            f.max_joint_step_ratio,
-                            f.deviation,
-                            f.foot_skate,
-                            f.foot_skate_original,
-                            f.joint_range_ok,
-                            f.loop_delta_distance,
-                            f.loop_delta_yaw_deg,
-                            (m.method == r.method) as u8
-                        );
+                        let values: Vec<String> = f.values().iter().map(|v| v.to_string()).collect();
+                        let chosen = (m.method == r.method) as u8;
+                        let _ = writeln!(table, "{},{},{},{chosen}", path.display(), m.method.name(), values.join(","));
                     } else if let Err(e) = &m.outcome {
                         println!("  {:<12} not applicable: {e}", m.method.name());
                     }

@@ -40,6 +40,26 @@ pub struct SeamFigures {
     pub loop_delta_yaw_deg: f32,
 }
 
+impl SeamFigures {
+    /// The figures in declaration order (step, accel, max joint step, deviation, skate,
+    /// original skate, joint range ok, joint range excess, loop distance, loop yaw): the
+    /// columns of `cyclify report --csv`.
+    pub fn values(&self) -> [f32; 10] {
+        [
+            self.step_ratio,
+            self.accel_ratio,
+            self.max_joint_step_ratio,
+            self.deviation,
+            self.foot_skate,
+            self.foot_skate_original,
+            self.joint_range_ok,
+            self.joint_range_excess_deg,
+            self.loop_delta_distance,
+            self.loop_delta_yaw_deg,
+        ]
+    }
+}
+
 /// Pose features of every frame: `[frame][joint]` positions in the heading frame, relative to
 /// the root's ground position, in body heights.
 pub fn features(rig: &Rig, clip: &Clip) -> Vec<Vec<Vec3>> {

@@ -1,7 +1,8 @@
 //! Baselines: how looping is done in game tooling today. Our techniques must beat them.
 
-use super::ops::{Piece, RootBlend, Segment, WeightCurve, append, sample_clip, sync_blend};
+use super::ops::{Piece, WeightCurve, sample_clip};
 use super::root::RootPose;
+use super::techniques::{CycleEvents, guided};
 use super::{CyclifyError, Rig};
 use crate::math::{from_scaled_axis, to_scaled_axis};
 use crate::model::{Clip, LocalPose};
@@ -25,27 +26,14 @@ pub fn crossfade(
     fraction: f64,
     data: (f64, f64),
 ) -> Result<Piece, CyclifyError> {
+    // With neighbour data this is the guided technique's blend with a linear weight, taking
+    // the capture after the cycle first; only a clip trimmed to the cycle needs its own fade.
+    let ends = CycleEvents::from_three(a, 0.5 * (a + b), b)?;
+    match guided(rig, clip, &ends, fraction, WeightCurve::Linear, true, data) {
+        Err(CyclifyError::NotApplicable { .. }) => {}
+        other => return other,
+    }
     let d = fraction.clamp(0.02, 0.5) * (b - a);
-    if b + d <= data.1 + 1e-9 {
-        let head = sync_blend(
-            rig,
-            &Segment::span(clip, b, b + d)?,
-            &Segment::span(clip, a, a + d)?,
-            WeightCurve::Linear,
-            RootBlend::Blend,
-        )?;
-        return append(rig, &[head, Piece::cut(rig, clip, a + d, b)?]);
-    }
-    if a - d >= data.0 - 1e-9 {
-        let tail = sync_blend(
-            rig,
-            &Segment::span(clip, b - d, b)?,
-            &Segment::span(clip, (a - d).max(data.0), a)?,
-            WeightCurve::Linear,
-            RootBlend::Blend,
-        )?;
-        return append(rig, &[Piece::cut(rig, clip, a, b - d)?, tail]);
-    }
     let mut piece = Piece::cut(rig, clip, a, b)?;
     let n = piece.clip.frame_count();
     let k = ((d / clip.frame_time_secs()).round() as usize).clamp(1, n);

@@ -5,7 +5,7 @@
 mod common;
 
 use common::Walker;
-use cyclify::cyclify::{Rig, RootBlend, Segment, TimeWarp, WeightCurve, mirror, sync_blend};
+use cyclify::cyclify::{Rig, RootBlend, Segment, TimeWarp, WeightCurve, mirror, mirror_frames, sync_blend};
 use cyclify::kinematics::{FootChoice, forward_kinematics};
 use cyclify::model::Clip;
 use proptest::prelude::*;
@@ -124,8 +124,40 @@ fn sync_blend_equals_its_inputs_at_its_ends() {
     assert!(d >= 0.7 - half && d <= 0.9 + half, "blend lasts {d} s");
 }
 
+/// Mirroring a range of frames in place is mirroring the same frames cut out first.
+#[test]
+fn mirror_of_a_frame_range_is_that_of_the_slice() {
+    let clip = shared("cmu-bvh11/131_01.bvh");
+    let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
+    let a = mirror_frames(&rig, &clip, 470..600).unwrap();
+    let b = mirror(&rig, &clip.slice(470, 600)).unwrap();
+    assert_eq!(a.frame_count(), 130);
+    assert_eq!(a.rotations(), b.rotations());
+    assert_eq!(a.translations(), b.translations());
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// The trigonometry-free heading agrees with the yaw of the facing and the rotation by it.
+    #[test]
+    fn heading_is_the_yaw_and_the_rotation_by_it(
+        x in -1.0f32..1.0, y in -1.0f32..1.0, z in -1.0f32..1.0, w in -1.0f32..1.0,
+    ) {
+        let clip = Walker::default().clip();
+        let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
+        let q = glam::Quat::from_xyzw(x, y, z, w);
+        prop_assume!(q.length() > 0.1);
+        let q = q.normalize();
+        let (yaw, heading) = rig.heading(q);
+        let expected = rig.yaw_of(rig.facing(q));
+        prop_assert!((yaw - expected).abs() < 1e-4, "yaw {} vs {}", yaw, expected);
+        let r = rig.yaw_rotation(expected);
+        // Equal up to sign only at a half turn, where both signs describe the same rotation.
+        let err = (heading - r).length().min(if expected.abs() > 3.1 { (heading + r).length() } else { f32::MAX });
+        prop_assert!(err < 1e-4, "heading {:?} vs {:?}", heading, r);
+    }
+
     #[test]
     fn time_warp_sends_every_event_onto_its_target(
         from in proptest::collection::vec(0.01f64..1.0, 2..8),

@@ -2,7 +2,7 @@
 
 use super::extract::{Candidate, candidate_cycles, choose_cycle};
 use super::metrics::{SeamFigures, seam_figures_against};
-use super::ops::{Piece, RootBlend, WeightCurve, mirror, sample_clip};
+use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
 use super::techniques::{CycleEvents, guided, mirrored, reversed};
 use super::{CyclifyError, Rig, baselines};
 use crate::events::{EventAnalysis, EventOptions, KeyEvent, analyse};
@@ -379,8 +379,8 @@ impl Cyclifier {
     /// The category scores of a cycle.
     pub fn category(&self, cycle: &CycleEvents) -> Result<CategoryScores, CyclifyError> {
         let (rig, clip) = (&self.rig, &self.clip);
-        let (span, offset) = super::techniques::span_of(clip, cycle.start(), cycle.end());
-        let mirrored_clip = mirror(rig, &span)?;
+        let (frames, offset) = super::techniques::span_of(clip, cycle.start(), cycle.end());
+        let mirrored_clip = mirror_frames(rig, clip, frames)?;
         let sk = clip.skeleton();
         let first = cycle.first_half();
         let second = cycle.second_half();

@@ -18,7 +18,8 @@ pub use extract::{Candidate, candidate_cycles, choose_cycle};
 pub use footlock::lock_feet;
 pub use metrics::{Reference, SeamFigures, features, foot_skate, seam_figures, seam_figures_against};
 pub use ops::{
-    Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, resample, sample_clip, sync_blend,
+    Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, mirror_frames, resample,
+    sample_clip, sync_blend,
 };
 pub use rig::Rig;
 pub use root::{GroundTransform, RootPose, wrap_angle};

@@ -6,7 +6,7 @@ use super::{CyclifyError, Rig};
 use crate::events::{KeyEvent, Side};
 use crate::math::nlerp_short;
 use crate::model::{Clip, JointId, LocalPose};
-use glam::{Mat3, Quat, Vec3};
+use glam::{Mat3, Quat, Vec3, Vec4};
 
 /// A span `[start, end]` of a clip with its key events (clip times, seconds, increasing, the
 /// first at `start` and the last at `end`), played forwards or backwards.
@@ -69,6 +69,22 @@ impl<'a> Segment<'a> {
     pub fn sample_into(&self, rig: &Rig, t: f64, pose: &mut LocalPose) -> RootPose {
         sample_clip_into(rig, self.clip, self.clip_time(t), pose)
     }
+
+    /// The root alone at segment time `t` (as [`Segment::sample`] gives it).
+    pub fn root_at(&self, rig: &Rig, t: f64) -> RootPose {
+        root_at(rig, self.clip, self.clip_time(t))
+    }
+
+    /// [`Segment::root_at`] and the root's heading rotation.
+    fn root_and_heading_at(&self, rig: &Rig, t: f64) -> (RootPose, Quat) {
+        root_and_heading_at(rig, self.clip, self.clip_time(t))
+    }
+
+    /// The two clip frames around segment time `t` and the weight on the second
+    /// ([`Clip::frame_pair`]).
+    fn frame_pair(&self, t: f64) -> (usize, usize, f32) {
+        self.clip.frame_pair(self.clip_time(t) / self.clip.frame_time_secs())
+    }
 }
 
 /// A clip's pose and root at time `t`; past the last frame, the root is extrapolated by the
@@ -81,27 +97,44 @@ pub fn sample_clip(rig: &Rig, clip: &Clip, t: f64) -> (LocalPose, RootPose) {
 
 /// [`sample_clip`] into a pose whose buffers are reused; returns the root.
 pub fn sample_clip_into(rig: &Rig, clip: &Clip, t: f64, pose: &mut LocalPose) -> RootPose {
-    let dt = clip.frame_time_secs();
-    let f = t / dt;
-    let last = (clip.frame_count() - 1) as f64;
-    clip.sample_into(f, pose);
-    let mut root = RootPose::of_pose(rig, clip, pose);
-    if f > last && clip.frame_count() >= 2 {
-        let a = RootPose::of_pose(rig, clip, &clip.pose(clip.frame_count() - 2));
+    clip.sample_into(t / clip.frame_time_secs(), pose);
+    root_at(rig, clip, t)
+}
+
+/// The root of a clip at time `t` (the root joint alone is interpolated, as [`sample_clip`]
+/// does); past the last frame it is extrapolated by the last step, before the first by the
+/// first step.
+pub fn root_at(rig: &Rig, clip: &Clip, t: f64) -> RootPose {
+    root_and_heading_at(rig, clip, t).0
+}
+
+/// [`root_at`] and the root's heading rotation (`yaw_rotation(yaw)`).
+fn root_and_heading_at(rig: &Rig, clip: &Clip, t: f64) -> (RootPose, Quat) {
+    let f = t / clip.frame_time_secs();
+    let (i, k, w) = clip.frame_pair(f);
+    let (qa, pa) = (clip.rotation(i, rig.root), clip.translation(i, rig.root));
+    let (mut root, heading) = if w <= 0.0 || i == k {
+        RootPose::with_heading(rig, qa, pa)
+    } else {
+        let (qb, pb) = (clip.rotation(k, rig.root), clip.translation(k, rig.root));
+        RootPose::with_heading(rig, nlerp_short(qa, qb, w), pa.lerp(pb, w))
+    };
+    let frames = clip.frame_count();
+    let last = (frames - 1) as f64;
+    if f > last && frames >= 2 {
+        let a = RootPose::of_frame(rig, clip, frames - 2);
         let (d, dy) = a.step_to(rig, &root);
         let k = (f - last) as f32;
-        let (g, y) = root.advanced(rig, d * k, dy * k);
-        root.ground = g;
-        root.yaw = y;
-    } else if f < 0.0 && clip.frame_count() >= 2 {
-        let b = RootPose::of_pose(rig, clip, &clip.pose(1));
+        (root.ground, root.yaw) = root.advanced(rig, d * k, dy * k);
+    } else if f < 0.0 && frames >= 2 {
+        let b = RootPose::of_frame(rig, clip, 1);
         let (d, dy) = root.step_to(rig, &b);
         let k = (-f) as f32;
-        let (g, y) = root.advanced(rig, -d * k, -dy * k);
-        root.ground = g;
-        root.yaw = y;
+        (root.ground, root.yaw) = root.advanced(rig, -d * k, -dy * k);
+    } else {
+        return (root, heading);
     }
-    root
+    (root, rig.yaw_rotation(root.yaw))
 }
 
 /// Frames with the root pose that would follow the last one (where the next piece, or the next
@@ -127,7 +160,7 @@ impl Piece {
             translations.extend_from_slice(&pose.translations);
         }
         let next_root = sample_clip_into(rig, clip, end, &mut pose);
-        Ok(Piece { clip: Clip::new(clip.skeleton_arc().clone(), dt, rotations, translations)?, next_root })
+        Ok(Piece { clip: Clip::from_unit_parts(clip.skeleton_arc().clone(), dt, rotations, translations)?, next_root })
     }
 
     /// The root of frame `k`.
@@ -230,55 +263,58 @@ pub fn sync_blend(
     // Output time as a function of phase, by the trapezoid rule on a fine grid.
     const PER_INTERVAL: usize = 64;
     let grid = n * PER_INTERVAL;
-    let rate = |p: f64| {
-        let k = (p.floor() as usize).min(n - 1);
-        let d1 = s1.events[k + 1] - s1.events[k];
-        let d2 = s2.events[k + 1] - s2.events[k];
-        w(p) * d1 + (1.0 - w(p)) * d2
-    };
+    // The rate in a cell is that of the event interval the cell lies in.
+    let weights: Vec<f64> = (0..=grid).map(|g| w(g as f64 / PER_INTERVAL as f64)).collect();
     let mut t_out = vec![0.0f64; grid + 1];
     for g in 1..=grid {
-        let (p0, p1) = ((g - 1) as f64 / PER_INTERVAL as f64, g as f64 / PER_INTERVAL as f64);
-        // Sample the rate just inside each cell so that interval ends use their own interval.
-        let r = 0.5 * (rate(p0 + 1e-9) + rate(p1 - 1e-9));
-        t_out[g] = t_out[g - 1] + r * (p1 - p0);
+        let k = (g - 1) / PER_INTERVAL;
+        let d1 = s1.events[k + 1] - s1.events[k];
+        let d2 = s2.events[k + 1] - s2.events[k];
+        let mean_w = 0.5 * (weights[g - 1] + weights[g]);
+        t_out[g] = t_out[g - 1] + (d2 + (d1 - d2) * mean_w) / PER_INTERVAL as f64;
     }
     let total = t_out[grid];
     let dt = s1.clip.frame_time_secs();
     let frames = (total / dt).round().max(1.0) as usize;
-    let phase_at = |t: f64| -> f64 {
-        let g = t_out.partition_point(|&x| x <= t).clamp(1, grid);
-        let (a, b) = (t_out[g - 1], t_out[g]);
+    // Output frames are visited in increasing time, so the grid cell is found by walking on.
+    let mut cell = 1;
+    let mut phase_at = |t: f64| -> f64 {
+        while cell < grid && t_out[cell] <= t {
+            cell += 1;
+        }
+        let (a, b) = (t_out[cell - 1], t_out[cell]);
         let frac = if b > a { (t - a) / (b - a) } else { 0.0 };
-        ((g - 1) as f64 + frac.clamp(0.0, 1.0)) / PER_INTERVAL as f64
+        ((cell - 1) as f64 + frac.clamp(0.0, 1.0)) / PER_INTERVAL as f64
     };
     let sk = s1.clip.skeleton();
     let (nj, nt) = (sk.len(), sk.translated_joints().len());
     let root_slot = sk.translation_slot(rig.root);
     let mut rotations = Vec::with_capacity(frames * nj);
     let mut translations = Vec::with_capacity(frames * nt);
-    let empty = || LocalPose { rotations: Vec::with_capacity(nj), translations: Vec::with_capacity(nt) };
-    let (mut pose1, mut pose2) = (empty(), empty());
-    let mut prev: Option<(RootPose, RootPose, f64)> = None;
+    // Headings (yaw rotations) are carried from frame to frame rather than recomputed.
+    type Headed = (RootPose, Quat);
+    let mut prev: Option<(Headed, Headed, f64)> = None;
     let mut track = (Vec3::ZERO, 0.0f32);
+    let mut track_heading = Quat::IDENTITY;
     let mut next_root = None;
     for k in 0..=frames {
         let p = phase_at(total * k as f64 / frames as f64);
         let wk = w(p);
-        let r1 = s1.sample_into(rig, tau1.apply(p), &mut pose1);
-        let r2 = s2.sample_into(rig, tau2.apply(p), &mut pose2);
+        let (t1, t2) = (tau1.apply(p), tau2.apply(p));
+        let (rh1, rh2) = (s1.root_and_heading_at(rig, t1), s2.root_and_heading_at(rig, t2));
+        let (r1, r2) = (rh1.0, rh2.0);
         let wr = if root == RootBlend::FollowFirst { 1.0 } else { wk } as f32;
-        track = match prev {
-            None => (r1.ground, r1.yaw),
-            Some((p1, p2, wp)) => {
-                let (d1, y1) = p1.step_to(rig, &r1);
-                let (d2, y2) = p2.step_to(rig, &r2);
+        (track, track_heading) = match prev {
+            None => ((r1.ground, r1.yaw), rh1.1),
+            Some(((p1, h1), (p2, h2), wp)) => {
+                let (d1, y1) = p1.step_with_heading(h1, &r1);
+                let (d2, y2) = p2.step_with_heading(h2, &r2);
                 let ws = if root == RootBlend::FollowFirst { 1.0 } else { (0.5 * (wp + wk)) as f32 };
-                let here = RootPose { yaw: track.1, ground: track.0, height: 0.0, relative: Quat::IDENTITY };
-                here.advanced(rig, d2.lerp(d1, ws), y2 + (y1 - y2) * ws)
+                let yaw = track.1 + y2 + (y1 - y2) * ws;
+                ((track.0 + track_heading * d2.lerp(d1, ws), yaw), rig.yaw_rotation(yaw))
             }
         };
-        prev = Some((r1, r2, wk));
+        prev = Some((rh1, rh2, wk));
         let blended_root = RootPose {
             yaw: track.1,
             ground: track.0,
@@ -289,17 +325,35 @@ pub fn sync_blend(
             next_root = Some(blended_root);
             break;
         }
+        // The four frames around the two samples, mixed with one normalisation per joint: the
+        // interpolation inside each input and the blend between them at once.
         let wf = wk as f32;
+        let ((a0, a1, ta), (b0, b1, tb)) = (s1.frame_pair(t1), s2.frame_pair(t2));
+        let c = [wf * (1.0 - ta), wf * ta, (1.0 - wf) * (1.0 - tb), (1.0 - wf) * tb];
+        let (qa0, qa1) = (s1.clip.frame_rotations(a0), s1.clip.frame_rotations(a1));
+        let (qb0, qb1) = (s2.clip.frame_rotations(b0), s2.clip.frame_rotations(b1));
         let base = rotations.len();
-        rotations.extend(pose2.rotations.iter().zip(&pose1.rotations).map(|(b, a)| nlerp_short(*b, *a, wf)));
-        rotations[base + rig.root.0] = (rig.yaw_rotation(blended_root.yaw) * blended_root.relative).normalize();
+        // Neighbouring frames of one clip share a hemisphere (clips are sign-continuous), so
+        // one sign decides for both frames of the first input.
+        rotations.extend((0..nj).map(|j| {
+            let r = qb0[j];
+            let ca = if qa0[j].dot(r) < 0.0 { [-c[0], -c[1]] } else { [c[0], c[1]] };
+            r * c[2] + qb1[j] * c[3] + qa0[j] * ca[0] + qa1[j] * ca[1]
+        }));
+        for (q, r) in rotations[base..].iter_mut().zip(qb0) {
+            let len2 = q.length_squared();
+            *q = if len2 > 1e-24 { *q * len2.sqrt().recip() } else { *r };
+        }
+        rotations[base + rig.root.0] = (track_heading * blended_root.relative).normalize();
         let base = translations.len();
-        translations.extend(pose2.translations.iter().zip(&pose1.translations).map(|(b, a)| b.lerp(*a, wf)));
+        let (pa0, pa1) = (s1.clip.frame_translations(a0), s1.clip.frame_translations(a1));
+        let (pb0, pb1) = (s2.clip.frame_translations(b0), s2.clip.frame_translations(b1));
+        translations.extend((0..nt).map(|j| pa0[j] * c[0] + pa1[j] * c[1] + pb0[j] * c[2] + pb1[j] * c[3]));
         if let Some(slot) = root_slot {
             translations[base + slot] = blended_root.ground + rig.up * blended_root.height;
         }
     }
-    let clip = Clip::new(s1.clip.skeleton_arc().clone(), dt, rotations, translations)?;
+    let clip = Clip::from_unit_parts(s1.clip.skeleton_arc().clone(), dt, rotations, translations)?;
     Ok(Piece { clip, next_root: next_root.unwrap_or_else(|| RootPose::of_pose(rig, s1.clip, &s1.clip.pose(0))) })
 }
 
@@ -316,20 +370,40 @@ pub fn append(rig: &Rig, pieces: &[Piece]) -> Result<Piece, CyclifyError> {
     for piece in &pieces[1..] {
         let start = RootPose::of_frame(rig, &piece.clip, 0);
         let t = GroundTransform::between(rig, (start.ground, start.yaw), (next.ground, next.yaw));
+        // Turning about up and moving along the ground change only the root joint: its
+        // rotation is turned and its position turned and moved.
+        // Each piece is sign-continuous already; at the join, a joint whose first quaternion
+        // lies in the other hemisphere from the last one before it is negated throughout the
+        // piece, which keeps the whole sign-continuous.
+        let turn = rig.yaw_rotation(t.yaw);
+        let slot = sk.translation_slot(rig.root);
+        let turned = |k: usize, j: usize| {
+            let q = piece.clip.frame_rotations(k)[j];
+            if j == rig.root.0 { (turn * q).normalize() } else { q }
+        };
+        let before = rotations.len() - nj;
+        let signs: Vec<f32> =
+            (0..nj).map(|j| if rotations[before + j].dot(turned(0, j)) < 0.0 { -1.0 } else { 1.0 }).collect();
+        let flips = signs.contains(&-1.0);
         for k in 0..piece.clip.frame_count() {
-            t.apply(rig, &RootPose::of_frame(rig, &piece.clip, k)).push_frame(
-                rig,
-                &piece.clip,
-                k,
-                &mut rotations,
-                &mut translations,
-            );
+            if flips {
+                rotations.extend((0..nj).map(|j| turned(k, j) * signs[j]));
+            } else {
+                let rb = rotations.len();
+                rotations.extend_from_slice(piece.clip.frame_rotations(k));
+                rotations[rb + rig.root.0] = turned(k, rig.root.0);
+            }
+            let tb = translations.len();
+            translations.extend_from_slice(piece.clip.frame_translations(k));
+            if let Some(s) = slot {
+                translations[tb + s] = turn * translations[tb + s] + t.shift;
+            }
         }
         next = t.apply(rig, &piece.next_root);
     }
     debug_assert_eq!(rotations.len() % nj, 0);
     debug_assert!(nt == 0 || translations.len() % nt == 0);
-    Ok(Piece { clip: Clip::new(sk, dt, rotations, translations)?, next_root: next })
+    Ok(Piece { clip: Clip::from_continuous_unit_parts(sk, dt, rotations, translations)?, next_root: next })
 }
 
 /// `Mirror(S)`: left and right swapped and everything reflected across the sagittal plane (the
@@ -337,16 +411,24 @@ pub fn append(rig: &Rig, pieces: &[Piece]) -> Result<Piece, CyclifyError> {
 /// joint's rotation is carried through its fitted reflection ([`Rig::reflect`]), so rigs whose
 /// rest frames are not aligned with the model axes mirror correctly too.
 pub fn mirror(rig: &Rig, clip: &Clip) -> Result<Clip, CyclifyError> {
+    mirror_frames(rig, clip, 0..clip.frame_count())
+}
+
+/// [`mirror`] of frames `range` of a clip (clamped to the clip, at least one frame), without
+/// copying them out first: the same as mirroring `clip.slice(range)`.
+pub fn mirror_frames(rig: &Rig, clip: &Clip, range: std::ops::Range<usize>) -> Result<Clip, CyclifyError> {
     let sk = clip.skeleton();
-    let frames = clip.frame_count();
+    let end = range.end.min(clip.frame_count()).max(1);
+    let start = range.start.min(end - 1);
+    let frames = end - start;
     let mut facing = Vec3::ZERO;
-    for f in 0..frames {
+    for f in start..end {
         facing += rig.facing(clip.rotation(f, rig.root));
     }
     let forward = rig.ground(facing).normalize_or(rig.reference_forward);
     let normal = forward.cross(rig.up).normalize();
     let m_world = super::rig::reflection(normal);
-    let origin = rig.ground(clip.translation(0, rig.root));
+    let origin = rig.ground(clip.translation(start, rig.root));
     let k = &rig.reflect;
     // Every reflection is minus a proper rotation (K = -P), and two minus signs cancel, so
     // `K_p^T R K_j = P_p^-1 R P_j` and `M_w R K_root = Q_w R P_root` with `Q_w = -M_w`:
@@ -354,36 +436,42 @@ pub fn mirror(rig: &Rig, clip: &Clip) -> Result<Clip, CyclifyError> {
     let proper = |m: Mat3| Quat::from_mat3(&(-m)).normalize();
     let p: Vec<Quat> = k.iter().map(|m| proper(*m)).collect();
     let q_world = proper(m_world);
-    enum Rule {
-        Keep,
-        Root,
-        Child(usize),
-    }
-    let rules: Vec<Rule> = (0..sk.len())
+    // Each joint's rotation becomes `left * r * right` (identity factors for joints outside the
+    // root's subtree).
+    let factors: Vec<(Quat, Quat)> = (0..sk.len())
         .map(|j| {
             let id = JointId(j);
             if id == rig.root {
-                Rule::Root
+                (q_world, p[j])
             } else if let Some(par) = sk.parent(id).filter(|_| sk.ancestors(id).any(|a| a == rig.root)) {
-                Rule::Child(par.0)
+                (p[par.0].inverse(), p[j])
             } else {
-                Rule::Keep
+                (Quat::IDENTITY, Quat::IDENTITY)
             }
+        })
+        .collect();
+    // `q -> l q r` is linear in q's four components; for most joints of axis-aligned rigs it
+    // only flips signs of components, which is cheaper than two products.
+    let signs: Vec<Option<Vec4>> = factors
+        .iter()
+        .map(|&(l, r)| {
+            let basis = [Vec4::X, Vec4::Y, Vec4::Z, Vec4::W];
+            let images = basis.map(|e| Vec4::from(l * Quat::from_vec4(e) * r));
+            let mask = Vec4::new(images[0].x, images[1].y, images[2].z, images[3].w);
+            let diagonal =
+                basis.iter().zip(&images).all(|(e, im)| (*e * mask.dot(*e) - *im).abs().max_element() < 1e-6);
+            diagonal.then(|| mask.signum())
         })
         .collect();
     let mirror_of: Vec<usize> = (0..sk.len()).map(|j| sk.mirror_of(JointId(j)).0).collect();
     let mut rotations = Vec::with_capacity(frames * sk.len());
     let mut translations = Vec::with_capacity(frames * sk.translated_joints().len());
-    for f in 0..frames {
+    for f in start..end {
         let src = clip.frame_rotations(f);
-        for (j, rule) in rules.iter().enumerate() {
-            let r = src[mirror_of[j]];
-            rotations.push(match rule {
-                Rule::Root => q_world * r * p[j],
-                Rule::Child(par) => p[*par].inverse() * r * p[j],
-                Rule::Keep => r,
-            });
-        }
+        rotations.extend(factors.iter().zip(&signs).zip(&mirror_of).map(|(((l, r), sign), &m)| match sign {
+            Some(sign) => Quat::from_vec4(Vec4::from(src[m]) * *sign),
+            None => *l * src[m] * *r,
+        }));
         for &j in sk.translated_joints() {
             let t = clip.translation(f, sk.mirror_of(j));
             translations.push(if j == rig.root {
@@ -396,7 +484,7 @@ pub fn mirror(rig: &Rig, clip: &Clip) -> Result<Clip, CyclifyError> {
             });
         }
     }
-    Ok(Clip::new(clip.skeleton_arc().clone(), clip.frame_time_secs(), rotations, translations)?)
+    Ok(Clip::from_continuous_unit_parts(clip.skeleton_arc().clone(), clip.frame_time_secs(), rotations, translations)?)
 }
 
 /// Key events of a mirrored clip: the same times, left and right swapped.

@@ -71,6 +71,30 @@ impl Rig {
         Quat::from_axis_angle(self.up, yaw)
     }
 
+    /// The heading of a root rotation: the yaw of its facing (as `yaw_of(facing(q))`) and the
+    /// rotation about up by that yaw (as `yaw_rotation`), from half-angle formulas rather than
+    /// a sine and cosine.
+    pub fn heading(&self, root_rotation: Quat) -> (f32, Quat) {
+        let lateral = root_rotation * self.rest_lateral;
+        let lateral = lateral - self.up * lateral.dot(self.up);
+        // The facing direction, not normalised: its length `len` scales both (c, s) below.
+        let facing = lateral.cross(self.up);
+        let len = facing.length();
+        let (c, s, len) = if len > 1e-12 && len.is_finite() {
+            (facing.dot(self.reference_forward), self.reference_forward.cross(facing).dot(self.up), len)
+        } else {
+            (1.0, 0.0, 1.0)
+        };
+        let yaw = s.atan2(c);
+        // (cos, sin) of half the yaw is proportional to (len + c, s) and to (s, len - c); the
+        // first is well conditioned for |yaw| <= pi/2, the second beyond. The scalar part is
+        // kept non-negative, as `yaw_rotation` gives it for yaws in [-pi, pi].
+        let (hc, hs) = if c >= 0.0 { (len + c, s) } else { (s, len - c) };
+        let norm = (hc * hc + hs * hs).sqrt().recip();
+        let (hc, hs) = if hc < 0.0 { (-hc * norm, -hs * norm) } else { (hc * norm, hs * norm) };
+        (yaw, Quat::from_xyzw(self.up.x * hs, self.up.y * hs, self.up.z * hs, hc))
+    }
+
     /// The facing direction of a root rotation: `cross(lateral, up)` in the ground plane.
     pub fn facing(&self, root_rotation: Quat) -> Vec3 {
         let lateral = root_rotation * self.rest_lateral;

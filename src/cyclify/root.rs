@@ -32,21 +32,32 @@ pub fn wrap_angle(a: f32) -> f32 {
 impl RootPose {
     /// The root pose of a local pose.
     pub fn of_pose(rig: &Rig, clip: &Clip, pose: &LocalPose) -> RootPose {
-        let q = pose.rotations[rig.root.0];
         let p = match clip.skeleton().translation_slot(rig.root) {
             Some(s) => pose.translations[s],
             None => clip.skeleton().joint(rig.root).offset,
         };
-        let yaw = rig.yaw_of(rig.facing(q));
-        RootPose { yaw, ground: rig.ground(p), height: p.dot(rig.up), relative: rig.yaw_rotation(yaw).inverse() * q }
+        RootPose::of_parts(rig, pose.rotations[rig.root.0], p)
     }
 
     /// The root pose of frame `f` of a clip (no pose is built).
     pub fn of_frame(rig: &Rig, clip: &Clip, f: usize) -> RootPose {
-        let q = clip.rotation(f, rig.root);
-        let p = clip.translation(f, rig.root);
-        let yaw = rig.yaw_of(rig.facing(q));
-        RootPose { yaw, ground: rig.ground(p), height: p.dot(rig.up), relative: rig.yaw_rotation(yaw).inverse() * q }
+        RootPose::of_parts(rig, clip.rotation(f, rig.root), clip.translation(f, rig.root))
+    }
+
+    /// The root pose of a root joint's local rotation `q` and position `p`.
+    pub fn of_parts(rig: &Rig, q: Quat, p: Vec3) -> RootPose {
+        RootPose::with_heading(rig, q, p).0
+    }
+
+    /// [`RootPose::of_parts`] and its heading rotation `yaw_rotation(yaw)`.
+    pub fn with_heading(rig: &Rig, q: Quat, p: Vec3) -> (RootPose, Quat) {
+        let (yaw, heading) = rig.heading(q);
+        (RootPose { yaw, ground: rig.ground(p), height: p.dot(rig.up), relative: heading.inverse() * q }, heading)
+    }
+
+    /// [`RootPose::step_to`] with `heading = yaw_rotation(self.yaw)` already known.
+    pub fn step_with_heading(&self, heading: Quat, next: &RootPose) -> (Vec3, f32) {
+        (heading.inverse() * (next.ground - self.ground), wrap_angle(next.yaw - self.yaw))
     }
 
     /// Writes this root into a local pose.

@@ -1,6 +1,6 @@
 //! The paper's three techniques (spec section 5).
 
-use super::ops::{Piece, RootBlend, Segment, WeightCurve, append, mirror, sync_blend};
+use super::ops::{Piece, RootBlend, Segment, WeightCurve, append, mirror_frames, sync_blend};
 use super::{CyclifyError, Rig};
 use crate::model::Clip;
 
@@ -115,26 +115,25 @@ pub fn reversed(
 /// near the boundaries are replaced by blended data, which also repairs them.
 pub fn mirrored(rig: &Rig, clip: &Clip, cycle: &CycleEvents, curve: WeightCurve) -> Result<Piece, CyclifyError> {
     // Only the cycle's span (and a frame either side) needs mirroring.
-    let (span, offset) = span_of(clip, cycle.start(), cycle.end());
-    let mirrored_clip = mirror(rig, &span)?;
+    let (frames, offset) = span_of(clip, cycle.start(), cycle.end());
+    let mirrored_clip = mirror_frames(rig, clip, frames)?;
     let shift = |v: Vec<f64>| v.into_iter().map(|t| t - offset).collect::<Vec<_>>();
     let a = Segment::new(clip, cycle.first_half())?;
     let b = Segment::new(clip, cycle.second_half())?;
     let ar = Segment::new(&mirrored_clip, shift(cycle.first_half()))?;
     let br = Segment::new(&mirrored_clip, shift(cycle.second_half()))?;
-    // The two halves are independent.
-    let (m1, m2) = rayon::join(
-        || sync_blend(rig, &br, &a, curve, RootBlend::Blend),
-        || sync_blend(rig, &b, &ar, curve, RootBlend::Blend),
-    );
-    append(rig, &[m1?, m2?])
+    // The halves are independent, but each is too small for running them on two threads to pay.
+    let m1 = sync_blend(rig, &br, &a, curve, RootBlend::Blend)?;
+    let m2 = sync_blend(rig, &b, &ar, curve, RootBlend::Blend)?;
+    append(rig, &[m1, m2])
 }
 
-/// Frames covering `[start, end]` with a frame of margin either side, and the time of the
-/// slice's first frame in the clip.
-pub(crate) fn span_of(clip: &Clip, start: f64, end: f64) -> (Clip, f64) {
+/// The frames covering `[start, end]` with a frame of margin either side, and the time of the
+/// first of them in the clip.
+pub(crate) fn span_of(clip: &Clip, start: f64, end: f64) -> (std::ops::Range<usize>, f64) {
     let dt = clip.frame_time_secs();
     let first = ((start / dt).floor() as usize).saturating_sub(1);
     let last = ((end / dt).ceil() as usize + 2).min(clip.frame_count());
-    (clip.slice(first, last), first as f64 * dt)
+    let first = first.min(last.saturating_sub(1));
+    (first..last, first as f64 * dt)
 }

@@ -55,7 +55,12 @@ impl Clip {
             return Err(ModelError::WrongLength { what: "translations", expected, got: translations.len() });
         }
         for (i, q) in rotations.iter_mut().enumerate() {
-            let len = q.length();
+            let len2 = q.length_squared();
+            // Already unit to float precision (the usual case for derived clips): kept as is.
+            if (len2 - 1.0).abs() < 1e-5 {
+                continue;
+            }
+            let len = len2.sqrt();
             if !len.is_finite() || len < 1e-6 {
                 return Err(ModelError::BadValue {
                     frame: i / joints,
@@ -74,6 +79,60 @@ impl Clip {
             });
         }
         make_sign_continuous(&mut rotations, joints);
+        Ok(Clip { skeleton, frame_time_secs, frames, rotations, translations })
+    }
+
+    /// A clip derived from valid clips by operations that keep rotations unit and every value
+    /// finite (interpolation, blending, reflection, reordering): sizes are checked and rotations
+    /// made sign-continuous as in [`Clip::new`], but the per-value checks and normalisation are
+    /// left to debug builds.
+    pub(crate) fn from_unit_parts(
+        skeleton: Arc<Skeleton>,
+        frame_time_secs: f64,
+        mut rotations: Vec<Quat>,
+        translations: Vec<Vec3>,
+    ) -> Result<Clip, ModelError> {
+        let joints = skeleton.len();
+        let frames = rotations.len() / joints.max(1);
+        if rotations.is_empty()
+            || !rotations.len().is_multiple_of(joints)
+            || translations.len() != frames * skeleton.translated_joints().len()
+            || !(frame_time_secs.is_finite() && frame_time_secs > 0.0)
+        {
+            return Clip::new(skeleton, frame_time_secs, rotations, translations);
+        }
+        debug_assert!(rotations.iter().all(|q| q.is_finite() && (q.length_squared() - 1.0).abs() < 1e-4));
+        debug_assert!(translations.iter().all(|t| t.is_finite()));
+        make_sign_continuous(&mut rotations, joints);
+        Ok(Clip { skeleton, frame_time_secs, frames, rotations, translations })
+    }
+
+    /// [`Clip::from_unit_parts`] for rotations that are sign-continuous already: those of a
+    /// valid clip carried through maps that preserve the angle between quaternions (products
+    /// with fixed unit quaternions, sign flips of components, reordering of joints).
+    pub(crate) fn from_continuous_unit_parts(
+        skeleton: Arc<Skeleton>,
+        frame_time_secs: f64,
+        rotations: Vec<Quat>,
+        translations: Vec<Vec3>,
+    ) -> Result<Clip, ModelError> {
+        let joints = skeleton.len();
+        let frames = rotations.len() / joints.max(1);
+        if rotations.is_empty()
+            || !rotations.len().is_multiple_of(joints)
+            || translations.len() != frames * skeleton.translated_joints().len()
+            || !(frame_time_secs.is_finite() && frame_time_secs > 0.0)
+        {
+            return Clip::new(skeleton, frame_time_secs, rotations, translations);
+        }
+        debug_assert!(rotations.iter().all(|q| q.is_finite() && (q.length_squared() - 1.0).abs() < 1e-4));
+        debug_assert!(
+            rotations
+                .chunks(joints)
+                .zip(rotations.chunks(joints).skip(1))
+                .all(|(a, b)| a.iter().zip(b).all(|(p, q)| p.dot(*q) >= 0.0))
+        );
+        debug_assert!(translations.iter().all(|t| t.is_finite()));
         Ok(Clip { skeleton, frame_time_secs, frames, rotations, translations })
     }
 
@@ -160,11 +219,7 @@ impl Clip {
 
     /// [`Clip::sample`] into a pose whose buffers are reused.
     pub fn sample_into(&self, f: f64, out: &mut LocalPose) {
-        let last = self.frames - 1;
-        let f = f.clamp(0.0, last as f64);
-        let i = (f.floor() as usize).min(last);
-        let k = (i + 1).min(last);
-        let t = (f - i as f64) as f32;
+        let (i, k, t) = self.frame_pair(f);
         let (ra, rb) = (self.frame_rotations(i), self.frame_rotations(k));
         let (ta, tb) = (self.frame_translations(i), self.frame_translations(k));
         out.rotations.clear();
@@ -176,6 +231,17 @@ impl Clip {
             out.rotations.extend(ra.iter().zip(rb).map(|(a, b)| nlerp_short(*a, *b, t)));
             out.translations.extend(ta.iter().zip(tb).map(|(a, b)| a.lerp(*b, t)));
         }
+    }
+
+    /// Where fractional frame `f` falls: the two frames around it (clamped to the clip; equal at
+    /// the ends) and the weight on the second, in `[0, 1)`.
+    pub fn frame_pair(&self, f: f64) -> (usize, usize, f32) {
+        let last = self.frames - 1;
+        let f = f.clamp(0.0, last as f64);
+        // `f` is not negative, so truncation is the floor.
+        let i = (f as usize).min(last);
+        let k = (i + 1).min(last);
+        (i, k, (f - i as f64) as f32)
     }
 
     /// Frames `start..end` as a new clip (clamped to the clip; at least one frame).

@@ -11,16 +11,6 @@ fn load(rel: &str) -> cyclify::model::Clip {
     cyclify::io::read_clip(&common::shared_clips().join(rel)).unwrap().clip
 }
 
-/// Gait clips where `auto` does not yet reach the bar, and why (see the closing table).
-const KNOWN_SHORTFALLS: &[(&str, &str)] = &[
-    (
-        "bandai-namco/dataset-1/dataset-1_run_normal_001.bvh",
-        "24 frames trimmed to one cycle: doubling it leaves a pop that cycle extraction straddles",
-    ),
-    ("bandai-namco/dataset-1/dataset-1_walk-back_normal_001.bvh", "31 frames trimmed to one cycle, as above"),
-    ("cmu-bvh11/131_01.bvh", "stylised walk whose leading foot does not alternate: detected as non-gait"),
-];
-
 #[test]
 fn auto_meets_the_bar_on_gait_clips() {
     let mut failures = Vec::new();
@@ -43,8 +33,8 @@ fn auto_meets_the_bar_on_gait_clips() {
         let ok = f.step_ratio <= 1.3
             && f.accel_ratio <= 1.5
             && f.deviation <= 3.0
-            && f.foot_skate <= 1.25 * f.foot_skate_original + 0.02;
-        if !ok && !KNOWN_SHORTFALLS.iter().any(|(k, _)| k == rel) {
+            && f.foot_skate <= 1.25 * f.foot_skate_original;
+        if !ok {
             failures.push(format!("{rel}: {f:?}"));
         }
     }
@@ -121,4 +111,18 @@ fn mirrored_technique_repairs_frames_damaged_near_the_cycle_boundary() {
     assert!(repaired <= 3.0, "the damaged loop is {repaired}% of body height from the clean one");
     assert!(unrepaired > 3.0, "the damage is too small to test anything ({unrepaired}%)");
     let _ = (RootBlend::Blend, seam_figures);
+}
+
+/// In the Bandai kick take the feet part widest at the kick (6.45 s); the steps before and
+/// after are smaller. The kick is the cycle chosen, and the reversed technique closes it.
+#[test]
+fn the_kick_itself_is_the_cycle_chosen_in_a_kick_take() {
+    let clip = load("bandai-namco/dataset-1/dataset-1_kick_normal_001.bvh");
+    let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
+    let r = c.run(&CyclifyOptions { method: Method::Reverse, ..CyclifyOptions::default() }).unwrap();
+    let (a, b) = (r.cycle.start(), r.cycle.end());
+    assert!(a < 6.45 && b > 6.45, "cycle {a}..{b}");
+    let widest = r.candidates.iter().map(|c| c.spread).fold(f32::MIN, f32::max);
+    assert_eq!(r.candidates[r.chosen.unwrap()].spread, widest);
+    assert!(r.after.step_ratio <= 1.5);
 }

@@ -9,8 +9,10 @@ use cyclify::kinematics::forward_kinematics;
 
 const TOLERANCE_SECS: f64 = 0.1;
 /// How many of the 30 gait clips may miss the per-clip target (see the closing table: the
-/// stylised CMU 131_01 walk, the in-place 25-frame Mixamo run and a few long walks with turns).
-const MAX_CLIPS_BELOW_TARGET: usize = 8;
+/// stylised CMU 131_01 walk, the in-place 25-frame Mixamo run whose left contact the height
+/// and speed test misses, and slow, hesitant or backward walks whose foot distance peaks more
+/// than 100 ms after the toe touches down).
+const MAX_CLIPS_BELOW_TARGET: usize = 6;
 
 struct Row {
     name: String,
@@ -90,4 +92,37 @@ fn strikes_match_contact_onsets_on_gait_clips() {
         below.len(),
         below.join("\n")
     );
+}
+
+/// The Bandai walk starts standing still: the foot distance has a maximum there, but no foot
+/// lands, so it is not a strike. The first strike is the first step's (the right foot lifts
+/// at 0.55 s and lands at 0.98 s).
+#[test]
+fn standing_before_the_first_step_is_not_a_strike() {
+    let file = read_clip(&common::shared_clips().join("bandai-namco/dataset-2/dataset-2_walk_normal_001.bvh"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let a = analyse(&file.clip, &forward_kinematics(&file.clip), &EventOptions::default()).unwrap();
+    assert!(a.is_gait);
+    let first_max = a.events.iter().find(|e| e.is_max).unwrap();
+    assert!(first_max.t_secs < 0.5 && first_max.kind == EventKind::Extremum && first_max.side.is_none());
+    let first = a.events.iter().find(|e| e.kind == EventKind::Strike).unwrap();
+    assert_eq!(first.side, Some(Side::Right));
+    assert!((first.t_secs - 1.0).abs() < 0.1, "first strike at {}", first.t_secs);
+}
+
+/// CMU 131_01 (bundled) stands, steps and slides in a stylised way, then walks four steps
+/// (from about 4.6 s to 6.2 s) and stops: not gait as a whole, but the walk inside it is
+/// labelled as gait with alternating feet, and it holds a complete cycle.
+#[test]
+fn the_walk_inside_a_stylised_take_is_labelled_as_gait() {
+    let file = read_clip(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/131_01.bvh"))).unwrap();
+    let a = analyse(&file.clip, &forward_kinematics(&file.clip), &EventOptions::default()).unwrap();
+    assert!(!a.is_gait);
+    let strikes: Vec<_> = a.events.iter().filter(|e| e.kind == EventKind::Strike).collect();
+    assert!(strikes.len() >= 4, "{strikes:?}");
+    assert!(strikes.iter().all(|e| e.t_secs > 4.0 && e.t_secs < 6.5), "{strikes:?}");
+    assert!(strikes.windows(2).all(|w| w[0].side != w[1].side), "{strikes:?}");
+    assert!(a.cycles.iter().any(|c| c.start_secs > 4.0 && c.end_secs < 6.5));
+    // Outside the walk, extrema without a side.
+    assert!(a.events.iter().filter(|e| e.t_secs < 4.0).all(|e| e.kind == EventKind::Extremum && e.side.is_none()));
 }

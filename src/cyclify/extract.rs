@@ -24,6 +24,9 @@ pub struct Candidate {
     pub speed: f32,
     /// Heading change over the cycle, degrees.
     pub turn_deg: f32,
+    /// How far the feet spread at the split beyond their spread at the ends (foot distance,
+    /// body heights): for a kick, how high the kick goes.
+    pub spread: f32,
     /// Seconds of capture before and after.
     pub margin_before: f64,
     pub margin_after: f64,
@@ -32,9 +35,10 @@ pub struct Candidate {
 }
 
 /// Every complete cycle in the events: for gait, five events strike, mid-swing, strike (other
-/// foot), mid-swing, strike; otherwise minimum, maximum, minimum.
+/// foot), mid-swing, strike; otherwise minimum, maximum, minimum. Where the events hold both
+/// (a take that walks only part of the time), the gait cycles alone.
 pub fn candidate_cycles(events: &[KeyEvent]) -> Vec<CycleEvents> {
-    let mut out = Vec::new();
+    let (mut out, mut other) = (Vec::new(), Vec::new());
     for i in 0..events.len() {
         let w = &events[i..];
         if w.len() >= 5
@@ -55,18 +59,19 @@ pub fn candidate_cycles(events: &[KeyEvent]) -> Vec<CycleEvents> {
             && w[1].is_max
             && !w[2].is_max
         {
-            out.extend(CycleEvents::new(w[..3].iter().map(|e| e.t_secs).collect()).ok());
+            other.extend(CycleEvents::new(w[..3].iter().map(|e| e.t_secs).collect()).ok());
         }
     }
-    out
+    if out.is_empty() { other } else { out }
 }
 
 /// Measures every candidate and scores it: lower is more typical. The score adds the period's
 /// relative distance from the median period (twice), the relative distance of its speed from
 /// the median speed (a start or a stop), its heading change over 45 degrees (a turn), a tenth
 /// of its raw seam mismatch, and 0.2 when there is no capture on either side of it (no
-/// neighbour for the guided technique). The candidates come back in time order with the index
-/// of the lowest score.
+/// neighbour for the guided technique); for motion other than gait, ten times how far its
+/// feet spread short of the widest candidate's. The candidates come back in time order with
+/// the index of the lowest score.
 pub fn choose_cycle(rig: &Rig, clip: &Clip, cycles: Vec<CycleEvents>) -> Result<(Vec<Candidate>, usize), CyclifyError> {
     if cycles.is_empty() {
         return Err(CyclifyError::NoCycle(
@@ -81,6 +86,10 @@ pub fn choose_cycle(rig: &Rig, clip: &Clip, cycles: Vec<CycleEvents>) -> Result<
         let (pose, root) = sample_clip(rig, clip, t);
         let (p, _) = pose_to_model(sk, &pose);
         (rig.features_of(&p, &root), root)
+    };
+    let feet_apart = |t: f64| -> f32 {
+        let (p, _) = pose_to_model(sk, &sample_clip(rig, clip, t).0);
+        p[rig.body.feet.left.0].distance(p[rig.body.feet.right.0]) / h
     };
     let dist = |a: &[Vec3], b: &[Vec3]| {
         (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
@@ -100,6 +109,7 @@ pub fn choose_cycle(rig: &Rig, clip: &Clip, cycles: Vec<CycleEvents>) -> Result<
                 raw_mismatch: dist(&fa, &fb) / dist(&fa, &fa1).max(1e-6),
                 speed: d.length() / h / (b - a) as f32,
                 turn_deg: dy.to_degrees(),
+                spread: feet_apart(cycle.events[cycle.mid_index()]) - 0.5 * (feet_apart(a) + feet_apart(b)),
                 margin_before: a,
                 margin_after: (duration - b).max(0.0),
                 score: 0.0,
@@ -116,6 +126,15 @@ pub fn choose_cycle(rig: &Rig, clip: &Clip, cycles: Vec<CycleEvents>) -> Result<
         let neighbour = 0.02 * c.period_secs;
         let edge = if c.margin_before < neighbour && c.margin_after < neighbour { 0.2 } else { 0.0 };
         c.score = 2.0 * period + speed + c.turn_deg.abs() / 45.0 + 0.1 * c.raw_mismatch.min(50.0) + edge;
+    }
+    // Motion other than gait (three-event cycles): a take of kicks or jumps holds steps around
+    // them; the cycle whose feet spread the most is the motion itself, and typicality only
+    // decides between cycles within a tenth of that spread.
+    let widest = out.iter().filter(|c| c.cycle.events.len() == 3).map(|c| c.spread).fold(0.0f32, f32::max);
+    if widest > 0.0 {
+        for c in out.iter_mut().filter(|c| c.cycle.events.len() == 3) {
+            c.score += 10.0 * (1.0 - c.spread.max(0.0) / widest);
+        }
     }
     let best = (0..out.len()).min_by(|&i, &j| out[i].score.total_cmp(&out[j].score)).unwrap_or(0);
     Ok((out, best))

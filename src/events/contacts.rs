@@ -8,6 +8,9 @@ use rayon::prelude::*;
 pub struct Contacts {
     pub left: Vec<bool>,
     pub right: Vec<bool>,
+    /// The ground's velocity under the feet (model units per second, in the ground plane):
+    /// zero for a clip with root motion, the treadmill speed for an in-place clip.
+    pub ground_velocity: Vec3,
 }
 
 /// Ankle: low within half its swing height, slower than a tenth of its 95th percentile speed
@@ -35,7 +38,7 @@ struct Thresholds {
 pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     let frames = poses.frame_count();
     if frames < 3 {
-        return Contacts { left: vec![true; frames], right: vec![true; frames] };
+        return Contacts { left: vec![true; frames], right: vec![true; frames], ground_velocity: Vec3::ZERO };
     }
     // The slower of the backward and forward difference, so that the first and last frame
     // of a stance count as still even at low frame rates.
@@ -101,7 +104,7 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
         clean_runs(flags, min_run)
     };
     let (left, right) = rayon::join(|| side(0), || side(1));
-    Contacts { left, right }
+    Contacts { left, right, ground_velocity: v_ground }
 }
 /// Merges runs shorter than `min_run` frames into their surroundings (gaps first, then blips).
 fn clean_runs(mut flags: Vec<bool>, min_run: usize) -> Vec<bool> {

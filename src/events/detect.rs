@@ -178,6 +178,10 @@ fn better(x: &[f32], cand: (usize, bool), cur: (usize, bool)) -> bool {
     if cand.1 { x[cand.0] > x[cur.0] } else { x[cand.0] < x[cur.0] }
 }
 
+/// At a strike, one foot's swing since the previous extremum must be this many times the
+/// other's for the swing to name the landing foot.
+const SWING_CLEAR: f32 = 2.0;
+
 /// Finds the feet, the foot distance, its extrema and their labels, the cycles and contacts.
 pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<EventAnalysis, BodyError> {
     let body = Body::measure(clip, poses, &opts.feet)?;
@@ -200,7 +204,8 @@ pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<E
     let right = poses.track(body.feet.right);
     // The travel direction around each event: pelvis displacement between its neighbours.
     let mut events = Vec::with_capacity(extrema.len());
-    let mut leads = Vec::new();
+    // Whether the swing named the landing foot at each maximum (rather than the fallback).
+    let mut decisive = Vec::with_capacity(extrema.len());
     for (k, &(f, is_max)) in extrema.iter().enumerate() {
         let f_prev = if k > 0 { extrema[k - 1].0 } else { (f - 0.25 / dt).max(0.0) };
         let f_next = if k + 1 < extrema.len() { extrema[k + 1].0 } else { (f + 0.25 / dt).min((frames - 1) as f64) };
@@ -212,16 +217,40 @@ pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<E
         let travel = travel.normalize_or_zero();
         let side = if is_max {
             let ahead = (at(&left, f) - at(&right, f)).dot(travel);
-            leads.push(ahead);
-            if ahead >= 0.0 { Side::Left } else { Side::Right }
+            // The landing foot is the one that swung since the previous extremum (moved over
+            // the ground; on a treadmill, against it). When both moved alike, the one ahead
+            // along the travel direction.
+            let from = 0.5 * (f + f_prev);
+            let swing = |track: &[glam::Vec3]| {
+                let moved = body.ground(at(track, f) - at(track, from));
+                (moved - contacts.ground_velocity * ((f - from) * dt) as f32).length()
+            };
+            let (sl, sr) = (swing(&left), swing(&right));
+            decisive.push(
+                (sl > SWING_CLEAR * sr && sl > 0.02 * body.height)
+                    || (sr > SWING_CLEAR * sl && sr > 0.02 * body.height),
+            );
+            if sl.max(sr) < 0.01 * body.height {
+                // Neither foot moved: a stance, not a strike.
+                None
+            } else if sl > SWING_CLEAR * sr && sl > 0.02 * body.height {
+                Some(Side::Left)
+            } else if sr > SWING_CLEAR * sl && sr > 0.02 * body.height {
+                Some(Side::Right)
+            } else if ahead >= 0.0 {
+                Some(Side::Left)
+            } else {
+                Some(Side::Right)
+            }
         } else {
             // The swinging foot is the faster one.
             let speed = |track: &[glam::Vec3]| {
                 body.ground(at(track, (f + 1.0).min((frames - 1) as f64)) - at(track, (f - 1.0).max(0.0))).length()
             };
-            if speed(&left) >= speed(&right) { Side::Left } else { Side::Right }
+            decisive.push(false);
+            Some(if speed(&left) >= speed(&right) { Side::Left } else { Side::Right })
         };
-        events.push(KeyEvent { kind: EventKind::Extremum, side: Some(side), t_secs: f * dt, is_max });
+        events.push(KeyEvent { kind: EventKind::Extremum, side, t_secs: f * dt, is_max });
     }
     let sides =
         |is_max: bool| -> Vec<Side> { events.iter().filter(|e| e.is_max == is_max).filter_map(|e| e.side).collect() };
@@ -233,9 +262,39 @@ pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<E
     // alternates at the minima).
     let is_gait = range >= 0.08 * body.height
         && if maxima.len() >= 2 { alternating(&maxima) } else { maxima.len() == 1 && alternating(&minima) };
-    for e in &mut events {
-        if is_gait {
-            e.kind = if e.is_max { EventKind::Strike } else { EventKind::MidSwing };
+    // In a clip that is not gait as a whole (a start-walk-stop take with stylised steps), the
+    // stretches where at least four maxima in a row have clearly swinging, alternating feet
+    // are walking: their events are labelled as gait; the rest stay plain extrema.
+    let mut local_gait = vec![is_gait; events.len()];
+    if !is_gait && range >= 0.08 * body.height {
+        let maxima: Vec<usize> = (0..events.len()).filter(|&k| events[k].is_max).collect();
+        let mut run = 0;
+        while run < maxima.len() {
+            let mut end = run;
+            while end + 1 < maxima.len()
+                && decisive[maxima[end]]
+                && decisive[maxima[end + 1]]
+                && events[maxima[end]].side.is_some()
+                && events[maxima[end + 1]].side.is_some()
+                && events[maxima[end]].side != events[maxima[end + 1]].side
+            {
+                end += 1;
+            }
+            if end >= run + 3 {
+                local_gait[maxima[run]..=maxima[end]].iter_mut().for_each(|g| *g = true);
+            }
+            run = end + 1;
+        }
+    }
+    for (e, gait) in events.iter_mut().zip(&local_gait) {
+        if *gait {
+            // A maximum where no foot landed (standing before the first step or after the
+            // last) stays an extremum.
+            e.kind = match (e.is_max, e.side) {
+                (true, Some(_)) => EventKind::Strike,
+                (true, None) => EventKind::Extremum,
+                (false, _) => EventKind::MidSwing,
+            };
         } else {
             e.side = None;
         }

@@ -4,7 +4,7 @@
 mod common;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use cyclify::cyclify::{CycleEvents, Cyclifier, CyclifyOptions, Rig, WeightCurve, guided, mirrored};
+use cyclify::cyclify::{CycleEvents, Cyclifier, CyclifyOptions, Neighbours, Rig, WeightCurve, guided, mirrored};
 use cyclify::events::EventOptions;
 use cyclify::kinematics::FootChoice;
 use std::hint::black_box;
@@ -15,12 +15,25 @@ fn technique(c: &mut Criterion) {
     let rig = Rig::new(&take, &FootChoice::Auto).unwrap();
     let cycle = CycleEvents::new(vec![4.0, 4.25, 4.5, 4.75, 5.0]).unwrap();
     let data = (0.0, take.duration_secs());
+    // The cycle and the one before it, as events.
+    let events = [3.0, 3.25, 3.5, 3.75, 4.0, 4.25, 4.5, 4.75, 5.0];
     let mut g = c.benchmark_group("technique_120_frames_31_joints");
     g.bench_function("mirrored", |b| {
         b.iter(|| mirrored(&rig, black_box(&take), &cycle, WeightCurve::Smoothstep).unwrap())
     });
     g.bench_function("guided", |b| {
-        b.iter(|| guided(&rig, black_box(&take), &cycle, 0.2, WeightCurve::Smoothstep, false, data).unwrap())
+        b.iter(|| {
+            guided(
+                &rig,
+                black_box(&take),
+                &cycle,
+                0.2,
+                WeightCurve::Smoothstep,
+                false,
+                &Neighbours { data, events: &events },
+            )
+            .unwrap()
+        })
     });
     g.finish();
 }

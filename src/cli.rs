@@ -436,6 +436,32 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
             }
         }
     }
+    // How often each method meets the gait bar, and auto (the method it chose).
+    let done: Vec<&CyclifyReport> = rows.iter().filter_map(|(_, r)| r.as_ref().ok()).collect();
+    if !done.is_empty() {
+        let mut names: Vec<&str> = vec!["auto"];
+        names.extend(crate::cyclify::Method::ALL.iter().map(|m| m.name()).filter(|n| *n != "auto"));
+        let meets = |name: &str| {
+            done.iter()
+                .filter(|r| {
+                    let figures = if name == "auto" {
+                        Some(&r.after)
+                    } else {
+                        r.results
+                            .iter()
+                            .find(|m| m.method.name() == name)
+                            .and_then(|m| m.outcome.as_ref().ok())
+                            .map(|(_, f)| f)
+                    };
+                    figures.is_some_and(|f| f.meets_gait_bar())
+                })
+                .count()
+        };
+        println!("\nclips meeting the gait bar (step <= 1.3, accel <= 1.5, deviation <= 3%, skate <= 1.25x):");
+        for name in names {
+            println!("  {name:<12} {:>3} of {}", meets(name), done.len());
+        }
+    }
     if let Some(csv) = csv {
         write_atomic(csv, table.as_bytes())?;
     }

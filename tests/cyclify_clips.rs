@@ -30,11 +30,7 @@ fn auto_meets_the_bar_on_gait_clips() {
             f.foot_skate,
             f.foot_skate_original
         );
-        let ok = f.step_ratio <= 1.3
-            && f.accel_ratio <= 1.5
-            && f.deviation <= 3.0
-            && f.foot_skate <= 1.25 * f.foot_skate_original;
-        if !ok {
+        if !f.meets_gait_bar() {
             failures.push(format!("{rel}: {f:?}"));
         }
     }

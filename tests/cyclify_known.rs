@@ -4,8 +4,8 @@ mod common;
 
 use common::Walker;
 use cyclify::cyclify::{
-    CycleEvents, Cyclifier, CyclifyOptions, Method, Rig, RootBlend, RootMode, WeightCurve, guided, mirrored, raw_cut,
-    reversed, seam_figures, stream,
+    CycleEvents, Cyclifier, CyclifyOptions, Method, Neighbours, Rig, RootBlend, RootMode, WeightCurve, guided,
+    mirrored, raw_cut, reversed, seam_figures, stream,
 };
 use cyclify::kinematics::FootChoice;
 
@@ -65,10 +65,18 @@ fn every_technique_loops_the_walker_and_stays_on_it() {
     let cycle = walker_cycle(&w);
     let raw = raw_cut(&rig, &clip, cycle.start(), cycle.end()).unwrap();
     let data = (0.0, clip.duration_secs() - clip.frame_time_secs());
+    // Every strike and mid-swing: the following cycle's events line up with the cycle's.
+    let events: Vec<f64> =
+        (0..).map(|k| w.strikes()[0].0 + k as f64 * 0.25 * w.period_secs).take_while(|t| *t < data.1).collect();
+    let with_events = Neighbours { data, events: &events };
     for (name, piece) in [
         ("mirror", mirrored(&rig, &clip, &cycle, WeightCurve::Smoothstep).unwrap()),
-        ("guided", guided(&rig, &clip, &cycle, 0.2, WeightCurve::Smoothstep, false, data).unwrap()),
-        ("guided-following", guided(&rig, &clip, &cycle, 0.2, WeightCurve::Cosine, true, data).unwrap()),
+        (
+            "guided",
+            guided(&rig, &clip, &cycle, 0.2, WeightCurve::Smoothstep, false, &Neighbours { data, events: &[] })
+                .unwrap(),
+        ),
+        ("guided-following", guided(&rig, &clip, &cycle, 0.2, WeightCurve::Cosine, true, &with_events).unwrap()),
         ("reverse", reversed(&rig, &clip, &cycle, WeightCurve::Linear, RootBlend::Blend).unwrap()),
     ] {
         let f = seam_figures(&rig, &piece, &raw);

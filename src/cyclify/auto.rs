@@ -3,7 +3,7 @@
 use super::extract::{Candidate, candidate_cycles, choose_cycle};
 use super::metrics::{SeamFigures, seam_figures_against};
 use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
-use super::techniques::{CycleEvents, guided, mirrored, reversed};
+use super::techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
 use super::{CyclifyError, Rig, baselines};
 use crate::events::{EventAnalysis, EventOptions, KeyEvent, analyse};
 use crate::kinematics::{FootChoice, forward_kinematics, pose_to_model};
@@ -368,7 +368,9 @@ impl Cyclifier {
             Method::Offset => baselines::offset_linear(rig, clip, a, b),
             Method::Inertialize => baselines::inertialize(rig, clip, a, b),
             Method::Guided => {
-                guided(rig, clip, &cycle5()?, options.neighbour_fraction, options.blend, false, self.data)
+                let events: Vec<f64> = self.events.iter().map(|e| e.t_secs).collect();
+                let neighbours = Neighbours { data: self.data, events: &events };
+                guided(rig, clip, &cycle5()?, options.neighbour_fraction, options.blend, false, &neighbours)
             }
             Method::Mirror => mirrored(rig, clip, &cycle5()?, options.blend),
             Method::Reverse => reversed(rig, clip, cycle, options.blend, options.reverse_root),

@@ -2,7 +2,7 @@
 
 use super::ops::{Piece, WeightCurve, sample_clip};
 use super::root::RootPose;
-use super::techniques::{CycleEvents, guided};
+use super::techniques::{CycleEvents, Neighbours, guided};
 use super::{CyclifyError, Rig};
 use crate::math::{from_scaled_axis, to_scaled_axis};
 use crate::model::{Clip, LocalPose};
@@ -29,7 +29,7 @@ pub fn crossfade(
     // With neighbour data this is the guided technique's blend with a linear weight, taking
     // the capture after the cycle first; only a clip trimmed to the cycle needs its own fade.
     let ends = CycleEvents::from_three(a, 0.5 * (a + b), b)?;
-    match guided(rig, clip, &ends, fraction, WeightCurve::Linear, true, data) {
+    match guided(rig, clip, &ends, fraction, WeightCurve::Linear, true, &Neighbours { data, events: &[] }) {
         Err(CyclifyError::NotApplicable { .. }) => {}
         other => return other,
     }

@@ -41,6 +41,15 @@ pub struct SeamFigures {
 }
 
 impl SeamFigures {
+    /// The gait quality bar: `step_ratio` at most 1.3, `accel_ratio` at most 1.5, `deviation`
+    /// at most 3% of body height and `foot_skate` at most 1.25 times the original's.
+    pub fn meets_gait_bar(&self) -> bool {
+        self.step_ratio <= 1.3
+            && self.accel_ratio <= 1.5
+            && self.deviation <= 3.0
+            && self.foot_skate <= 1.25 * self.foot_skate_original
+    }
+
     /// The figures in declaration order (step, accel, max joint step, deviation, skate,
     /// original skate, joint range ok, joint range excess, loop distance, loop yaw): the
     /// columns of `cyclify report --csv`.

@@ -23,7 +23,7 @@ pub use ops::{
 };
 pub use rig::Rig;
 pub use root::{GroundTransform, RootPose, wrap_angle};
-pub use techniques::{CycleEvents, guided, mirrored, reversed};
+pub use techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
 
 use crate::model::{Clip, ModelError};
 

@@ -1,6 +1,6 @@
 //! The paper's three techniques (spec section 5).
 
-use super::ops::{Piece, RootBlend, Segment, WeightCurve, append, mirror_frames, sync_blend};
+use super::ops::{Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror_frames, sync_blend};
 use super::{CyclifyError, Rig};
 use crate::model::Clip;
 
@@ -51,12 +51,26 @@ impl CycleEvents {
     }
 }
 
-/// Guided by part of a neighbouring cycle (3.1). With data before the cycle, its tail
-/// `T = [b - d, b)` is blended into the preceding `P = [a - d, a)`, which the capture itself
-/// carries into the cycle's first frame; else, with data after it, the following
-/// `N = [b, b + d)` is blended into the head `H = [a, a + d)`. `d = neighbour_fraction` of the
-/// cycle. `prefer_following` picks the second when both exist. Only capture inside `data`
-/// (seconds; the clip less any broken end frames) counts as neighbour data.
+/// Where the guided technique may take neighbour data from.
+#[derive(Clone, Copy, Debug)]
+pub struct Neighbours<'a> {
+    /// The usable capture, seconds (the clip less any broken end frames): only data inside it
+    /// counts.
+    pub data: (f64, f64),
+    /// Every key-event time of the clip, increasing. The cycles just before and after the
+    /// chosen one are read from them, so that the neighbour data and the part of the cycle it
+    /// replaces are matched by phase, event onto event; with none (or no whole neighbouring
+    /// cycle), spans of equal duration are matched.
+    pub events: &'a [f64],
+}
+
+/// Guided by part of a neighbouring cycle (3.1). With data before the cycle, `P = [a - d, a)`
+/// replaces the tail `T = [b - d', b)` that is at the same phase of the cycle
+/// (`T` is blended into `P`, which the capture itself carries into the cycle's first frame);
+/// else, with data after it, the following `N = [b, b + d)` is blended into the head
+/// `H = [a, a + d')` at its phase. `d = neighbour_fraction` of the cycle; `d'` follows from the
+/// neighbouring cycle's events (equal to `d` without them), and events inside the two spans
+/// are aligned by the blend. `prefer_following` picks the second when both exist.
 pub fn guided(
     rig: &Rig,
     clip: &Clip,
@@ -64,30 +78,98 @@ pub fn guided(
     neighbour_fraction: f64,
     curve: WeightCurve,
     prefer_following: bool,
-    data: (f64, f64),
+    neighbours: &Neighbours<'_>,
 ) -> Result<Piece, CyclifyError> {
     let (a, b) = (cycle.start(), cycle.end());
+    let data = neighbours.data;
     let d = neighbour_fraction.clamp(0.02, 0.5) * (b - a);
     let before = a - d >= data.0 - 1e-9;
     let after = b + d <= data.1 + 1e-9;
     let use_following = after && (prefer_following || !before);
+    let n = cycle.events.len() - 1;
+    let position = |t: f64| neighbours.events.iter().position(|e| (e - t).abs() < 1e-6);
+    // The neighbouring cycles are read off the event list only when the cycle's own events
+    // are consecutive events of it.
+    let listed = position(a).is_some_and(|i| {
+        neighbours.events.get(i..=i + n).is_some_and(|e| e.iter().zip(&cycle.events).all(|(x, y)| (x - y).abs() < 1e-6))
+    });
+    let position = |t: f64| if listed { position(t) } else { None };
+    // A neighbouring cycle is used only when it resembles this one: about the same duration,
+    // no interval less than half or more than twice the corresponding one (a capture glitch
+    // makes spurious events).
+    let resembles = |other: &&[f64]| {
+        let span = |e: &[f64]| e[e.len() - 1] - e[0];
+        let ratio = span(other) / span(&cycle.events);
+        (0.75..=1.33).contains(&ratio)
+            && other
+                .windows(2)
+                .zip(cycle.events.windows(2))
+                .all(|(x, y)| (0.5..=2.0).contains(&((x[1] - x[0]) / (y[1] - y[0]))))
+    };
     if use_following {
-        let n = Segment::span(clip, b, b + d)?;
-        let h = Segment::span(clip, a, a + d)?;
-        let head = sync_blend(rig, &n, &h, curve, RootBlend::Blend)?;
-        let body = Piece::cut(rig, clip, a + d, b)?;
+        // The next cycle's events, when the event list holds it whole.
+        let next = position(b).and_then(|i| neighbours.events.get(i..=i + n)).filter(resembles);
+        let (n_events, h_events) = match next {
+            Some(next) => matched_spans(next, &cycle.events, b, b + d, true),
+            None => (vec![b, b + d], vec![a, a + d]),
+        };
+        let h_end = h_events[h_events.len() - 1];
+        let head =
+            sync_blend(rig, &Segment::new(clip, n_events)?, &Segment::new(clip, h_events)?, curve, RootBlend::Blend)?;
+        let body = Piece::cut(rig, clip, h_end, b)?;
         append(rig, &[head, body])
     } else if before {
-        let t = Segment::span(clip, b - d, b)?;
-        let p = Segment::span(clip, (a - d).max(data.0), a)?;
-        let body = Piece::cut(rig, clip, a, b - d)?;
-        let tail = sync_blend(rig, &t, &p, curve, RootBlend::Blend)?;
+        let prev =
+            position(a).and_then(|i| i.checked_sub(n).and_then(|s| neighbours.events.get(s..=i))).filter(resembles);
+        let (p_events, t_events) = match prev {
+            Some(prev) => matched_spans(prev, &cycle.events, a - d, a, false),
+            None => (vec![(a - d).max(data.0), a], vec![b - d, b]),
+        };
+        let t_start = t_events[0];
+        let body = Piece::cut(rig, clip, a, t_start)?;
+        let tail =
+            sync_blend(rig, &Segment::new(clip, t_events)?, &Segment::new(clip, p_events)?, curve, RootBlend::Blend)?;
         append(rig, &[body, tail])
     } else {
         Err(CyclifyError::NotApplicable {
             method: "guided",
             needs: format!("{d:.3} s of capture before or after the cycle"),
         })
+    }
+}
+
+/// A span `[from, to]` of a neighbouring cycle (events `neighbour`) and the span of the cycle
+/// (events `own`) at the same phase, each with the events inside it: phase runs
+/// piecewise-linearly through each cycle's events. `at_start` says the span begins at the
+/// neighbour's first event (data after the cycle), else it ends at its last (data before).
+fn matched_spans(neighbour: &[f64], own: &[f64], from: f64, to: f64, at_start: bool) -> (Vec<f64>, Vec<f64>) {
+    let phases: Vec<f64> = (0..neighbour.len()).map(|k| k as f64).collect();
+    let (Ok(phase_of), Ok(time_of)) =
+        (TimeWarp::new(neighbour.to_vec(), phases.clone()), TimeWarp::new(phases, own.to_vec()))
+    else {
+        return (vec![from, to], vec![own[0], own[own.len() - 1]]);
+    };
+    let edge = if at_start { to } else { from };
+    // Clamped to the neighbouring cycle: a span longer than it is matched by duration beyond.
+    let p = phase_of.apply(edge).clamp(0.0, (neighbour.len() - 1) as f64);
+    let inner_n: Vec<f64> = neighbour.iter().copied().filter(|e| *e > from + 1e-6 && *e < to - 1e-6).collect();
+    let inner_o: Vec<f64> = inner_n.iter().map(|e| time_of.apply(phase_of.apply(*e))).collect();
+    let edge_own = time_of.apply(p);
+    let mut n_events = vec![from];
+    n_events.extend(&inner_n);
+    n_events.push(to);
+    let mut o_events = if at_start { vec![own[0]] } else { vec![edge_own] };
+    o_events.extend(&inner_o);
+    o_events.push(if at_start { edge_own } else { own[own.len() - 1] });
+    let increasing = |v: &[f64]| v.windows(2).all(|w| w[1] > w[0] + 1e-9);
+    if increasing(&n_events) && increasing(&o_events) {
+        (n_events, o_events)
+    } else {
+        let span = to - from;
+        (
+            vec![from, to],
+            if at_start { vec![own[0], own[0] + span] } else { vec![own[own.len() - 1] - span, own[own.len() - 1]] },
+        )
     }
 }
 

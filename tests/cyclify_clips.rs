@@ -122,3 +122,29 @@ fn the_kick_itself_is_the_cycle_chosen_in_a_kick_take() {
     assert_eq!(r.candidates[r.chosen.unwrap()].spread, widest);
     assert!(r.after.step_ratio <= 1.5);
 }
+
+/// The raw cut of the cycle `auto` loops pops: between 3 and 25 times a frame's pose change on
+/// the 120 fps gait captures that are not loops already. (The step ratio of a fixed seam jump
+/// scales with the frame rate: the 30 fps Bandai and Mixamo captures score 0.4 to 1.9, one to
+/// two of their longer frame steps, and the three CMU-style loops were made to loop.)
+#[test]
+fn raw_cuts_of_120_fps_captures_score_between_3_and_25() {
+    for rel in [
+        "animation-toolkit/nikki/120_Nikki_FastWalk.bvh",
+        "animation-toolkit/nikki/120_Nikki_MedWalk.bvh",
+        "animation-toolkit/nikki/120_Nikki_SlowWalk.bvh",
+        "cmu-bvh11/131_01.bvh",
+        "deep-motion-editing/example.bvh",
+        "deep-motion-editing/xia_test/angry_13_000.bvh",
+        "deep-motion-editing/xia_test/neutral_01_000.bvh",
+        "deep-motion-editing/xia_test/old_13_000.bvh",
+        "deep-motion-editing/xia_test/strutting_01_000.bvh",
+        "pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh",
+    ] {
+        let clip = load(rel);
+        assert!((clip.frame_time_secs() - 1.0 / 120.0).abs() < 1e-6, "{rel} is not 120 fps");
+        let r = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap().run(&CyclifyOptions::default()).unwrap();
+        println!("{rel}: raw {:.2} -> {} {:.2}", r.before.step_ratio, r.method.name(), r.after.step_ratio);
+        assert!((3.0..=25.0).contains(&r.before.step_ratio), "{rel}: raw step ratio {}", r.before.step_ratio);
+    }
+}

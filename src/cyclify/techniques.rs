@@ -143,11 +143,16 @@ pub fn guided(
 /// piecewise-linearly through each cycle's events. `at_start` says the span begins at the
 /// neighbour's first event (data after the cycle), else it ends at its last (data before).
 fn matched_spans(neighbour: &[f64], own: &[f64], from: f64, to: f64, at_start: bool) -> (Vec<f64>, Vec<f64>) {
+    let equal_durations = || {
+        let span = to - from;
+        let last = own[own.len() - 1];
+        (vec![from, to], if at_start { vec![own[0], own[0] + span] } else { vec![last - span, last] })
+    };
     let phases: Vec<f64> = (0..neighbour.len()).map(|k| k as f64).collect();
     let (Ok(phase_of), Ok(time_of)) =
         (TimeWarp::new(neighbour.to_vec(), phases.clone()), TimeWarp::new(phases, own.to_vec()))
     else {
-        return (vec![from, to], vec![own[0], own[own.len() - 1]]);
+        return equal_durations();
     };
     let edge = if at_start { to } else { from };
     // Clamped to the neighbouring cycle: a span longer than it is matched by duration beyond.
@@ -162,15 +167,7 @@ fn matched_spans(neighbour: &[f64], own: &[f64], from: f64, to: f64, at_start: b
     o_events.extend(&inner_o);
     o_events.push(if at_start { edge_own } else { own[own.len() - 1] });
     let increasing = |v: &[f64]| v.windows(2).all(|w| w[1] > w[0] + 1e-9);
-    if increasing(&n_events) && increasing(&o_events) {
-        (n_events, o_events)
-    } else {
-        let span = to - from;
-        (
-            vec![from, to],
-            if at_start { vec![own[0], own[0] + span] } else { vec![own[own.len() - 1] - span, own[own.len() - 1]] },
-        )
-    }
+    if increasing(&n_events) && increasing(&o_events) { (n_events, o_events) } else { equal_durations() }
 }
 
 /// Reversed half-cycle (3.2.1): `A = [k0, k_mid)`, `B = [k_mid, kN)`,
@@ -218,4 +215,37 @@ pub(crate) fn span_of(clip: &Clip, start: f64, end: f64) -> (std::ops::Range<usi
     let last = ((end / dt).ceil() as usize + 2).min(clip.frame_count());
     let first = first.min(last.saturating_sub(1));
     (first..last, first as f64 * dt)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::matched_spans;
+
+    fn close(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9)
+    }
+
+    #[test]
+    fn following_data_is_matched_to_the_head_by_phase() {
+        // The next cycle's first interval is half as long as the cycle's: 0.3 s after its start
+        // lies past its first inner event, a fifteenth of the way into its second interval.
+        let (n, h) = matched_spans(&[1.0, 1.25, 2.0], &[0.0, 0.5, 1.0], 1.0, 1.3, true);
+        assert!(close(&n, &[1.0, 1.25, 1.3]), "{n:?}");
+        assert!(close(&h, &[0.0, 0.5, 0.5 + 0.5 * 0.05 / 0.75]), "{h:?}");
+    }
+
+    #[test]
+    fn preceding_data_is_matched_to_the_tail_by_phase() {
+        // The previous cycle is uniform and twice as long: its last 0.4 s are the last fifth
+        // of it, so the tail is the cycle's last fifth too.
+        let (p, t) = matched_spans(&[-2.0, -1.0, 0.0], &[0.0, 0.5, 1.0], -0.4, 0.0, false);
+        assert!(close(&p, &[-0.4, 0.0]), "{p:?}");
+        assert!(close(&t, &[0.8, 1.0]), "{t:?}");
+    }
+
+    #[test]
+    fn spans_fall_back_to_equal_durations_when_events_do_not_increase() {
+        let (n, h) = matched_spans(&[1.0, 1.0, 2.0], &[0.0, 0.5, 1.0], 1.0, 1.2, true);
+        assert!(close(&n, &[1.0, 1.2]) && close(&h, &[0.0, 0.2]), "{n:?} {h:?}");
+    }
 }

@@ -132,3 +132,19 @@ fn auto_picks_a_technique_and_reports_every_method() {
     // The walker's feet slide by construction, so the foot lock moves its legs a little.
     assert!(r.after.step_ratio <= 1.3 && r.after.deviation <= 3.0, "{:?}", r.after);
 }
+
+/// A loop exported with its closing frame (the last frame repeats the first): the repeated
+/// frame is not played twice, so the loop lasts exactly one period.
+#[test]
+fn a_repeated_closing_frame_is_not_looped_twice() {
+    let w = Walker { fps: 30.0, frames: 31, period_secs: 1.0, ..Walker::default() };
+    let clip = w.clip();
+    let c = Cyclifier::new(&clip, &cyclify::events::EventOptions::default(), None).unwrap();
+    for method in [Method::Raw, Method::Auto] {
+        let r = c.run(&CyclifyOptions { method, ..CyclifyOptions::default() }).unwrap();
+        let duration = r.cycle.end() - r.cycle.start();
+        assert!((duration - 1.0).abs() < 0.5 / 30.0, "{method:?}: cycle {duration} s");
+        assert_eq!(r.result.clip.frame_count(), 30, "{method:?}");
+        assert!(r.after.step_ratio < 1.3, "{method:?}: {:?}", r.after);
+    }
+}

@@ -308,7 +308,8 @@ impl Cyclifier {
     }
 
     /// The whole clip without broken end frames (a pose jump over eight times the median step,
-    /// like a T-pose frame left at the start), and the time of its pose farthest from the start.
+    /// like a T-pose frame left at the start) or a repeated closing frame, and the time of its
+    /// pose farthest from the start.
     fn whole_clip_span(&self) -> (f64, f64, f64) {
         self.whole_clip_span_with(&forward_kinematics(&self.clip))
     }
@@ -341,8 +342,10 @@ impl Cyclifier {
             .max_by(|a, b| a.0.total_cmp(&b.0))
             .map_or(first, |(_, k)| k);
         let dt = self.clip.frame_time_secs();
-        // The clip's own end: a clip that holds one loop wraps from its last frame to its first.
-        let end = if last == n - 1 { n as f64 * dt } else { last as f64 * dt };
+        // The clip's own end: a clip that holds one loop wraps from its last frame to its first,
+        // unless its last frame repeats its first (a loop exported with its closing frame).
+        let repeats_first = last == n - 1 && last > first && dist(&feature(last), &start) < 0.1 * median;
+        let end = if last == n - 1 && !repeats_first { n as f64 * dt } else { last as f64 * dt };
         (first as f64 * dt, end, far as f64 * dt)
     }
 

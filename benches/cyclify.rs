@@ -1,5 +1,6 @@
 //! Cyclification benchmarks: one technique on a 120-frame, 31-joint cycle; `auto` on a
-//! one-minute 120 fps take including cycle extraction. They read `../shared/clips`.
+//! one-minute 120 fps take including cycle extraction; `cyclify report` over every shared clip
+//! (reading, detection, every method, in parallel). They read `../shared/clips`.
 
 mod common;
 
@@ -51,5 +52,15 @@ fn auto(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, technique, auto);
+fn report(c: &mut Criterion) {
+    let files = cyclify::cli::bvh_files(&[common::clips_dir()]).unwrap();
+    let mut g = c.benchmark_group("report_all_shared_clips");
+    g.sample_size(10);
+    g.bench_function(format!("{}_clips", files.len()), |b| {
+        b.iter(|| cyclify::cli::report_rows(black_box(&files), &EventOptions::default(), None))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, technique, auto, report);
 criterion_main!(benches);

@@ -373,7 +373,7 @@ fn print_report(input: &std::path::Path, r: &CyclifyReport) {
     println!("result: {} (frames {})", r.method.name(), r.result.clip.frame_count());
 }
 
-fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+pub fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     let mut stack: Vec<PathBuf> = paths.to_vec();
     while let Some(p) = stack.pop() {
@@ -389,9 +389,34 @@ fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectArgs) -> Result<()> {
-    use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
+/// What `cyclify report` computes: every method on every file, the files in parallel, each
+/// file's result or its error message. With a progress bar, it advances as files finish.
+pub fn report_rows(
+    files: &[PathBuf],
+    opts: &EventOptions,
+    bar: Option<indicatif::ProgressBar>,
+) -> Vec<(PathBuf, Result<CyclifyReport, String>)> {
     use rayon::prelude::*;
+    let one = |path: &PathBuf| {
+        let result = (|| -> Result<CyclifyReport> {
+            let file = read_clip(path)?;
+            let c = Cyclifier::new(&file.clip, opts, None)?;
+            Ok(c.run(&CyclifyOptions { events: opts.clone(), ..CyclifyOptions::default() })?)
+        })();
+        if let Some(bar) = &bar {
+            bar.inc(1);
+        }
+        (path.clone(), result.map_err(|e| format!("{e:#}")))
+    };
+    let rows = files.par_iter().map(one).collect();
+    if let Some(bar) = &bar {
+        bar.finish();
+    }
+    rows
+}
+
+fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectArgs) -> Result<()> {
+    use indicatif::{ProgressBar, ProgressStyle};
     let files = bvh_files(paths)?;
     anyhow::ensure!(!files.is_empty(), "no .bvh files in {paths:?}");
     let bar = ProgressBar::new(files.len() as u64);
@@ -399,19 +424,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
         ProgressStyle::with_template("{bar:40} {pos}/{len} clips {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let opts = detect.options();
-    let rows: Vec<(PathBuf, Result<CyclifyReport, String>)> = files
-        .par_iter()
-        .progress_with(bar)
-        .map(|path| {
-            let result = (|| -> Result<CyclifyReport> {
-                let file = read_clip(path)?;
-                let c = Cyclifier::new(&file.clip, &opts, None)?;
-                Ok(c.run(&CyclifyOptions { events: opts.clone(), ..CyclifyOptions::default() })?)
-            })();
-            (path.clone(), result.map_err(|e| format!("{e:#}")))
-        })
-        .collect();
+    let rows = report_rows(&files, &detect.options(), Some(bar));
     let mut table = String::from(
         "clip,method,step_ratio,accel_ratio,max_joint_step_ratio,deviation_pct,foot_skate,foot_skate_original,joint_range_ok,joint_range_excess_deg,loop_delta_distance,loop_delta_yaw_deg,chosen\n",
     );

@@ -129,22 +129,17 @@ fn the_kick_itself_is_the_cycle_chosen_in_a_kick_take() {
 /// two of their longer frame steps, and the three CMU-style loops were made to loop.)
 #[test]
 fn raw_cuts_of_120_fps_captures_score_between_3_and_25() {
-    for rel in [
-        "animation-toolkit/nikki/120_Nikki_FastWalk.bvh",
-        "animation-toolkit/nikki/120_Nikki_MedWalk.bvh",
-        "animation-toolkit/nikki/120_Nikki_SlowWalk.bvh",
-        "cmu-bvh11/131_01.bvh",
-        "deep-motion-editing/example.bvh",
-        "deep-motion-editing/xia_test/angry_13_000.bvh",
-        "deep-motion-editing/xia_test/neutral_01_000.bvh",
-        "deep-motion-editing/xia_test/old_13_000.bvh",
-        "deep-motion-editing/xia_test/strutting_01_000.bvh",
-        "pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh",
-    ] {
+    let mut checked = 0;
+    for rel in common::GAIT_CLIPS.iter().filter(|rel| !rel.contains("_LOOP")) {
         let clip = load(rel);
-        assert!((clip.frame_time_secs() - 1.0 / 120.0).abs() < 1e-6, "{rel} is not 120 fps");
+        if (clip.frame_time_secs() - 1.0 / 120.0).abs() > 1e-6 {
+            continue;
+        }
+        checked += 1;
         let r = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap().run(&CyclifyOptions::default()).unwrap();
         println!("{rel}: raw {:.2} -> {} {:.2}", r.before.step_ratio, r.method.name(), r.after.step_ratio);
         assert!((3.0..=25.0).contains(&r.before.step_ratio), "{rel}: raw step ratio {}", r.before.step_ratio);
     }
+    // Nikki x3, CMU 131_01, the deep-motion-editing walk and four Xia walks, the pymo walk.
+    assert_eq!(checked, 10);
 }

@@ -89,22 +89,10 @@ impl Clip {
     pub(crate) fn from_unit_parts(
         skeleton: Arc<Skeleton>,
         frame_time_secs: f64,
-        mut rotations: Vec<Quat>,
+        rotations: Vec<Quat>,
         translations: Vec<Vec3>,
     ) -> Result<Clip, ModelError> {
-        let joints = skeleton.len();
-        let frames = rotations.len() / joints.max(1);
-        if rotations.is_empty()
-            || !rotations.len().is_multiple_of(joints)
-            || translations.len() != frames * skeleton.translated_joints().len()
-            || !(frame_time_secs.is_finite() && frame_time_secs > 0.0)
-        {
-            return Clip::new(skeleton, frame_time_secs, rotations, translations);
-        }
-        debug_assert!(rotations.iter().all(|q| q.is_finite() && (q.length_squared() - 1.0).abs() < 1e-4));
-        debug_assert!(translations.iter().all(|t| t.is_finite()));
-        make_sign_continuous(&mut rotations, joints);
-        Ok(Clip { skeleton, frame_time_secs, frames, rotations, translations })
+        Clip::derived(skeleton, frame_time_secs, rotations, translations, false)
     }
 
     /// [`Clip::from_unit_parts`] for rotations that are sign-continuous already: those of a
@@ -116,6 +104,16 @@ impl Clip {
         rotations: Vec<Quat>,
         translations: Vec<Vec3>,
     ) -> Result<Clip, ModelError> {
+        Clip::derived(skeleton, frame_time_secs, rotations, translations, true)
+    }
+
+    fn derived(
+        skeleton: Arc<Skeleton>,
+        frame_time_secs: f64,
+        mut rotations: Vec<Quat>,
+        translations: Vec<Vec3>,
+        continuous: bool,
+    ) -> Result<Clip, ModelError> {
         let joints = skeleton.len();
         let frames = rotations.len() / joints.max(1);
         if rotations.is_empty()
@@ -123,16 +121,21 @@ impl Clip {
             || translations.len() != frames * skeleton.translated_joints().len()
             || !(frame_time_secs.is_finite() && frame_time_secs > 0.0)
         {
+            // Clip::new says what is wrong.
             return Clip::new(skeleton, frame_time_secs, rotations, translations);
         }
         debug_assert!(rotations.iter().all(|q| q.is_finite() && (q.length_squared() - 1.0).abs() < 1e-4));
-        debug_assert!(
-            rotations
-                .chunks(joints)
-                .zip(rotations.chunks(joints).skip(1))
-                .all(|(a, b)| a.iter().zip(b).all(|(p, q)| p.dot(*q) >= 0.0))
-        );
         debug_assert!(translations.iter().all(|t| t.is_finite()));
+        if continuous {
+            debug_assert!(
+                rotations
+                    .chunks(joints)
+                    .zip(rotations.chunks(joints).skip(1))
+                    .all(|(a, b)| a.iter().zip(b).all(|(p, q)| p.dot(*q) >= 0.0))
+            );
+        } else {
+            make_sign_continuous(&mut rotations, joints);
+        }
         Ok(Clip { skeleton, frame_time_secs, frames, rotations, translations })
     }
 

@@ -32,7 +32,7 @@ struct Thresholds {
 /// matter), within a fraction of its own swing height (95th percentile above that floor) and
 /// never more than 5% of body height above it. Still: 3-D speed relative to the ground under a
 /// fraction of its own 95th percentile speed. The ground's own speed is the median horizontal
-/// velocity of whichever foot is lower: zero for a clip with root motion, the treadmill speed
+/// velocity of whichever foot is lower (at its toe, where there is one): zero for a clip with root motion, the treadmill speed
 /// for an in-place clip. Runs of contact or of no contact shorter than 50 ms are merged into
 /// their neighbours.
 pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
@@ -85,8 +85,14 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
         [None, None]
     };
     let feet = [measured.swap_remove(0), measured.swap_remove(0)];
+    // The ground moves with whichever foot is lower, measured at the joint nearest the ground:
+    // the toe where the skeleton has one (an ankle can sit high above a planted forefoot).
+    let lowest = match &toes {
+        [Some(l), Some(r)] => [l, r],
+        _ => [&feet[0], &feet[1]],
+    };
     let lower_v: Vec<Vec3> =
-        (0..frames).map(|f| if feet[0].0[f] <= feet[1].0[f] { feet[0].1[f] } else { feet[1].1[f] }).collect();
+        (0..frames).map(|f| if lowest[0].0[f] <= lowest[1].0[f] { lowest[0].1[f] } else { lowest[1].1[f] }).collect();
     let median = |c: fn(&Vec3) -> f32| percentile(&lower_v.iter().map(c).collect::<Vec<_>>(), 0.5);
     let v_ground = body.ground(Vec3::new(median(|v| v.x), median(|v| v.y), median(|v| v.z)));
     let min_run = ((0.05 / dt).round() as usize).max(1);

@@ -106,7 +106,13 @@ fn mirrored_technique_repairs_frames_damaged_near_the_cycle_boundary() {
     );
     assert!(repaired <= 3.0, "the damaged loop is {repaired}% of body height from the clean one");
     assert!(unrepaired > 3.0, "the damage is too small to test anything ({unrepaired}%)");
-    let _ = (RootBlend::Blend, seam_figures);
+    // The raw cut of the damaged cycle pops; the mirrored loop does not.
+    let raw_figures = seam_figures(&c.rig, &raw_damaged, &raw_damaged);
+    let mirrored_figures = seam_figures(&c.rig, &loop_damaged, &raw_damaged);
+    println!("damaged cycle: raw step {:.2}, mirrored step {:.2}", raw_figures.step_ratio, mirrored_figures.step_ratio);
+    assert!((3.0..=25.0).contains(&raw_figures.step_ratio), "raw cut of the damaged cycle: {raw_figures:?}");
+    assert!(mirrored_figures.step_ratio <= 1.3, "mirrored loop of the damaged cycle: {mirrored_figures:?}");
+    let _ = RootBlend::Blend;
 }
 
 /// In the Bandai kick take the feet part widest at the kick (6.45 s); the steps before and

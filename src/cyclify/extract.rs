@@ -82,14 +82,12 @@ pub fn choose_cycle(rig: &Rig, clip: &Clip, cycles: Vec<CycleEvents>) -> Result<
     let h = rig.body.height;
     let dt = clip.frame_time_secs();
     let duration = clip.duration_secs() - dt;
-    let feature = |t: f64| -> (Vec<Vec3>, super::root::RootPose) {
+    // Pose features, root and how far apart the feet are (body heights) at time `t`.
+    let feature = |t: f64| -> (Vec<Vec3>, super::root::RootPose, f32) {
         let (pose, root) = sample_clip(rig, clip, t);
         let (p, _) = pose_to_model(sk, &pose);
-        (rig.features_of(&p, &root), root)
-    };
-    let feet_apart = |t: f64| -> f32 {
-        let (p, _) = pose_to_model(sk, &sample_clip(rig, clip, t).0);
-        p[rig.body.feet.left.0].distance(p[rig.body.feet.right.0]) / h
+        let feet_apart = p[rig.body.feet.left.0].distance(p[rig.body.feet.right.0]) / h;
+        (rig.features_of(&p, &root), root, feet_apart)
     };
     let dist = |a: &[Vec3], b: &[Vec3]| {
         (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
@@ -98,9 +96,10 @@ pub fn choose_cycle(rig: &Rig, clip: &Clip, cycles: Vec<CycleEvents>) -> Result<
         .into_iter()
         .map(|cycle| {
             let (a, b) = (cycle.start(), cycle.end());
-            let (fa, ra) = feature(a);
-            let (fa1, _) = feature(a + dt);
-            let (fb, rb) = feature(b);
+            let (fa, ra, apart_a) = feature(a);
+            let (fa1, _, _) = feature(a + dt);
+            let (fb, rb, apart_b) = feature(b);
+            let apart_mid = feature(cycle.events[cycle.mid_index()]).2;
             let (d, dy) = ra.step_to(rig, &rb);
             Candidate {
                 start_secs: a,
@@ -109,7 +108,7 @@ pub fn choose_cycle(rig: &Rig, clip: &Clip, cycles: Vec<CycleEvents>) -> Result<
                 raw_mismatch: dist(&fa, &fb) / dist(&fa, &fa1).max(1e-6),
                 speed: d.length() / h / (b - a) as f32,
                 turn_deg: dy.to_degrees(),
-                spread: feet_apart(cycle.events[cycle.mid_index()]) - 0.5 * (feet_apart(a) + feet_apart(b)),
+                spread: apart_mid - 0.5 * (apart_a + apart_b),
                 margin_before: a,
                 margin_after: (duration - b).max(0.0),
                 score: 0.0,

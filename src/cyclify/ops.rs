@@ -65,17 +65,8 @@ impl<'a> Segment<'a> {
         sample_clip(rig, self.clip, self.clip_time(t))
     }
 
-    /// [`Segment::sample`] into a pose whose buffers are reused; returns the root.
-    pub fn sample_into(&self, rig: &Rig, t: f64, pose: &mut LocalPose) -> RootPose {
-        sample_clip_into(rig, self.clip, self.clip_time(t), pose)
-    }
-
-    /// The root alone at segment time `t` (as [`Segment::sample`] gives it).
-    pub fn root_at(&self, rig: &Rig, t: f64) -> RootPose {
-        root_at(rig, self.clip, self.clip_time(t))
-    }
-
-    /// [`Segment::root_at`] and the root's heading rotation.
+    /// The root alone at segment time `t` (as [`Segment::sample`] gives it) and its heading
+    /// rotation.
     fn root_and_heading_at(&self, rig: &Rig, t: f64) -> (RootPose, Quat) {
         root_and_heading_at(rig, self.clip, self.clip_time(t))
     }

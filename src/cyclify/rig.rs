@@ -75,10 +75,8 @@ impl Rig {
     /// rotation about up by that yaw (as `yaw_rotation`), from half-angle formulas rather than
     /// a sine and cosine.
     pub fn heading(&self, root_rotation: Quat) -> (f32, Quat) {
-        let lateral = root_rotation * self.rest_lateral;
-        let lateral = lateral - self.up * lateral.dot(self.up);
         // The facing direction, not normalised: its length `len` scales both (c, s) below.
-        let facing = lateral.cross(self.up);
+        let facing = self.facing_unnormalised(root_rotation);
         let len = facing.length();
         let (c, s, len) = if len > 1e-12 && len.is_finite() {
             (facing.dot(self.reference_forward), self.reference_forward.cross(facing).dot(self.up), len)
@@ -97,9 +95,12 @@ impl Rig {
 
     /// The facing direction of a root rotation: `cross(lateral, up)` in the ground plane.
     pub fn facing(&self, root_rotation: Quat) -> Vec3 {
+        self.facing_unnormalised(root_rotation).normalize_or(self.reference_forward)
+    }
+
+    fn facing_unnormalised(&self, root_rotation: Quat) -> Vec3 {
         let lateral = root_rotation * self.rest_lateral;
-        let lateral = lateral - self.up * lateral.dot(self.up);
-        lateral.cross(self.up).normalize_or(self.reference_forward)
+        (lateral - self.up * lateral.dot(self.up)).cross(self.up)
     }
 
     /// Pose features of model-space joint positions: the body joints relative to the root's

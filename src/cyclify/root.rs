@@ -99,8 +99,7 @@ impl RootPose {
     /// The motion from `self` to `next` in `self`'s heading frame: (local displacement, yaw
     /// change).
     pub fn step_to(&self, rig: &Rig, next: &RootPose) -> (Vec3, f32) {
-        let d = rig.yaw_rotation(self.yaw).inverse() * (next.ground - self.ground);
-        (d, wrap_angle(next.yaw - self.yaw))
+        self.step_with_heading(rig.yaw_rotation(self.yaw), next)
     }
 
     /// `self` moved by a local displacement and yaw change (the inverse of [`RootPose::step_to`]).

@@ -87,13 +87,12 @@ pub fn guided(
     let after = b + d <= data.1 + 1e-9;
     let use_following = after && (prefer_following || !before);
     let n = cycle.events.len() - 1;
-    let position = |t: f64| neighbours.events.iter().position(|e| (e - t).abs() < 1e-6);
-    // The neighbouring cycles are read off the event list only when the cycle's own events
-    // are consecutive events of it.
-    let listed = position(a).is_some_and(|i| {
-        neighbours.events.get(i..=i + n).is_some_and(|e| e.iter().zip(&cycle.events).all(|(x, y)| (x - y).abs() < 1e-6))
+    // Where the cycle's events sit in the event list: the neighbouring cycles are read off it
+    // only when they are consecutive events of it.
+    let events = neighbours.events;
+    let own = events.iter().position(|e| (e - a).abs() < 1e-6).filter(|&i| {
+        events.get(i..=i + n).is_some_and(|e| e.iter().zip(&cycle.events).all(|(x, y)| (x - y).abs() < 1e-6))
     });
-    let position = |t: f64| if listed { position(t) } else { None };
     // A neighbouring cycle is used only when it resembles this one: about the same duration,
     // no interval less than half or more than twice the corresponding one (a capture glitch
     // makes spurious events).
@@ -108,7 +107,7 @@ pub fn guided(
     };
     if use_following {
         // The next cycle's events, when the event list holds it whole.
-        let next = position(b).and_then(|i| neighbours.events.get(i..=i + n)).filter(resembles);
+        let next = own.and_then(|i| events.get(i + n..=i + 2 * n)).filter(resembles);
         let (n_events, h_events) = match next {
             Some(next) => matched_spans(next, &cycle.events, b, b + d, true),
             None => (vec![b, b + d], vec![a, a + d]),
@@ -119,8 +118,7 @@ pub fn guided(
         let body = Piece::cut(rig, clip, h_end, b)?;
         append(rig, &[head, body])
     } else if before {
-        let prev =
-            position(a).and_then(|i| i.checked_sub(n).and_then(|s| neighbours.events.get(s..=i))).filter(resembles);
+        let prev = own.and_then(|i| i.checked_sub(n).and_then(|s| events.get(s..=i))).filter(resembles);
         let (p_events, t_events) = match prev {
             Some(prev) => matched_spans(prev, &cycle.events, a - d, a, false),
             None => (vec![(a - d).max(data.0), a], vec![b - d, b]),

@@ -8,11 +8,11 @@ use cyclify::io::read_clip;
 use cyclify::kinematics::forward_kinematics;
 
 const TOLERANCE_SECS: f64 = 0.1;
-/// How many of the 30 gait clips may miss the per-clip target (see the closing table: the
-/// stylised CMU 131_01 walk, the in-place 25-frame Mixamo run whose left contact the height
-/// and speed test misses, and slow, hesitant or backward walks whose foot distance peaks more
-/// than 100 ms after the toe touches down).
-const MAX_CLIPS_BELOW_TARGET: usize = 6;
+/// How many of the 30 gait clips may miss the per-clip target: the stylised CMU 131_01 walk,
+/// the in-place 25-frame Mixamo run whose foot distance peaks at push-off, 118 ms before the
+/// other foot lands, and slow, hesitant or backward walks whose foot distance peaks more than
+/// 100 ms after the toe touches down.
+const MAX_CLIPS_BELOW_TARGET: usize = 5;
 
 struct Row {
     name: String,

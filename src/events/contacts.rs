@@ -1,5 +1,5 @@
 use crate::kinematics::{Body, ModelPoses};
-use crate::math::{percentile, sliding_min};
+use crate::math::{percentile, sliding_max, sliding_min};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -29,12 +29,13 @@ struct Thresholds {
 
 /// A foot is in contact where its ankle or its toe is low and still. Low: near its local floor
 /// (the lowest it gets within a second either side, so slopes and calibration drift do not
-/// matter), within a fraction of its own swing height (95th percentile above that floor) and
-/// never more than 5% of body height above it. Still: 3-D speed relative to the ground under a
-/// fraction of its own 95th percentile speed. The ground's own speed is the median horizontal
-/// velocity of whichever foot is lower (at its toe, where there is one): zero for a clip with root motion, the treadmill speed
-/// for an in-place clip. Runs of contact or of no contact shorter than 50 ms are merged into
-/// their neighbours.
+/// matter; dips shorter than 50 ms do not count), within a fraction of its own swing height
+/// (95th percentile above that floor) and never more than 5% of body height above it. Still:
+/// 3-D speed relative to the ground under a fraction of its own 95th percentile speed. The
+/// ground's own speed is the median horizontal velocity of whichever foot is lower (at its
+/// toe, where there is one): zero for a clip with root motion, the treadmill speed for an
+/// in-place clip. Runs of contact or of no contact shorter than 50 ms are merged into their
+/// neighbours.
 pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     let frames = poses.frame_count();
     if frames < 3 {
@@ -60,11 +61,9 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
             })
             .collect()
     };
-    let window = ((1.0 / dt).round() as usize).max(1);
-    // Height above the local floor: the lowest the joint gets within a second either side.
     let above_floor = |track: &[Vec3]| -> Vec<f32> {
         let h: Vec<f32> = track.iter().map(|p| body.height_of(*p)).collect();
-        sliding_min(&h, window).iter().zip(&h).map(|(floor, h)| h - floor).collect()
+        height_above_floor(&h, dt)
     };
     // Per joint: height above the local floor and velocity, computed once.
     let measure = |j: crate::model::JointId| {
@@ -112,6 +111,16 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     let (left, right) = rayon::join(|| side(0), || side(1));
     Contacts { left, right, ground_velocity: v_ground }
 }
+/// Height above the local floor: the lowest the joint gets within a second either side, not
+/// counting dips shorter than 50 ms (a T-pose first frame, a marker glitch), which would
+/// otherwise lower the floor for a second around them.
+fn height_above_floor(h: &[f32], dt: f64) -> Vec<f32> {
+    let window = ((1.0 / dt).round() as usize).max(1);
+    let glitch = ((0.025 / dt).round() as usize).max(1);
+    // Closing (sliding maximum, then minimum): fills dips narrower than the glitch window.
+    sliding_min(&sliding_max(h, glitch), window + glitch).iter().zip(h).map(|(floor, h)| h - floor).collect()
+}
+
 /// Merges runs shorter than `min_run` frames into their surroundings (gaps first, then blips).
 fn clean_runs(mut flags: Vec<bool>, min_run: usize) -> Vec<bool> {
     for value in [false, true] {
@@ -143,6 +152,19 @@ pub fn contact_onsets(flags: &[bool]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_one_frame_dip_does_not_lower_the_floor() {
+        // A foot standing at height 2 for two seconds at 120 fps, with a first frame at -5.
+        let mut h = vec![2.0f32; 240];
+        h[0] = -5.0;
+        let above = height_above_floor(&h, 1.0 / 120.0);
+        assert!(above[1..].iter().all(|a| a.abs() < 1e-6), "{:?}", &above[..8]);
+        // A stance lower by one unit for 100 ms does count as floor.
+        h[100..112].iter_mut().for_each(|v| *v = 1.0);
+        let above = height_above_floor(&h, 1.0 / 120.0);
+        assert!((above[50] - 1.0).abs() < 1e-6 && above[105].abs() < 1e-6);
+    }
 
     #[test]
     fn short_runs_are_merged() {

@@ -7,7 +7,7 @@ mod euler;
 mod signal;
 
 pub use euler::{Axis, EulerOrder};
-pub use signal::{gaussian_smooth, parabola_vertex, percentile, sliding_min};
+pub use signal::{gaussian_smooth, parabola_vertex, percentile, sliding_max, sliding_min};
 
 use glam::{Quat, Vec3};
 

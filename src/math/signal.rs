@@ -68,26 +68,38 @@ pub fn percentile(values: &[f32], p: f32) -> f32 {
 /// The minimum of `x` over the window `[i - radius, i + radius]` (clipped to the slice) for
 /// every `i`, in linear time (van Herk / Gil-Werman: block prefix and suffix minima).
 pub fn sliding_min(x: &[f32], radius: usize) -> Vec<f32> {
+    sliding(x, radius, f32::INFINITY, f32::min)
+}
+
+/// The maximum of `x` over the window `[i - radius, i + radius]` (clipped to the slice).
+pub fn sliding_max(x: &[f32], radius: usize) -> Vec<f32> {
+    sliding(x, radius, f32::NEG_INFINITY, f32::max)
+}
+
+/// Sliding `pick` (min or max, with `identity` its neutral value) over windows of `2 * radius + 1`.
+fn sliding(x: &[f32], radius: usize, identity: f32, pick: impl Fn(f32, f32) -> f32 + Copy) -> Vec<f32> {
     let n = x.len();
     if n == 0 {
         return Vec::new();
     }
     let w = 2 * radius + 1;
-    // Pad by `radius` on both sides so every window lies inside.
-    let len = n + 2 * radius;
-    let at = |i: usize| {
-        if i < radius || i >= radius + n { f32::INFINITY } else { x[i - radius] }
-    };
-    let mut prefix = vec![0f32; len];
-    let mut suffix = vec![0f32; len];
-    for i in 0..len {
-        prefix[i] = if i % w == 0 { at(i) } else { prefix[i - 1].min(at(i)) };
+    // Padded by `radius` on both sides so every window lies inside; blocks of `w` samples.
+    let mut padded = vec![identity; n + 2 * radius];
+    padded[radius..radius + n].copy_from_slice(x);
+    let mut prefix = padded.clone();
+    let mut suffix = padded;
+    for block in prefix.chunks_mut(w) {
+        for i in 1..block.len() {
+            block[i] = pick(block[i - 1], block[i]);
+        }
     }
-    for i in (0..len).rev() {
-        suffix[i] = if i % w == w - 1 || i == len - 1 { at(i) } else { suffix[i + 1].min(at(i)) };
+    for block in suffix.chunks_mut(w) {
+        for i in (0..block.len() - 1).rev() {
+            block[i] = pick(block[i + 1], block[i]);
+        }
     }
     // Window of padded indices [i, i + w - 1] for output i.
-    (0..n).map(|i| suffix[i].min(prefix[i + w - 1])).collect()
+    (0..n).map(|i| pick(suffix[i], prefix[i + w - 1])).collect()
 }
 
 #[cfg(test)]
@@ -108,15 +120,20 @@ mod tests {
     }
 
     #[test]
-    fn sliding_min_matches_brute_force() {
-        let x: Vec<f32> = (0..50).map(|i| ((i * 37) % 11) as f32 - (i as f32) * 0.1).collect();
-        for r in [0, 1, 3, 60] {
-            let fast = sliding_min(&x, r);
-            for (i, got) in fast.iter().enumerate() {
-                let lo = i.saturating_sub(r);
-                let hi = (i + r + 1).min(x.len());
-                let slow = x[lo..hi].iter().copied().fold(f32::INFINITY, f32::min);
-                assert_eq!(*got, slow, "radius {r}, index {i}");
+    fn sliding_min_and_max_match_brute_force() {
+        for n in [1, 7, 50] {
+            let x: Vec<f32> = (0..n).map(|i: usize| ((i * 37) % 11) as f32 - (i as f32) * 0.1).collect();
+            for r in [0, 1, 3, 60] {
+                let (min, max) = (sliding_min(&x, r), sliding_max(&x, r));
+                for i in 0..n {
+                    let window = &x[i.saturating_sub(r)..(i + r + 1).min(n)];
+                    assert_eq!(min[i], window.iter().copied().fold(f32::INFINITY, f32::min), "n {n} radius {r} at {i}");
+                    assert_eq!(
+                        max[i],
+                        window.iter().copied().fold(f32::NEG_INFINITY, f32::max),
+                        "n {n} radius {r} at {i}"
+                    );
+                }
             }
         }
     }

@@ -8,11 +8,21 @@ use cyclify::io::read_clip;
 use cyclify::kinematics::forward_kinematics;
 
 const TOLERANCE_SECS: f64 = 0.1;
-/// How many of the 30 gait clips may miss the per-clip target: the stylised CMU 131_01 walk,
-/// the in-place 25-frame Mixamo run whose foot distance peaks at push-off, 118 ms before the
-/// other foot lands, and slow, hesitant or backward walks whose foot distance peaks more than
-/// 100 ms after the toe touches down.
-const MAX_CLIPS_BELOW_TARGET: usize = 5;
+/// The gait clips on which the foot-distance maximum, which the spec makes the strike, lies more
+/// than 100 ms from the contact onset for more than 5% of strikes or 10% of onsets; any other
+/// clip below the per-clip target is a regression.
+const BELOW_TARGET: [&str; 5] = [
+    // In place, 25 frames: D peaks at push-off, 118 ms before the other foot lands.
+    "animation-toolkit/mixamo/WarrokRun.bvh",
+    // D creeps up while both feet are down (peak 104 ms after the heel lands); a closing step.
+    "animation-toolkit/nikki/120_Nikki_MedWalk.bvh",
+    // Hesitant short steps: D peaks when the other foot lifts, 0.2 to 0.5 s later.
+    "animation-toolkit/nikki/120_Nikki_SlowWalk.bvh",
+    // Backward steps land toe first; D peaks at heel-down, 105 to 118 ms later.
+    "bandai-namco/dataset-1/dataset-1_walk-back_old_001.bvh",
+    // Stylised start-walk-stop: slides and high steps; only the four-step walk is gait.
+    "cmu-bvh11/131_01.bvh",
+];
 
 struct Row {
     name: String,
@@ -78,20 +88,20 @@ fn strikes_match_contact_onsets_on_gait_clips() {
         );
         (ts, tg, to, tf) = (ts + r.strikes, tg + r.good, to + r.onsets, tf + r.found);
         if precision < 0.95 || recall < 0.90 {
-            below.push(format!("{}: precision {:.2}, recall {:.2}", r.name, precision, recall));
+            below.push((r.name.clone(), format!("{}: precision {:.2}, recall {:.2}", r.name, precision, recall)));
         }
     }
     let (precision, recall) = (tg as f64 / ts as f64, tf as f64 / to as f64);
     println!("| all | {ts} | {tg} ({:.1}%) | {to} | {tf} ({:.1}%) |", 100.0 * precision, 100.0 * recall);
-    println!("below the per-clip target (95% / 90%):\n{}", below.join("\n"));
+    let lines: Vec<&str> = below.iter().map(|(_, line)| line.as_str()).collect();
+    println!("below the per-clip target (95% / 90%):\n{}", lines.join("\n"));
     assert!(precision >= 0.95 && recall >= 0.90, "over all gait clips: precision {precision:.3}, recall {recall:.3}");
-    // Clips this far below target are regressions, whatever the totals say.
-    assert!(
-        below.len() <= MAX_CLIPS_BELOW_TARGET,
-        "{} clips below the per-clip target:\n{}",
-        below.len(),
-        below.join("\n")
-    );
+    let regressions: Vec<&str> = below
+        .iter()
+        .filter(|(name, _)| !BELOW_TARGET.contains(&name.as_str()))
+        .map(|(_, line)| line.as_str())
+        .collect();
+    assert!(regressions.is_empty(), "below the per-clip target:\n{}", regressions.join("\n"));
 }
 
 /// The Bandai walk starts standing still: the foot distance has a maximum there, but no foot

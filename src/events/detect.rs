@@ -226,16 +226,15 @@ pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<E
                 (moved - contacts.ground_velocity * ((f - from) * dt) as f32).length()
             };
             let (sl, sr) = (swing(&left), swing(&right));
-            decisive.push(
-                (sl > SWING_CLEAR * sr && sl > 0.02 * body.height)
-                    || (sr > SWING_CLEAR * sl && sr > 0.02 * body.height),
-            );
+            let swung = |a: f32, b: f32| a > SWING_CLEAR * b && a > 0.02 * body.height;
+            let (left_swung, right_swung) = (swung(sl, sr), swung(sr, sl));
+            decisive.push(left_swung || right_swung);
             if sl.max(sr) < 0.01 * body.height {
                 // Neither foot moved: a stance, not a strike.
                 None
-            } else if sl > SWING_CLEAR * sr && sl > 0.02 * body.height {
+            } else if left_swung {
                 Some(Side::Left)
-            } else if sr > SWING_CLEAR * sl && sr > 0.02 * body.height {
+            } else if right_swung {
                 Some(Side::Right)
             } else if ahead >= 0.0 {
                 Some(Side::Left)
@@ -271,11 +270,10 @@ pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<E
         let mut run = 0;
         while run < maxima.len() {
             let mut end = run;
+            // A decisive maximum always has a side (its swinging foot).
             while end + 1 < maxima.len()
                 && decisive[maxima[end]]
                 && decisive[maxima[end + 1]]
-                && events[maxima[end]].side.is_some()
-                && events[maxima[end + 1]].side.is_some()
                 && events[maxima[end]].side != events[maxima[end + 1]].side
             {
                 end += 1;

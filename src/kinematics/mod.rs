@@ -1,8 +1,11 @@
 //! Forward kinematics and body measures: where every joint is in model space, which joints
-//! are the feet and the pelvis, which way is up, and how tall the body is.
+//! are the feet and the pelvis, which way is up, and how tall the body is; a box body for
+//! skeletons without a mesh.
 
 mod body;
+mod bone_mesh;
 mod fk;
 
 pub use body::{Body, BodyError, Feet, FootChoice, LengthUnit};
+pub use bone_mesh::bone_mesh;
 pub use fk::{ModelPoses, forward_kinematics, pose_to_model};

@@ -1,11 +1,13 @@
-//! The clip model: [`Skeleton`] (hierarchy, rest offsets, channel layout, left/right map) and
-//! [`Clip`] (per-frame parent-local rotations and translations). Both are validated at
-//! construction, so algorithms never re-check them.
+//! The clip model: [`Skeleton`] (hierarchy, rest offsets, channel layout, left/right map),
+//! [`Clip`] (per-frame parent-local rotations and translations) and [`SkinnedMesh`] (a mesh
+//! bound to a skeleton). All are validated at construction, so algorithms never re-check them.
 
 mod clip;
+mod mesh;
 mod skeleton;
 
 pub use clip::{Clip, LocalPose};
+pub use mesh::{INFLUENCES, MeshError, SkinnedMesh};
 pub(crate) use skeleton::base_name as skeleton_base_name;
 pub use skeleton::{Channel, Joint, JointId, Skeleton};
 

@@ -1,0 +1,132 @@
+use super::{JointId, Skeleton};
+use glam::{Mat4, Vec3};
+
+/// How many joints may influence one vertex.
+pub const INFLUENCES: usize = 4;
+
+/// A triangle mesh bound to a clip's skeleton by linear blend skinning.
+///
+/// A vertex at bind position `p` is drawn at `sum_i w_i * model_from_joint(j_i) *
+/// joint_from_model_at_bind(j_i) * p`, where `model_from_joint` is the joint's model-space
+/// transform on the frame shown (forward kinematics of the clip) and `joint_from_model_at_bind`
+/// is [`SkinnedMesh::inverse_bind`] of that joint.
+///
+/// # Invariants
+/// - `positions`, `normals`, `joints` and `weights` have one entry per vertex; positions and
+///   normals are finite and in the clip's model space and units at the bind pose;
+/// - every joint index is a joint of the skeleton the mesh was built for, and each vertex's
+///   weights are finite, non-negative and sum to 1 (within 1e-3);
+/// - `indices` holds whole triangles (a multiple of 3), each index a vertex;
+/// - `inverse_bind` holds one finite matrix per skeleton joint, `[joint]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkinnedMesh {
+    pub name: String,
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    joints: Vec<[u16; INFLUENCES]>,
+    weights: Vec<[f32; INFLUENCES]>,
+    indices: Vec<u32>,
+    inverse_bind: Vec<Mat4>,
+}
+
+/// What is wrong with the parts of a mesh.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MeshError {
+    #[error("mesh '{name}': {what} has {got} entries, expected {expected}")]
+    WrongLength { name: String, what: &'static str, expected: usize, got: usize },
+    #[error("mesh '{name}': vertex {vertex} is not finite or has bad skin weights")]
+    BadVertex { name: String, vertex: usize },
+    #[error("mesh '{name}': vertex {vertex} names joint {joint}, but the skeleton has {joints}")]
+    BadJoint { name: String, vertex: usize, joint: u16, joints: usize },
+    #[error("mesh '{name}': triangle index {index} is not a vertex (there are {vertices})")]
+    BadIndex { name: String, index: u32, vertices: usize },
+    #[error("mesh '{name}': the inverse bind matrix of joint {joint} is not finite")]
+    BadInverseBind { name: String, joint: usize },
+}
+
+impl SkinnedMesh {
+    /// Checks the parts against the invariants and against the skeleton.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: String,
+        skeleton: &Skeleton,
+        positions: Vec<Vec3>,
+        normals: Vec<Vec3>,
+        joints: Vec<[u16; INFLUENCES]>,
+        weights: Vec<[f32; INFLUENCES]>,
+        indices: Vec<u32>,
+        inverse_bind: Vec<Mat4>,
+    ) -> Result<SkinnedMesh, MeshError> {
+        let n = positions.len();
+        let length = |what, got: usize, expected: usize| {
+            if got == expected {
+                Ok(())
+            } else {
+                Err(MeshError::WrongLength { name: name.clone(), what, expected, got })
+            }
+        };
+        length("normals", normals.len(), n)?;
+        length("joints", joints.len(), n)?;
+        length("weights", weights.len(), n)?;
+        length("inverse bind matrices", inverse_bind.len(), skeleton.len())?;
+        length("indices (whole triangles)", indices.len(), indices.len() / 3 * 3)?;
+        for v in 0..n {
+            let w = weights[v];
+            let sum: f32 = w.iter().sum();
+            if !positions[v].is_finite()
+                || !normals[v].is_finite()
+                || w.iter().any(|x| !x.is_finite() || *x < 0.0)
+                || (sum - 1.0).abs() > 1e-3
+            {
+                return Err(MeshError::BadVertex { name, vertex: v });
+            }
+            if let Some(&j) = joints[v].iter().find(|j| usize::from(**j) >= skeleton.len()) {
+                return Err(MeshError::BadJoint { name, vertex: v, joint: j, joints: skeleton.len() });
+            }
+        }
+        if let Some(&index) = indices.iter().find(|i| **i as usize >= n) {
+            return Err(MeshError::BadIndex { name, index, vertices: n });
+        }
+        if let Some(joint) = inverse_bind.iter().position(|m| !m.is_finite()) {
+            return Err(MeshError::BadInverseBind { name, joint });
+        }
+        Ok(SkinnedMesh { name, positions, normals, joints, weights, indices, inverse_bind })
+    }
+
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+
+    pub fn normals(&self) -> &[Vec3] {
+        &self.normals
+    }
+
+    /// Per vertex, the joints (indices of [`JointId`]s) that move it.
+    pub fn joints(&self) -> &[[u16; INFLUENCES]] {
+        &self.joints
+    }
+
+    /// Per vertex, the weight of each of its joints.
+    pub fn weights(&self) -> &[[f32; INFLUENCES]] {
+        &self.weights
+    }
+
+    /// Triangle list.
+    pub fn indices(&self) -> &[u32] {
+        &self.indices
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    /// `joint_from_model` at the bind pose, one per skeleton joint.
+    pub fn inverse_bind(&self) -> &[Mat4] {
+        &self.inverse_bind
+    }
+
+    /// The inverse bind matrix of one joint.
+    pub fn inverse_bind_of(&self, joint: JointId) -> Mat4 {
+        self.inverse_bind[joint.0]
+    }
+}

@@ -330,21 +330,10 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
 }
 
 fn figures_row(name: &str, f: &SeamFigures) -> String {
-    format!(
-        "{name:<12} {:>7.2} {:>7.2} {:>7.2} {:>7.2}% {:>6.3}/{:<6.3} {:>5.0}% {:>6.2} {:>6.1}",
-        f.step_ratio,
-        f.accel_ratio,
-        f.max_joint_step_ratio,
-        f.deviation,
-        f.foot_skate,
-        f.foot_skate_original,
-        100.0 * f.joint_range_ok,
-        f.loop_delta_distance,
-        f.loop_delta_yaw_deg
-    )
+    f.table_row(name)
 }
 
-const FIGURES_HEADER: &str = "method         step   accel  jointstep deviation skate/orig   range  delta  yaw";
+const FIGURES_HEADER: &str = SeamFigures::TABLE_HEADER;
 
 fn print_report(input: &std::path::Path, r: &CyclifyReport) {
     println!(
@@ -370,7 +359,7 @@ fn print_report(input: &std::path::Path, r: &CyclifyReport) {
             Err(e) => println!("{:<12} not applicable: {e}", m.method.name()),
         }
     }
-    println!("result: {} (frames {})", r.method.name(), r.result.clip.frame_count());
+    println!("result: {} (frames {}): {}", r.method.name(), r.result.clip.frame_count(), r.reason);
 }
 
 pub fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
@@ -425,9 +414,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let rows = report_rows(&files, &detect.options(), Some(bar));
-    let mut table = String::from(
-        "clip,method,step_ratio,accel_ratio,max_joint_step_ratio,deviation_pct,foot_skate,foot_skate_original,joint_range_ok,joint_range_excess_deg,loop_delta_distance,loop_delta_yaw_deg,chosen\n",
-    );
+    let mut table = format!("clip,method,{},chosen\n", SeamFigures::CSV_COLUMNS.join(","));
     for (path, r) in &rows {
         println!("\n{}", path.display());
         match r {
@@ -439,7 +426,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
                     if let Ok((_, f)) = &m.outcome {
                         println!("  {}", figures_row(m.method.name(), f));
                         use std::fmt::Write as _;
-                        let values: Vec<String> = f.values().iter().map(|v| v.to_string()).collect();
+                        let values = f.csv_values();
                         let chosen = (m.method == r.method) as u8;
                         let _ = writeln!(table, "{},{},{},{chosen}", path.display(), m.method.name(), values.join(","));
                     } else if let Err(e) = &m.outcome {
@@ -449,31 +436,11 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
             }
         }
     }
-    // How often each method meets the gait bar, and auto (the method it chose).
-    let done: Vec<&CyclifyReport> = rows.iter().filter_map(|(_, r)| r.as_ref().ok()).collect();
-    if !done.is_empty() {
-        let mut names: Vec<&str> = vec!["auto"];
-        names.extend(crate::cyclify::Method::ALL.iter().map(|m| m.name()).filter(|n| *n != "auto"));
-        let meets = |name: &str| {
-            done.iter()
-                .filter(|r| {
-                    let figures = if name == "auto" {
-                        Some(&r.after)
-                    } else {
-                        r.results
-                            .iter()
-                            .find(|m| m.method.name() == name)
-                            .and_then(|m| m.outcome.as_ref().ok())
-                            .map(|(_, f)| f)
-                    };
-                    figures.is_some_and(|f| f.meets_gait_bar())
-                })
-                .count()
-        };
-        println!("\nclips meeting the gait bar (step <= 1.3, accel <= 1.5, deviation <= 3%, skate <= 1.25x):");
-        for name in names {
-            println!("  {name:<12} {:>3} of {}", meets(name), done.len());
-        }
+    // How often each method meets the whole bar, and auto (the method it chose).
+    let mut tally = crate::cyclify::BarTally::default();
+    rows.iter().filter_map(|(_, r)| r.as_ref().ok()).for_each(|r| tally.add(r));
+    if tally.clips > 0 {
+        println!("\n{}", tally.summary());
     }
     if let Some(csv) = csv {
         write_atomic(csv, table.as_bytes())?;

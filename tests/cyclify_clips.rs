@@ -30,7 +30,7 @@ fn auto_meets_the_bar_on_gait_clips() {
             f.foot_skate,
             f.foot_skate_original
         );
-        if !f.meets_gait_bar() {
+        if !f.meets_bar() {
             failures.push(format!("{rel}: {f:?}"));
         }
     }

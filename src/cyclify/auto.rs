@@ -1,15 +1,22 @@
 //! The automatic layer: cycle choice, category scores, every applicable method, the best kept.
 
 use super::extract::{Candidate, candidate_cycles, choose_cycle};
-use super::metrics::{SeamFigures, seam_figures_against};
+use super::fidelity::KEPT_RATIO;
+use super::fidelity::Take;
+use super::metrics::{
+    FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
+    seam_figures_against,
+};
 use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
+use super::root::RootPose;
 use super::techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
 use super::{CyclifyError, Rig, baselines};
-use crate::events::{EventAnalysis, EventOptions, KeyEvent, analyse};
-use crate::kinematics::{FootChoice, forward_kinematics, pose_to_model};
+use crate::events::{EventAnalysis, EventKind, EventOptions, KeyEvent, analyse};
+use crate::kinematics::{FootChoice, ModelPoses, forward_kinematics, pose_to_model};
 use crate::model::Clip;
 use glam::Vec3;
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// A way to make a loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
@@ -119,15 +126,10 @@ pub struct MethodResult {
 }
 
 impl MethodResult {
-    /// `max(step_ratio / 1.3, accel_ratio / 1.5, foot_skate / (1.25 * original + 0.02 heights/s),
-    /// deviation / 3%)`: at most 1 when every seam target is met. `auto` keeps, among the results scoring at most
-    /// 1, the one with the smallest deviation from the original; when none does, the lowest
-    /// score.
+    /// The worst of the bar's figures over its limit ([`bar_score`]): at most 1 when the whole
+    /// bar is met; infinite when the method produced no loop.
     pub fn score(&self) -> f32 {
-        match &self.outcome {
-            Ok((_, f)) => score(f),
-            Err(_) => f32::INFINITY,
-        }
+        self.figures().map_or(f32::INFINITY, bar_score)
     }
 
     pub fn figures(&self) -> Option<&SeamFigures> {
@@ -135,9 +137,78 @@ impl MethodResult {
     }
 }
 
-fn score(f: &SeamFigures) -> f32 {
-    let skate = f.foot_skate / (1.25 * f.foot_skate_original + 0.02);
-    (f.step_ratio / 1.3).max(f.accel_ratio / 1.5).max(skate).max(f.deviation / 3.0)
+/// The seam figures and foot skate over their limits, the worst of them: at most 1 when the
+/// seam is invisible and the feet slide no more than in the original.
+pub fn seam_score(f: &SeamFigures) -> f32 {
+    let skate = f.foot_skate / (FOOT_SKATE_LIMIT * f.foot_skate_original).max(1e-6);
+    (f.step_ratio / f.class.step_limit()).max(f.accel_ratio / f.class.accel_limit()).max(skate)
+}
+
+/// The fidelity figures over their limits, the worst of them (a side swapped counts as its
+/// shortfall below 1.2): at most 1 when the loop keeps fidelity.
+pub fn fidelity_score(f: &SeamFigures) -> f32 {
+    let lateral = f.laterality.map_or(0.0, |r| KEPT_RATIO / r.max(1e-3));
+    (f.interior_pop / INTERIOR_POP_LIMIT)
+        .max(f.turn_error_deg.abs() / TURN_ERROR_LIMIT_DEG)
+        .max(lateral)
+        .max(f.pose_deviation / f.class.pose_deviation_limit())
+}
+
+/// [`seam_score`] and [`fidelity_score`], the worse of the two.
+pub fn bar_score(f: &SeamFigures) -> f32 {
+    seam_score(f).max(fidelity_score(f))
+}
+
+/// Whether `a` is worse than `b` on every figure the choice looks at.
+fn worse_everywhere(a: &SeamFigures, b: &SeamFigures) -> bool {
+    let lat = |f: &SeamFigures| f.laterality.unwrap_or(f32::INFINITY);
+    a.step_ratio > b.step_ratio
+        && a.accel_ratio > b.accel_ratio
+        && a.foot_skate > b.foot_skate
+        && a.deviation > b.deviation
+        && a.interior_pop > b.interior_pop
+        && a.turn_error_deg.abs() > b.turn_error_deg.abs()
+        && a.pose_deviation > b.pose_deviation
+        && (lat(a) < lat(b) || a.laterality.is_none() && b.laterality.is_none())
+}
+
+/// `auto`'s rule (spec section 7), and the one-line reason for its choice. A raw cut that
+/// meets the whole bar is kept as it is. Otherwise: the methods that meet the whole bar, the
+/// smallest deviation from the original among them; failing that, the methods that keep
+/// fidelity, the best seam (lowest [`seam_score`]) among them; failing that, the lowest
+/// [`bar_score`]. A method worse on every figure than another is never kept.
+pub fn choose(results: &[MethodResult]) -> Option<(Method, String)> {
+    let ok: Vec<(&MethodResult, &SeamFigures)> = results.iter().filter_map(|r| r.figures().map(|f| (r, f))).collect();
+    let ruled_out = |keep: Method| -> String {
+        let why: Vec<String> = ok
+            .iter()
+            .filter(|(r, f)| r.method != keep && !f.meets_bar())
+            .map(|(r, f)| format!("{} ({})", r.method.name(), f.misses().join(", ")))
+            .collect();
+        if why.is_empty() { String::new() } else { format!("; ruled out: {}", why.join("; ")) }
+    };
+    if let Some((r, _)) = ok.iter().find(|(r, f)| r.method == Method::Raw && f.meets_bar()) {
+        return Some((r.method, "the raw cut is already a clean loop (every figure within the bar)".into()));
+    }
+    let by = |key: fn(&SeamFigures) -> f32| {
+        move |a: &&(&MethodResult, &SeamFigures), b: &&(&MethodResult, &SeamFigures)| key(a.1).total_cmp(&key(b.1))
+    };
+    let passing: Vec<_> = ok.iter().filter(|(_, f)| f.meets_bar()).collect();
+    let faithful: Vec<_> = ok.iter().filter(|(_, f)| f.keeps_fidelity()).collect();
+    let (pick, why) = if let Some(p) = passing.iter().copied().min_by(by(|f| f.deviation)) {
+        (p, format!("meets the whole bar with the smallest deviation ({:.2}%)", p.1.deviation))
+    } else if let Some(p) = faithful.iter().copied().min_by(by(seam_score)) {
+        (p, format!("keeps fidelity with the best seam, but misses {}", p.1.misses().join(", ")))
+    } else {
+        let p = ok.iter().min_by(by(bar_score))?;
+        (p, format!("no method keeps fidelity; the least bad misses {}", p.1.misses().join(", ")))
+    };
+    // Never a method worse on every figure than another one.
+    let mut pick = pick;
+    while let Some(better) = ok.iter().find(|(_, f)| worse_everywhere(pick.1, f)) {
+        pick = better;
+    }
+    Some((pick.0.method, format!("{}{}", why, ruled_out(pick.0.method))))
 }
 
 /// Mean pose distance (body heights) of the second half-cycle B against the time-warped
@@ -169,6 +240,8 @@ pub struct CyclifyReport {
     pub results: Vec<MethodResult>,
     /// The method whose loop is `result`.
     pub method: Method,
+    /// Why `auto` chose `method` (which figures ruled the others out), or that it was asked for.
+    pub reason: String,
     pub result: Piece,
     pub after: SeamFigures,
 }
@@ -187,13 +260,25 @@ pub struct Cyclifier {
     pub wrapped: bool,
     /// The span of usable capture (seconds): the clip less broken frames at its ends.
     pub data: (f64, f64),
+    /// For a clip taken as a loop (`wrapped`), where the first play ends and the second
+    /// begins (seconds): the clip's own seam, which no neighbour data may cross.
+    pub junction: Option<f64>,
+    /// The usable capture's pose features, measured once for the fidelity figures of every
+    /// method (starting at frame `take_first` of the clip).
+    pub take: Arc<Take>,
+    pub take_first: usize,
 }
 
 impl Cyclifier {
     /// Detects the key events (or takes the given ones: hand edits are never re-detected).
     pub fn new(clip: &Clip, options: &EventOptions, events: Option<Vec<KeyEvent>>) -> Result<Cyclifier, CyclifyError> {
         let poses = forward_kinematics(clip);
-        let rig = Rig::with_poses(clip, &poses, &options.feet)?;
+        let mut rig = Rig::with_poses(clip, &poses, &options.feet)?;
+        let folded = super::rig::fold_moving_ancestors(clip, rig.root);
+        if let Some(f) = &folded {
+            rig = Rig::with_poses(f, &poses, &options.feet)?;
+        }
+        let clip = folded.as_ref().unwrap_or(clip);
         let given = events.is_some();
         let (events, is_gait) = match events {
             Some(e) => {
@@ -205,23 +290,24 @@ impl Cyclifier {
                 (a.events, a.is_gait)
             }
         };
-        let mut c = Cyclifier { clip: clip.clone(), rig, events, is_gait, wrapped: false, data: (0.0, 0.0) };
-        c.data = c.usable_span_with(&poses);
+        let c = Cyclifier::measured(clip.clone(), rig, events, is_gait, &poses);
         if !given && is_gait && candidate_cycles(&c.events).is_empty() {
-            let (a, b, _) = c.whole_clip_span();
+            let (a, b, _) = c.whole_clip_span_with(&poses);
             let once = baselines::raw_cut(&c.rig, &c.clip, a, b)?;
             let twice = super::stream(&c.rig, &once, 2, super::RootMode::Travel)?;
-            let analysis = analyse(&twice, &forward_kinematics(&twice), options)?;
+            let twice_poses = forward_kinematics(&twice);
+            let analysis = analyse(&twice, &twice_poses, options)?;
             if !candidate_cycles(&analysis.events).is_empty() {
-                let data = (0.0, twice.duration_secs() - twice.frame_time_secs());
-                return Ok(Cyclifier {
-                    clip: twice,
-                    rig: c.rig,
-                    events: analysis.events,
-                    is_gait: true,
-                    wrapped: true,
-                    data,
-                });
+                let mut w = Cyclifier::measured(twice, c.rig, analysis.events, true, &twice_poses);
+                w.wrapped = true;
+                w.data = (0.0, w.clip.duration_secs() - w.clip.frame_time_secs());
+                w.junction = Some(once.clip.duration_secs());
+                // The take is the clip itself (the second play holds the same poses; the seam
+                // between the plays is not capture).
+                w.data.1 = once.clip.duration_secs() - w.clip.frame_time_secs();
+                w.measure_take(&twice_poses);
+                w.data.1 = w.clip.duration_secs() - w.clip.frame_time_secs();
+                return Ok(w);
             }
         }
         Ok(c)
@@ -229,15 +315,46 @@ impl Cyclifier {
 
     /// A cyclifier with a rig measured with the given feet.
     pub fn with_feet(clip: &Clip, feet: &FootChoice, events: Vec<KeyEvent>) -> Result<Cyclifier, CyclifyError> {
-        let rig = Rig::new(clip, feet)?;
+        let poses = forward_kinematics(clip);
+        let mut rig = Rig::with_poses(clip, &poses, feet)?;
+        let folded = super::rig::fold_moving_ancestors(clip, rig.root);
+        if let Some(f) = &folded {
+            rig = Rig::with_poses(f, &poses, feet)?;
+        }
+        let clip = folded.as_ref().unwrap_or(clip);
         let is_gait = events.iter().any(|e| e.kind == crate::events::EventKind::Strike);
-        let mut c = Cyclifier { clip: clip.clone(), rig, events, is_gait, wrapped: false, data: (0.0, 0.0) };
-        c.data = c.usable_span();
-        Ok(c)
+        Ok(Cyclifier::measured(clip.clone(), rig, events, is_gait, &poses))
     }
 
-    fn usable_span(&self) -> (f64, f64) {
-        self.usable_span_with(&forward_kinematics(&self.clip))
+    /// The usable span and the take measured from the clip's poses.
+    fn measured(clip: Clip, rig: Rig, events: Vec<KeyEvent>, is_gait: bool, poses: &ModelPoses) -> Cyclifier {
+        let mut c = Cyclifier {
+            clip,
+            rig,
+            events,
+            is_gait,
+            wrapped: false,
+            data: (0.0, 0.0),
+            junction: None,
+            take: Arc::new(Take::new(&[])),
+            take_first: 0,
+        };
+        c.data = c.usable_span_with(poses);
+        c.measure_take(poses);
+        c
+    }
+
+    /// The pose features of the usable span.
+    fn measure_take(&mut self, poses: &ModelPoses) {
+        let dt = self.clip.frame_time_secs();
+        let last = self.clip.frame_count() - 1;
+        let first = ((self.data.0 / dt - 1e-6).ceil().max(0.0) as usize).min(last);
+        let end = ((self.data.1 / dt + 1e-6).floor() as usize).clamp(first, last);
+        let features: Vec<Vec<Vec3>> = (first..=end)
+            .map(|f| self.rig.features_of(poses.frame_positions(f), &RootPose::of_frame(&self.rig, &self.clip, f)))
+            .collect();
+        self.take = Arc::new(Take::new(&features));
+        self.take_first = first;
     }
 
     fn usable_span_with(&self, poses: &crate::kinematics::ModelPoses) -> (f64, f64) {
@@ -365,20 +482,31 @@ impl Cyclifier {
                 Ok(cycle.clone())
             }
         };
+        // Neighbour data never reaches across the seam of a clip taken as a loop.
+        let data = match self.junction {
+            Some(j) if j <= a + 1e-9 => (self.data.0.max(j), self.data.1),
+            Some(j) if j >= b - 1e-9 => (self.data.0, self.data.1.min(j)),
+            _ => self.data,
+        };
         match method {
             Method::Raw => baselines::raw_cut(rig, clip, a, b),
-            Method::Crossfade => baselines::crossfade(rig, clip, a, b, options.neighbour_fraction, self.data),
+            Method::Crossfade => baselines::crossfade(rig, clip, a, b, options.neighbour_fraction, data),
             Method::Offset => baselines::offset_linear(rig, clip, a, b),
             Method::Inertialize => baselines::inertialize(rig, clip, a, b),
             Method::Guided => {
                 let events: Vec<f64> = self.events.iter().map(|e| e.t_secs).collect();
-                let neighbours = Neighbours { data: self.data, events: &events };
+                let neighbours = Neighbours { data, events: &events };
                 guided(rig, clip, &cycle5()?, options.neighbour_fraction, options.blend, false, &neighbours)
             }
             Method::Mirror => mirrored(rig, clip, &cycle5()?, options.blend),
             Method::Reverse => reversed(rig, clip, cycle, options.blend, options.reverse_root),
             Method::Auto => Err(CyclifyError::NotApplicable { method: "auto", needs: "a concrete method".into() }),
         }
+    }
+
+    /// Whether a cycle runs between foot strikes (gait) rather than other key events.
+    pub fn cycle_is_gait(&self, cycle: &CycleEvents) -> bool {
+        self.events.iter().any(|e| e.kind == EventKind::Strike && (e.t_secs - cycle.start()).abs() < 1e-6)
     }
 
     /// The category scores of a cycle.
@@ -418,7 +546,10 @@ impl Cyclifier {
     pub fn run(&self, options: &CyclifyOptions) -> Result<CyclifyReport, CyclifyError> {
         let (candidates, chosen, cycle) = self.cycle(&options.cycle)?;
         let raw = self.run_method(Method::Raw, &cycle, options)?;
-        let reference = super::metrics::Reference::new(&self.rig, &raw);
+        let class = if self.cycle_is_gait(&cycle) { MotionClass::Gait } else { MotionClass::Other };
+        let take_start =
+            ((cycle.start() / self.clip.frame_time_secs()).round() as usize).saturating_sub(self.take_first);
+        let reference = Reference::with_take(&self.rig, &raw, self.take.clone(), take_start, class);
         let before = seam_figures_against(&self.rig, &raw, &reference);
         let category = self.category(&cycle)?;
         let methods: Vec<Method> =
@@ -447,19 +578,10 @@ impl Cyclifier {
                     .map_err(|e| e.to_string()),
             })
             .collect();
-        let pick = if options.method == Method::Auto {
-            let techniques: Vec<&MethodResult> = results
-                .iter()
-                .filter(|r| matches!(r.method, Method::Guided | Method::Mirror | Method::Reverse))
-                .collect();
-            let passing = techniques.iter().filter(|r| r.score() <= 1.0).min_by(|x, y| {
-                let dx = x.figures().map_or(f32::INFINITY, |f| f.deviation);
-                let dy = y.figures().map_or(f32::INFINITY, |f| f.deviation);
-                dx.total_cmp(&dy)
-            });
-            passing.or_else(|| techniques.iter().min_by(|x, y| x.score().total_cmp(&y.score()))).map(|r| r.method)
+        let (pick, reason) = if options.method == Method::Auto {
+            choose(&results).map_or((None, String::new()), |(m, why)| (Some(m), why))
         } else {
-            Some(options.method)
+            (Some(options.method), "asked for".to_string())
         };
         let picked = pick
             .and_then(|m| results.iter().find(|r| r.method == m))
@@ -478,9 +600,52 @@ impl Cyclifier {
             raw,
             before,
             method: picked.method,
+            reason,
             results,
             result,
             after,
         })
+    }
+}
+
+/// How many clips each method brings within the whole bar, and `auto` (the method it chose),
+/// counted one report at a time (so that a batch can stream its reports).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct BarTally {
+    /// Clips counted (reports that produced a loop).
+    pub clips: usize,
+    pub auto: usize,
+    /// Per method, in [`Method::ALL`] order.
+    pub methods: [usize; Method::ALL.len()],
+}
+
+impl BarTally {
+    pub fn add(&mut self, report: &CyclifyReport) {
+        self.clips += 1;
+        self.auto += report.after.meets_bar() as usize;
+        for r in &report.results {
+            if let (Some(i), Some(f)) = (Method::ALL.iter().position(|m| *m == r.method), r.figures()) {
+                self.methods[i] += f.meets_bar() as usize;
+            }
+        }
+    }
+
+    /// The methods that bring more clips within the bar than `auto` does (none, by the rule).
+    pub fn beating_auto(&self) -> Vec<Method> {
+        Method::ALL.iter().zip(&self.methods).filter(|(_, n)| **n > self.auto).map(|(m, _)| *m).collect()
+    }
+
+    /// The counts as the lines `cyclify report` ends with.
+    pub fn summary(&self) -> String {
+        let mut out = format!(
+            "clips meeting the whole bar (pop <= {INTERIOR_POP_LIMIT}, |turn| <= {TURN_ERROR_LIMIT_DEG} deg, \
+             laterality kept, pose deviation <= 3% gait / 5% other, step <= 1.3 / 1.6, accel <= 1.5 / 2.0, \
+             skate <= {FOOT_SKATE_LIMIT}x):\n  {:<12} {:>4} of {}",
+            "auto", self.auto, self.clips
+        );
+        for (m, n) in Method::ALL.iter().zip(&self.methods) {
+            out.push_str(&format!("\n  {:<12} {:>4} of {}", m.name(), n, self.clips));
+        }
+        out
     }
 }

@@ -3,25 +3,84 @@
 //! to a common heading (so a loop's travel and turning do not count as pose change).
 
 use super::Rig;
+use super::fidelity::{KEPT_RATIO, Limbs, Take, one_sided, rms_distance, rms_second};
 use super::ops::Piece;
-use super::root::RootPose;
+use super::root::{RootPose, wrap_angle};
 use crate::events::detect_contacts;
 use crate::kinematics::forward_kinematics;
 use crate::math::{percentile, to_scaled_axis};
 use crate::model::{Clip, JointId};
 use glam::Vec3;
+use std::sync::Arc;
 
-/// The figures of one loop against the original cycle it was made from.
+/// Which quality bar a loop is held to: gait (walks, runs) or other motion (gestures,
+/// actions, jumps).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MotionClass {
+    Gait,
+    #[default]
+    Other,
+}
+
+impl MotionClass {
+    /// The largest `step_ratio` of a seam nobody sees.
+    pub fn step_limit(self) -> f32 {
+        match self {
+            MotionClass::Gait => 1.3,
+            MotionClass::Other => 1.6,
+        }
+    }
+
+    /// The largest `accel_ratio` of a seam nobody sees.
+    pub fn accel_limit(self) -> f32 {
+        match self {
+            MotionClass::Gait => 1.5,
+            MotionClass::Other => 2.0,
+        }
+    }
+
+    /// The largest `pose_deviation` (percent of body height) of a faithful loop.
+    pub fn pose_deviation_limit(self) -> f32 {
+        match self {
+            MotionClass::Gait => 3.0,
+            MotionClass::Other => 5.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            MotionClass::Gait => "gait",
+            MotionClass::Other => "other",
+        }
+    }
+}
+
+/// Above this `interior_pop` a pop inside the loop is visible.
+pub const INTERIOR_POP_LIMIT: f32 = 1.6;
+/// The largest `turn_error_deg` (either way) of a faithful loop.
+pub const TURN_ERROR_LIMIT_DEG: f32 = 25.0;
+/// The loop's foot skate may be at most this many times the original's.
+pub const FOOT_SKATE_LIMIT: f32 = 1.25;
+
+/// The figures of one loop against the original cycle it was made from and the take it was
+/// cut from (spec sections 6 and 7). Pose changes are measured on pose features (joint
+/// positions relative to the root's ground position, turned to heading zero), so a loop's
+/// travel and turning are not pose change.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct SeamFigures {
-    /// Pose change across the seam (last frame to the first) over the median pose change
-    /// between consecutive frames inside the loop. About 1 for a perfect loop.
+    /// The bar the loop is held to (gait or other motion).
+    pub class: MotionClass,
+    /// Pose change across the seam (last frame to the first) over the typical pose change
+    /// between consecutive frames inside the loop (their median; where the seam falls in a
+    /// rest, the rest's own). Unit-free; about 1 for a perfect loop.
     pub step_ratio: f32,
     /// The larger of the two second differences that straddle the seam over the 95th percentile
-    /// of second differences inside the loop. About 1 or below for a perfect loop.
+    /// of second differences inside the loop (in a rest, the rest's own). Unit-free; about 1 or
+    /// below for a perfect loop.
     pub accel_ratio: f32,
     /// `step_ratio` of the worst single joint (joints that barely move are measured against
-    /// a tenth of the whole pose's median step, not their own).
+    /// a tenth of the whole pose's median step, not their own). Unit-free.
     pub max_joint_step_ratio: f32,
     /// Mean distance from the loop to the original cycle at the same phase, percent of body
     /// height.
@@ -38,34 +97,169 @@ pub struct SeamFigures {
     /// (degrees) per loop.
     pub loop_delta_distance: f32,
     pub loop_delta_yaw_deg: f32,
+    /// The largest pose change between neighbouring frames anywhere in the loop played
+    /// cyclically (the seam included) over the 99th percentile of those of the original take.
+    /// Unit-free; about 1 or below for a clean loop, above 1.6 a pop is visible.
+    pub interior_pop: f32,
+    /// The same for second differences (against the take's 99th percentile). Unit-free.
+    pub interior_accel: f32,
+    /// Heading change per loop minus the raw cut's heading change per loop, degrees, in
+    /// (-180, 180]: the turn the loop adds to the capture's own.
+    pub turn_error_deg: f32,
+    /// For the left/right limb pairs (hands, feet) that are one-sided in the raw cut (the
+    /// busier side at least 1.5x as fast relative to the pelvis, and at least 0.1 body heights
+    /// per second): the smallest ratio, in the loop, of that same side's mean speed over the
+    /// other's. Kept at 1.2 or more; `None` when no pair is one-sided.
+    pub laterality: Option<f32>,
+    /// The same ratio in the raw cut.
+    pub laterality_original: Option<f32>,
+    /// Mean over the loop's frames of the distance to the nearest pose anywhere in the
+    /// original take (mean joint distance), percent of body height: blind to phase and
+    /// timing, high for poses the capture never held.
+    pub pose_deviation: f32,
 }
 
 impl SeamFigures {
-    /// The gait quality bar: `step_ratio` at most 1.3, `accel_ratio` at most 1.5, `deviation`
-    /// at most 3% of body height and `foot_skate` at most 1.25 times the original's.
-    pub fn meets_gait_bar(&self) -> bool {
-        self.step_ratio <= 1.3
-            && self.accel_ratio <= 1.5
-            && self.deviation <= 3.0
-            && self.foot_skate <= 1.25 * self.foot_skate_original
+    /// Whether the side that leads a one-sided motion still leads it (true when there is none).
+    pub fn laterality_kept(&self) -> bool {
+        self.laterality.is_none_or(|r| r >= KEPT_RATIO)
     }
 
-    /// The figures in declaration order (step, accel, max joint step, deviation, skate,
-    /// original skate, joint range ok, joint range excess, loop distance, loop yaw): the
-    /// columns of `cyclify report --csv`.
-    pub fn values(&self) -> [f32; 10] {
-        [
+    /// Whether the loop keeps fidelity (spec section 7): no visible pop inside it, no turn
+    /// added, the busy side kept, no pose the capture never held.
+    pub fn keeps_fidelity(&self) -> bool {
+        self.interior_pop <= INTERIOR_POP_LIMIT
+            && self.turn_error_deg.abs() <= TURN_ERROR_LIMIT_DEG
+            && self.laterality_kept()
+            && self.pose_deviation <= self.class.pose_deviation_limit()
+    }
+
+    /// Whether the seam is invisible and the feet do not slide more than in the original:
+    /// `step_ratio` and `accel_ratio` within the class's limits, `foot_skate` at most 1.25
+    /// times the original's.
+    pub fn meets_seam(&self) -> bool {
+        self.step_ratio <= self.class.step_limit()
+            && self.accel_ratio <= self.class.accel_limit()
+            && self.foot_skate <= FOOT_SKATE_LIMIT * self.foot_skate_original
+    }
+
+    /// The whole bar: fidelity and seam.
+    pub fn meets_bar(&self) -> bool {
+        self.keeps_fidelity() && self.meets_seam()
+    }
+
+    /// The figures that miss the bar, each with its value and limit (`"step 2.10 > 1.3"`),
+    /// fidelity first.
+    pub fn misses(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.interior_pop > INTERIOR_POP_LIMIT {
+            out.push(format!("pop {:.2} > {INTERIOR_POP_LIMIT}", self.interior_pop));
+        }
+        if self.turn_error_deg.abs() > TURN_ERROR_LIMIT_DEG {
+            out.push(format!("turn {:+.1}° beyond ±{TURN_ERROR_LIMIT_DEG}°", self.turn_error_deg));
+        }
+        if let Some(r) = self.laterality.filter(|_| !self.laterality_kept()) {
+            out.push(format!("laterality {r:.2} < {KEPT_RATIO} (side swapped)"));
+        }
+        if self.pose_deviation > self.class.pose_deviation_limit() {
+            out.push(format!("pose deviation {:.1}% > {}%", self.pose_deviation, self.class.pose_deviation_limit()));
+        }
+        if self.step_ratio > self.class.step_limit() {
+            out.push(format!("step {:.2} > {}", self.step_ratio, self.class.step_limit()));
+        }
+        if self.accel_ratio > self.class.accel_limit() {
+            out.push(format!("accel {:.2} > {}", self.accel_ratio, self.class.accel_limit()));
+        }
+        if self.foot_skate > FOOT_SKATE_LIMIT * self.foot_skate_original {
+            out.push(format!("skate {:.3} > {FOOT_SKATE_LIMIT}x {:.3}", self.foot_skate, self.foot_skate_original));
+        }
+        out
+    }
+
+    /// The header of [`SeamFigures::table_row`].
+    pub const TABLE_HEADER: &'static str = "method         step   accel  jointstep deviation skate/orig   range  delta    yaw \
+         |   pop  iaccel   turn  lateral  posedev  bar";
+
+    /// One line of the `cyclify loop` and `cyclify report` tables: the seam figures, then the
+    /// fidelity figures (laterality as loop/raw ratio of the busy side, `-` when no limb is
+    /// one-sided), and whether the whole bar is met.
+    pub fn table_row(&self, name: &str) -> String {
+        let lateral = match (self.laterality, self.laterality_original) {
+            (Some(l), Some(o)) => format!("{l:.1}/{o:.1}"),
+            _ => "-".to_string(),
+        };
+        format!(
+            "{name:<12} {:>7.2} {:>7.2} {:>7.2} {:>7.2}% {:>6.3}/{:<6.3} {:>5.0}% {:>6.2} {:>6.1} | {:>5.2} {:>7.2} {:>6.1} {:>8} {:>7.2}%  {}",
             self.step_ratio,
             self.accel_ratio,
             self.max_joint_step_ratio,
             self.deviation,
             self.foot_skate,
             self.foot_skate_original,
-            self.joint_range_ok,
-            self.joint_range_excess_deg,
+            100.0 * self.joint_range_ok,
             self.loop_delta_distance,
             self.loop_delta_yaw_deg,
-        ]
+            self.interior_pop,
+            self.interior_accel,
+            self.turn_error_deg,
+            lateral,
+            self.pose_deviation,
+            if self.meets_bar() { "yes" } else { "no" }
+        )
+    }
+
+    /// The columns of `cyclify report --csv`, in the order of [`SeamFigures::csv_values`].
+    pub const CSV_COLUMNS: [&'static str; 19] = [
+        "class",
+        "step_ratio",
+        "accel_ratio",
+        "max_joint_step_ratio",
+        "deviation_pct",
+        "foot_skate",
+        "foot_skate_original",
+        "joint_range_ok",
+        "joint_range_excess_deg",
+        "loop_delta_distance",
+        "loop_delta_yaw_deg",
+        "interior_pop",
+        "interior_accel",
+        "turn_error_deg",
+        "laterality",
+        "laterality_original",
+        "pose_deviation_pct",
+        "keeps_fidelity",
+        "meets_bar",
+    ];
+
+    /// The figures as CSV fields (an empty field for a laterality that does not apply).
+    pub fn csv_values(&self) -> Vec<String> {
+        let opt = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());
+        let mut out = vec![self.class.name().to_string()];
+        out.extend(
+            [
+                self.step_ratio,
+                self.accel_ratio,
+                self.max_joint_step_ratio,
+                self.deviation,
+                self.foot_skate,
+                self.foot_skate_original,
+                self.joint_range_ok,
+                self.joint_range_excess_deg,
+                self.loop_delta_distance,
+                self.loop_delta_yaw_deg,
+                self.interior_pop,
+                self.interior_accel,
+                self.turn_error_deg,
+            ]
+            .iter()
+            .map(|v| v.to_string()),
+        );
+        out.push(opt(self.laterality));
+        out.push(opt(self.laterality_original));
+        out.push(self.pose_deviation.to_string());
+        out.push((self.keeps_fidelity() as u8).to_string());
+        out.push((self.meets_bar() as u8).to_string());
+        out
     }
 }
 
@@ -82,32 +276,65 @@ pub fn features_with(rig: &Rig, clip: &Clip, poses: &crate::kinematics::ModelPos
         .collect()
 }
 
-fn pose_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
-    (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
-}
-
 /// Seam figures of `looped` against `original` (the raw cycle cut from the capture, the same
-/// span of time).
+/// span of time), with the original itself as the take and the bar for other motion.
 pub fn seam_figures(rig: &Rig, looped: &Piece, original: &Piece) -> SeamFigures {
     seam_figures_against(rig, looped, &Reference::new(rig, original))
 }
 
-/// What the figures compare a loop with, computed once for many loops of the same cycle.
+/// What the figures compare a loop with, computed once for many loops of the same cycle: the
+/// raw cut (its features, foot skate, heading change and limb speeds) and the take.
 #[derive(Clone, Debug)]
 pub struct Reference {
     pub piece: Piece,
+    pub class: MotionClass,
+    pub take: Arc<Take>,
     features: Vec<Vec<Vec3>>,
     skate: f32,
+    yaw_deg: f32,
+    limbs: Limbs,
+    one_sided: Vec<(usize, bool, f32)>,
+    /// The take frame where the raw cut starts (where the nearest-pose search starts).
+    take_start: usize,
 }
 
 impl Reference {
+    /// The raw cut `original` as its own take, held to the bar for other motion.
     pub fn new(rig: &Rig, original: &Piece) -> Reference {
+        let features = features(rig, &original.clip);
+        let take = Arc::new(Take::new(&features));
+        Reference::with_take(rig, original, take, 0, MotionClass::Other)
+    }
+
+    /// The raw cut `original`, cut from `take` at frame `take_start`, held to `class`'s bar.
+    pub fn with_take(rig: &Rig, original: &Piece, take: Arc<Take>, take_start: usize, class: MotionClass) -> Reference {
+        let features = features(rig, &original.clip);
+        let limbs = Limbs::of(rig);
+        let one_sided = one_sided(&limbs.speeds(&features, original.clip.frame_time_secs()));
+        let start = original.root(rig, 0);
+        let yaw_deg = start.step_to(rig, &original.next_root).1.to_degrees();
         Reference {
-            features: features(rig, &original.clip),
             skate: foot_skate(rig, original, 1),
             piece: original.clone(),
+            class,
+            take,
+            features,
+            yaw_deg,
+            limbs,
+            one_sided,
+            take_start,
         }
     }
+}
+
+/// A pose change of a ten-thousandth of body height per frame: too small to see at any frame
+/// rate, the least a yardstick may be (a capture that holds perfectly still has none).
+const STILL: f32 = 1e-4;
+
+/// Frames either side of the seam whose motion is the seam's own yardstick: a quarter of a
+/// second (at least two frames, at most a quarter of the loop).
+fn seam_window(frames: usize, frame_time_secs: f64) -> usize {
+    ((0.25 / frame_time_secs).round() as usize).clamp(2, (frames / 4).max(1)).min(frames.saturating_sub(2).max(1))
 }
 
 /// [`seam_figures`] against a prepared reference.
@@ -117,18 +344,22 @@ pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) ->
     let fo = &reference.features;
     let n = fa.len();
     let joints = rig.body_joints.len();
-    let steps: Vec<f32> = (0..n.saturating_sub(1)).map(|k| pose_distance(&fa[k + 1], &fa[k])).collect();
+    let steps: Vec<f32> = (0..n.saturating_sub(1)).map(|k| rms_distance(&fa[k + 1], &fa[k])).collect();
     let median_step = percentile(&steps, 0.5).max(1e-9);
-    let seam_step = pose_distance(&fa[0], &fa[n - 1]);
-    let step_ratio = seam_step / median_step;
+    let seam_step = rms_distance(&fa[0], &fa[n - 1]);
     // Second differences, cyclic.
-    let second = |k: usize| -> f32 {
-        let (a, b, c) = (&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]);
-        (a.iter().zip(b).zip(c).map(|((a, b), c)| (*a - 2.0 * *b + *c).length_squared()).sum::<f32>() / joints as f32)
-            .sqrt()
-    };
+    let second = |k: usize| -> f32 { rms_second(&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]) };
     let inner: Vec<f32> = (1..n.saturating_sub(1)).map(second).collect();
-    let accel_ratio = second(0).max(second(n - 1)) / percentile(&inner, 0.95).max(1e-9);
+    // The yardsticks: the loop's typical motion, or the motion just around the seam where that
+    // is less (a seam inside a rest is judged by the rest's own tiny motion).
+    let w = seam_window(n, looped.clip.frame_time_secs());
+    let near: Vec<f32> = steps[..w].iter().chain(&steps[steps.len() - w..]).copied().collect();
+    let near_second: Vec<f32> =
+        inner[..w.min(inner.len())].iter().chain(&inner[inner.len() - w.min(inner.len())..]).copied().collect();
+    let step_yardstick = median_step.min(percentile(&near, 0.5).max(STILL));
+    let accel_yardstick = percentile(&inner, 0.95).min(percentile(&near_second, 0.95).max(STILL)).max(1e-9);
+    let step_ratio = seam_step / step_yardstick;
+    let accel_ratio = second(0).max(second(n - 1)) / accel_yardstick;
     let joint_ratio = |j: usize| {
         let js: Vec<f32> = (0..n.saturating_sub(1)).map(|k| fa[k + 1][j].distance(fa[k][j])).collect();
         let denom = percentile(&js, 0.5).max(0.1 * median_step);
@@ -148,7 +379,24 @@ pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) ->
     let (range_ok, excess) = joint_range(&looped.clip, &original.clip);
     let start = looped.root(rig, 0);
     let (d, dy) = start.step_to(rig, &looped.next_root);
+    // Fidelity (spec section 7).
+    let take = &reference.take;
+    let largest_step = steps.iter().copied().fold(seam_step, f32::max);
+    let largest_second = (0..n).map(second).fold(0f32, f32::max);
+    let speeds = reference.limbs.speeds(&fa, looped.clip.frame_time_secs());
+    let ratios: Vec<(f32, f32)> = reference
+        .one_sided
+        .iter()
+        .map(|&(i, left, original)| {
+            let (l, r) = speeds[i];
+            let (busy, other) = if left { (l, r) } else { (r, l) };
+            (busy / other.max(1e-6), original)
+        })
+        .collect();
+    let laterality = ratios.iter().map(|r| r.0).reduce(f32::min);
+    let laterality_original = ratios.iter().map(|r| r.1).reduce(f32::min);
     SeamFigures {
+        class: reference.class,
         step_ratio,
         accel_ratio,
         max_joint_step_ratio: max_joint,
@@ -159,6 +407,12 @@ pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) ->
         joint_range_excess_deg: excess,
         loop_delta_distance: d.length() / rig.body.height,
         loop_delta_yaw_deg: dy.to_degrees(),
+        interior_pop: largest_step / take.step_p99,
+        interior_accel: largest_second / take.accel_p99,
+        turn_error_deg: wrap_angle((dy.to_degrees() - reference.yaw_deg).to_radians()).to_degrees(),
+        laterality,
+        laterality_original,
+        pose_deviation: take.pose_deviation(&fa, reference.take_start),
     }
 }
 

@@ -5,6 +5,7 @@
 mod auto;
 mod baselines;
 mod extract;
+mod fidelity;
 mod footlock;
 mod metrics;
 mod ops;
@@ -12,14 +13,21 @@ mod rig;
 mod root;
 mod techniques;
 
-pub use auto::{CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, MethodResult};
+pub use auto::{
+    BarTally, CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, MethodResult,
+    bar_score, choose, fidelity_score, seam_score,
+};
 pub use baselines::{crossfade, inertialize, offset_linear, raw_cut};
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
+pub use fidelity::{Limbs, Take};
 pub use footlock::lock_feet;
-pub use metrics::{Reference, SeamFigures, features, foot_skate, seam_figures, seam_figures_against};
+pub use metrics::{
+    FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG, features,
+    features_with, foot_skate, seam_figures, seam_figures_against,
+};
 pub use ops::{
     Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, mirror_frames, resample,
-    sample_clip, sync_blend,
+    sample_clip, sync_blend, turning,
 };
 pub use rig::Rig;
 pub use root::{GroundTransform, RootPose, wrap_angle};

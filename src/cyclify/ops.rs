@@ -128,6 +128,25 @@ fn root_and_heading_at(rig: &Rig, clip: &Clip, t: f64) -> (RootPose, Quat) {
     (root, rig.yaw_rotation(root.yaw))
 }
 
+/// The heading change (radians, unwrapped: a full spin counts as 2 pi) of a clip's root from
+/// time `t0` to `t1`, summed over its frames.
+pub fn turning(rig: &Rig, clip: &Clip, t0: f64, t1: f64) -> f32 {
+    let dt = clip.frame_time_secs();
+    let mut prev = root_at(rig, clip, t0).yaw;
+    let mut total = 0.0;
+    let mut f = (t0 / dt).floor() + 1.0;
+    loop {
+        let t = (f * dt).min(t1);
+        let yaw = root_at(rig, clip, t).yaw;
+        total += super::root::wrap_angle(yaw - prev);
+        prev = yaw;
+        if t >= t1 {
+            return total;
+        }
+        f += 1.0;
+    }
+}
+
 /// Frames with the root pose that would follow the last one (where the next piece, or the next
 /// repetition of a loop, starts).
 #[derive(Clone, Debug)]
@@ -156,7 +175,60 @@ impl Piece {
 
     /// The root of frame `k`.
     pub fn root(&self, rig: &Rig, k: usize) -> RootPose {
-        RootPose::of_pose(rig, &self.clip, &self.clip.pose(k))
+        RootPose::of_frame(rig, &self.clip, k)
+    }
+
+    /// The heading change (radians, unwrapped) from the first frame to `next_root`.
+    pub fn turning(&self, rig: &Rig) -> f32 {
+        let n = self.clip.frame_count();
+        let yaw = |k: usize| if k < n { RootPose::of_frame(rig, &self.clip, k).yaw } else { self.next_root.yaw };
+        (0..n).map(|k| super::root::wrap_angle(yaw(k + 1) - yaw(k))).sum()
+    }
+
+    /// The piece turned by an extra heading change that grows from nothing at the first frame to
+    /// `extra` (radians) at `next_root` along `curve` (rising as the curve falls), each frame's
+    /// step turned with it: the same poses on a trajectory that bends by `extra` more.
+    pub fn turned_by(&self, rig: &Rig, extra: f32, curve: WeightCurve) -> Result<Piece, CyclifyError> {
+        let n = self.clip.frame_count();
+        if extra.abs() < 1e-6 {
+            return Ok(self.clone());
+        }
+        let sk = self.clip.skeleton_arc().clone();
+        let slot = sk.translation_slot(rig.root);
+        let c = |k: usize| extra * (1.0 - curve.falling(k as f64 / n as f64) as f32);
+        let mut rotations = self.clip.rotations().to_vec();
+        let mut translations = self.clip.translations().to_vec();
+        let (nj, nt) = (sk.len(), sk.translated_joints().len());
+        let roots: Vec<RootPose> =
+            (0..n).map(|k| RootPose::of_frame(rig, &self.clip, k)).chain([self.next_root]).collect();
+        let mut ground = roots[0].ground;
+        let mut out_next = self.next_root;
+        for k in 0..=n {
+            if k > 0 {
+                let turn = rig.yaw_rotation(0.5 * (c(k - 1) + c(k)));
+                ground += turn * (roots[k].ground - roots[k - 1].ground);
+            }
+            let yaw = roots[k].yaw + c(k);
+            if k == n {
+                out_next = RootPose { yaw, ground, ..self.next_root };
+                break;
+            }
+            let r = &mut rotations[k * nj + rig.root.0];
+            *r = (rig.yaw_rotation(c(k)) * *r).normalize();
+            if let Some(s) = slot {
+                translations[k * nt + s] = ground + rig.up * roots[k].height;
+            }
+        }
+        Ok(Piece {
+            clip: Clip::from_unit_parts(sk, self.clip.frame_time_secs(), rotations, translations)?,
+            next_root: out_next,
+        })
+    }
+
+    /// The piece turned (as [`Piece::turned_by`]) so that its heading change is `target`
+    /// (radians, unwrapped).
+    pub fn with_turning(&self, rig: &Rig, target: f32, curve: WeightCurve) -> Result<Piece, CyclifyError> {
+        self.turned_by(rig, target - self.turning(rig), curve)
     }
 }
 

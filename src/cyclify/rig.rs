@@ -33,6 +33,9 @@ pub struct Rig {
     /// The root and its descendants: the joints that move with the body (joints above the
     /// root are static and left out of every pose measure).
     pub body_joints: Vec<JointId>,
+    /// The left and right hand (or wrist), by name, else the ends of the two longest paired
+    /// chains outside the legs; `None` for a skeleton without arms.
+    pub hands: Option<(JointId, JointId)>,
 }
 
 impl Rig {
@@ -57,7 +60,8 @@ impl Rig {
         let rest_lateral = rest_lateral.normalize_or(Vec3::X);
         let reflect = fit_reflections(clip, rest_lateral);
         let body_joints = (0..sk.len()).map(JointId).filter(|j| sk.ancestors(*j).any(|a| a == root)).collect();
-        Ok(Rig { body, root, up, reference_forward, rest_lateral, reflect, body_joints })
+        let hands = find_hands(sk, &body);
+        Ok(Rig { body, root, up, reference_forward, rest_lateral, reflect, body_joints, hands })
     }
 
     /// Heading yaw (radians about `up`, from `reference_forward`) of a facing direction.
@@ -114,6 +118,86 @@ impl Rig {
     pub fn ground(&self, v: Vec3) -> Vec3 {
         v - self.up * v.dot(self.up)
     }
+}
+
+const LEFT_HANDS: &[&str] = &["lefthand", "handl", "lhand", "leftwrist", "wristl", "lwrist"];
+const RIGHT_HANDS: &[&str] = &["righthand", "handr", "rhand", "rightwrist", "wristr", "rwrist"];
+
+/// The hands by name (the common conventions, namespaces ignored), else the ends of the two
+/// longest mirrored chains that are neither legs nor the head.
+fn find_hands(sk: &Skeleton, body: &Body) -> Option<(JointId, JointId)> {
+    let names: Vec<String> = sk
+        .joints()
+        .iter()
+        .map(|j| {
+            crate::model::skeleton_base_name(&j.name)
+                .chars()
+                .filter(|c| c.is_ascii_alphanumeric())
+                .map(|c| c.to_ascii_lowercase())
+                .collect()
+        })
+        .collect();
+    let by_list = |list: &[&str]| list.iter().find_map(|want| names.iter().position(|n| n == want)).map(JointId);
+    if let (Some(l), Some(r)) = (by_list(LEFT_HANDS), by_list(RIGHT_HANDS)) {
+        return Some((l, r));
+    }
+    let in_leg = |j: JointId| sk.ancestors(j).any(|a| a == body.hips.0 || a == body.hips.1);
+    let in_head = |j: JointId| body.head.is_some_and(|h| sk.ancestors(j).any(|a| a == h));
+    (0..sk.len())
+        .map(JointId)
+        .filter(|&j| sk.children(j).is_empty() && sk.mirror_of(j) != j && !in_leg(j) && !in_head(j))
+        .filter(|&j| sk.ancestors(j).any(|a| a == body.pelvis))
+        .max_by(|a, b| {
+            sk.chain_length(*a, body.pelvis).total_cmp(&sk.chain_length(*b, body.pelvis)).then(b.0.cmp(&a.0))
+        })
+        .map(|j| {
+            let m = sk.mirror_of(j);
+            // Which of the pair is left: the one on the +lateral side is not known here, so
+            // the pair is ordered like the feet (the left foot's side of the pelvis at rest).
+            let side = |x: JointId| {
+                let rest = |k: JointId| -> Vec3 { sk.ancestors(k).map(|a| sk.joint(a).offset).sum() };
+                (rest(x) - rest(body.pelvis)).dot(rest(body.feet.left) - rest(body.feet.right))
+            };
+            if side(j) >= side(m) { (j, m) } else { (m, j) }
+        })
+}
+
+/// The clip with the root's ancestors held at their first frame and their motion carried by
+/// the root instead (the same model-space poses), when any of them moves; `None` when they are
+/// static already, as every operation takes them to be. Some exporters put the travel on a
+/// `joint_Root` above the hips.
+pub fn fold_moving_ancestors(clip: &Clip, root: JointId) -> Option<Clip> {
+    let sk = clip.skeleton();
+    let ancestors: Vec<JointId> = sk.ancestors(root).skip(1).collect();
+    let frames = clip.frame_count();
+    let moves = ancestors.iter().any(|&a| {
+        (1..frames).any(|f| {
+            crate::math::angle_between(clip.rotation(f, a), clip.rotation(0, a)) > 1e-5
+                || clip.translation(f, a).distance(clip.translation(0, a))
+                    > 1e-5 * (1.0 + clip.translation(0, a).length())
+        })
+    });
+    let parent = sk.parent(root).filter(|_| moves)?;
+    let slot = sk.translation_slot(root)?;
+    let poses = forward_kinematics(clip);
+    let (p0, q0) = (poses.position(0, parent), poses.rotation(0, parent));
+    let q0_inv = q0.inverse();
+    let mut rotations = clip.rotations().to_vec();
+    let mut translations = clip.translations().to_vec();
+    let (joints, slots) = (sk.len(), sk.translated_joints().len());
+    for f in 0..frames {
+        let (pf, qf) = (poses.position(f, parent), poses.rotation(f, parent));
+        for &a in &ancestors {
+            rotations[f * joints + a.0] = clip.rotation(0, a);
+            if let Some(s) = sk.translation_slot(a) {
+                translations[f * slots + s] = clip.translation(0, a);
+            }
+        }
+        let (t, r) = (clip.translation(f, root), clip.rotation(f, root));
+        translations[f * slots + slot] = q0_inv * (pf + qf * t - p0);
+        rotations[f * joints + root.0] = (q0_inv * qf * r).normalize();
+    }
+    Clip::new(clip.skeleton_arc().clone(), clip.frame_time_secs(), rotations, translations).ok()
 }
 
 fn any_perpendicular(up: Vec3) -> Vec3 {

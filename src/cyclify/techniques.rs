@@ -1,6 +1,6 @@
 //! The paper's three techniques (spec section 5).
 
-use super::ops::{Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror_frames, sync_blend};
+use super::ops::{Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror_frames, sync_blend, turning};
 use super::{CyclifyError, Rig};
 use crate::model::Clip;
 
@@ -70,7 +70,10 @@ pub struct Neighbours<'a> {
 /// else, with data after it, the following `N = [b, b + d)` is blended into the head
 /// `H = [a, a + d')` at its phase. `d = neighbour_fraction` of the cycle; `d'` follows from the
 /// neighbouring cycle's events (equal to `d` without them), and events inside the two spans
-/// are aligned by the blend. `prefer_following` picks the second when both exist.
+/// are aligned by the blend. `prefer_following` picks the second when both exist. When neither
+/// side holds `d` of capture, as much as the roomier side holds is used (down to a twentieth of
+/// the cycle and three frames). The blended part turns as much as the part of the cycle it
+/// replaces, so the loop keeps the capture's own turning.
 pub fn guided(
     rig: &Rig,
     clip: &Clip,
@@ -82,7 +85,18 @@ pub fn guided(
 ) -> Result<Piece, CyclifyError> {
     let (a, b) = (cycle.start(), cycle.end());
     let data = neighbours.data;
-    let d = neighbour_fraction.clamp(0.02, 0.5) * (b - a);
+    // `d` as asked, or as much capture as lies on the roomier side when neither has that much
+    // (down to a twentieth of the cycle, and three frames).
+    let wanted = neighbour_fraction.clamp(0.02, 0.5) * (b - a);
+    let room = (a - data.0).max(data.1 - b);
+    let least = (0.05 * (b - a)).max(3.0 * clip.frame_time_secs()).min(wanted);
+    let d = if room >= wanted - 1e-9 { wanted } else { room };
+    if d < least - 1e-9 {
+        return Err(CyclifyError::NotApplicable {
+            method: "guided",
+            needs: format!("{least:.3} s of capture before or after the cycle (there is {:.3} s)", room.max(0.0)),
+        });
+    }
     let before = a - d >= data.0 - 1e-9;
     let after = b + d <= data.1 + 1e-9;
     let use_following = after && (prefer_following || !before);
@@ -114,7 +128,8 @@ pub fn guided(
         };
         let h_end = h_events[h_events.len() - 1];
         let head =
-            sync_blend(rig, &Segment::new(clip, n_events)?, &Segment::new(clip, h_events)?, curve, RootBlend::Blend)?;
+            sync_blend(rig, &Segment::new(clip, n_events)?, &Segment::new(clip, h_events)?, curve, RootBlend::Blend)?
+                .with_turning(rig, turning(rig, clip, a, h_end), curve)?;
         let body = Piece::cut(rig, clip, h_end, b)?;
         append(rig, &[head, body])
     } else if before {
@@ -126,7 +141,8 @@ pub fn guided(
         let t_start = t_events[0];
         let body = Piece::cut(rig, clip, a, t_start)?;
         let tail =
-            sync_blend(rig, &Segment::new(clip, t_events)?, &Segment::new(clip, p_events)?, curve, RootBlend::Blend)?;
+            sync_blend(rig, &Segment::new(clip, t_events)?, &Segment::new(clip, p_events)?, curve, RootBlend::Blend)?
+                .with_turning(rig, turning(rig, clip, t_start, b), curve)?;
         append(rig, &[body, tail])
     } else {
         Err(CyclifyError::NotApplicable {
@@ -182,7 +198,11 @@ pub fn reversed(
     let a_seg = Segment::new(clip, cycle.first_half())?;
     let b_seg = Segment::new(clip, cycle.second_half())?;
     let a = Piece::cut(rig, clip, a_seg.start(), a_seg.end())?;
-    let bcm = sync_blend(rig, &b_seg, &a_seg.reverse(), curve, root)?;
+    let bcm = sync_blend(rig, &b_seg, &a_seg.reverse(), curve, root)?.with_turning(
+        rig,
+        turning(rig, clip, b_seg.start(), b_seg.end()),
+        curve,
+    )?;
     append(rig, &[a, bcm])
 }
 
@@ -200,8 +220,16 @@ pub fn mirrored(rig: &Rig, clip: &Clip, cycle: &CycleEvents, curve: WeightCurve)
     let ar = Segment::new(&mirrored_clip, shift(cycle.first_half()))?;
     let br = Segment::new(&mirrored_clip, shift(cycle.second_half()))?;
     // The halves are independent, but each is too small for running them on two threads to pay.
-    let m1 = sync_blend(rig, &br, &a, curve, RootBlend::Blend)?;
-    let m2 = sync_blend(rig, &b, &ar, curve, RootBlend::Blend)?;
+    let m1 = sync_blend(rig, &br, &a, curve, RootBlend::Blend)?.with_turning(
+        rig,
+        turning(rig, clip, a.start(), a.end()),
+        curve,
+    )?;
+    let m2 = sync_blend(rig, &b, &ar, curve, RootBlend::Blend)?.with_turning(
+        rig,
+        turning(rig, clip, b.start(), b.end()),
+        curve,
+    )?;
     append(rig, &[m1, m2])
 }
 

@@ -1,8 +1,8 @@
 //! The automatic layer: cycle choice, category scores, every applicable method, the best kept.
 
 use super::extract::{Candidate, candidate_cycles, choose_cycle};
-use super::fidelity::KEPT_RATIO;
 use super::fidelity::Take;
+use super::fidelity::{KEPT_RATIO, Limbs, one_sided};
 use super::metrics::{
     FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
     seam_figures_against,
@@ -30,6 +30,9 @@ pub enum Method {
     Mirror,
     /// Reversed half-cycle (kicks, jump-turns, waves).
     Reverse,
+    /// Offset spreading over the rest either side of the seam, the action left as captured
+    /// (gestures that start and end at rest).
+    Rest,
     /// Baseline: crossfade of the cycle's end into its start.
     Crossfade,
     /// Baseline: the start/end difference spread linearly.
@@ -41,7 +44,7 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 8] = [
         Method::Raw,
         Method::Crossfade,
         Method::Offset,
@@ -49,6 +52,7 @@ impl Method {
         Method::Guided,
         Method::Mirror,
         Method::Reverse,
+        Method::Rest,
     ];
 
     pub fn name(self) -> &'static str {
@@ -57,6 +61,7 @@ impl Method {
             Method::Guided => "guided",
             Method::Mirror => "mirror",
             Method::Reverse => "reverse",
+            Method::Rest => "rest",
             Method::Crossfade => "crossfade",
             Method::Offset => "offset",
             Method::Inertialize => "inertialize",
@@ -176,16 +181,32 @@ fn worse_everywhere(a: &SeamFigures, b: &SeamFigures) -> bool {
 /// meets the whole bar is kept as it is. Otherwise: the methods that meet the whole bar, the
 /// smallest deviation from the original among them; failing that, the methods that keep
 /// fidelity, the best seam (lowest [`seam_score`]) among them; failing that, the lowest
-/// [`bar_score`]. A method worse on every figure than another is never kept.
-pub fn choose(results: &[MethodResult]) -> Option<(Method, String)> {
-    let ok: Vec<(&MethodResult, &SeamFigures)> = results.iter().filter_map(|r| r.figures().map(|f| (r, f))).collect();
+/// [`bar_score`]. A method worse on every figure than another is never kept. The mirrored
+/// technique is a candidate only for motion the category scores call symmetric.
+pub fn choose(results: &[MethodResult], category: &CategoryScores) -> Option<(Method, String)> {
+    let mirror_allowed = category.best() == Method::Mirror;
+    let ok: Vec<(&MethodResult, &SeamFigures)> = results
+        .iter()
+        .filter(|r| r.method != Method::Mirror || mirror_allowed)
+        .filter_map(|r| r.figures().map(|f| (r, f)))
+        .collect();
     let ruled_out = |keep: Method| -> String {
         let why: Vec<String> = ok
             .iter()
             .filter(|(r, f)| r.method != keep && !f.meets_bar())
             .map(|(r, f)| format!("{} ({})", r.method.name(), f.misses().join(", ")))
             .collect();
-        if why.is_empty() { String::new() } else { format!("; ruled out: {}", why.join("; ")) }
+        let mut why = if why.is_empty() { String::new() } else { format!("; ruled out: {}", why.join("; ")) };
+        if !mirror_allowed && results.iter().any(|r| r.method == Method::Mirror) {
+            why.push_str(&match category.one_sided {
+                Some(r) => format!("; mirror not used: one-sided motion (laterality {r:.1})"),
+                None => format!(
+                    "; mirror not used: the motion is closer to its reversal ({:.3}) than to its mirror image ({:.3})",
+                    category.reverse, category.mirror
+                ),
+            });
+        }
+        why
     };
     if let Some((r, _)) = ok.iter().find(|(r, f)| r.method == Method::Raw && f.meets_bar()) {
         return Some((r.method, "the raw cut is already a clean loop (every figure within the bar)".into()));
@@ -211,17 +232,28 @@ pub fn choose(results: &[MethodResult]) -> Option<(Method, String)> {
     Some((pick.0.method, format!("{}{}", why, ruled_out(pick.0.method))))
 }
 
-/// Mean pose distance (body heights) of the second half-cycle B against the time-warped
-/// `Mirror(A)` and against `Reverse(A)`: the smaller says which technique suits the motion.
+/// Mean distance (body heights) of the second half-cycle B against the time-warped `Mirror(A)`
+/// and against `Reverse(A)`, compared as short pieces of motion (a pose and the pose an eighth
+/// of the half-cycle later, both in the first one's root frame, so that the direction of travel
+/// and of every limb's motion counts, not only the poses): the smaller says which technique
+/// suits the motion. Gait is mirror material (B is A with the sides swapped, moving the same
+/// way); a kick or a wave is reverse material (B is A played backwards).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct CategoryScores {
     pub mirror: f32,
     pub reverse: f32,
+    /// The raw cut's laterality (its busier side's speed over the other's, for the most
+    /// one-sided limb pair that counts as one-sided; see `SeamFigures::laterality`), `None` when
+    /// every limb pair moves alike on both sides.
+    pub one_sided: Option<f32>,
 }
 
 impl CategoryScores {
+    /// The mirrored technique for motion that is symmetric over the cycle (closer to its
+    /// mirror image than to its reversal, and no one-sided limb: a left-hand wave stays a
+    /// left-hand wave), else the reversed one.
     pub fn best(&self) -> Method {
-        if self.mirror <= self.reverse { Method::Mirror } else { Method::Reverse }
+        if self.one_sided.is_none() && self.mirror <= self.reverse { Method::Mirror } else { Method::Reverse }
     }
 }
 
@@ -500,6 +532,7 @@ impl Cyclifier {
             }
             Method::Mirror => mirrored(rig, clip, &cycle5()?, options.blend),
             Method::Reverse => reversed(rig, clip, cycle, options.blend, options.reverse_root),
+            Method::Rest => baselines::rest_spread(rig, clip, a, b),
             Method::Auto => Err(CyclifyError::NotApplicable { method: "auto", needs: "a concrete method".into() }),
         }
     }
@@ -517,10 +550,14 @@ impl Cyclifier {
         let sk = clip.skeleton();
         let first = cycle.first_half();
         let second = cycle.second_half();
-        let feature = |c: &Clip, t: f64| -> Vec<Vec3> {
-            let (pose, root) = sample_clip(rig, c, t);
-            let (p, _) = pose_to_model(sk, &pose);
-            rig.features_of(&p, &root)
+        // A short piece of motion: the pose at `t0` and the pose at `t1`, both in the root frame
+        // at `t0` (so the travel between them counts, and which way the motion runs).
+        let snippet = |c: &Clip, t0: f64, t1: f64| -> Vec<Vec3> {
+            let (pose, root) = sample_clip(rig, c, t0);
+            let (next, _) = sample_clip(rig, c, t1);
+            let mut out = rig.features_of(&pose_to_model(sk, &pose).0, &root);
+            out.extend(rig.features_of(&pose_to_model(sk, &next).0, &root));
+            out
         };
         let at = |ev: &[f64], p: f64| {
             let n = ev.len() - 1;
@@ -529,17 +566,24 @@ impl Cyclifier {
             ev[k] + f * (ev[k + 1] - ev[k])
         };
         const SAMPLES: usize = 16;
+        const STEP: f64 = 1.0 / 8.0;
         let (mut dm, mut dr) = (0f32, 0f32);
         for s in 0..SAMPLES {
-            let p = (s as f64 + 0.5) / SAMPLES as f64;
-            let b = feature(clip, at(&second, p));
-            let m = feature(&mirrored_clip, at(&first, p) - offset);
-            let r = feature(clip, at(&first, 1.0 - p));
+            let p = (s as f64 + 0.5) / SAMPLES as f64 * (1.0 - STEP);
+            let b = snippet(clip, at(&second, p), at(&second, p + STEP));
+            let m = snippet(&mirrored_clip, at(&first, p) - offset, at(&first, p + STEP) - offset);
+            let r = snippet(clip, at(&first, 1.0 - p), at(&first, 1.0 - p - STEP));
             let d = |x: &[Vec3]| x.iter().zip(&b).map(|(u, v)| u.distance(*v)).sum::<f32>() / b.len() as f32;
             dm += d(&m);
             dr += d(&r);
         }
-        Ok(CategoryScores { mirror: dm / SAMPLES as f32, reverse: dr / SAMPLES as f32 })
+        let raw = Piece::cut(rig, clip, cycle.start(), cycle.end())?;
+        let limbs = Limbs::of(rig);
+        let one_sided = one_sided(&limbs.speeds(&super::metrics::features(rig, &raw.clip), clip.frame_time_secs()))
+            .iter()
+            .map(|s| s.2)
+            .reduce(f32::max);
+        Ok(CategoryScores { mirror: dm / SAMPLES as f32, reverse: dr / SAMPLES as f32, one_sided })
     }
 
     /// Chooses the cycle, runs the requested method (or every one, for `auto`) and measures.
@@ -554,7 +598,12 @@ impl Cyclifier {
         let category = self.category(&cycle)?;
         let methods: Vec<Method> =
             if options.method == Method::Auto { Method::ALL.to_vec() } else { vec![options.method] };
-        let is_technique = |m: Method| matches!(m, Method::Guided | Method::Mirror | Method::Reverse);
+        // Our techniques plant the feet (leg IK during contacts; for a cycle that stands in
+        // place, the loop's drift is removed first, since planted feet can stay planted from
+        // one repetition to the next only if the body comes back to where it started). The
+        // baselines are left as game tools make them.
+        let is_technique = |m: Method| matches!(m, Method::Guided | Method::Mirror | Method::Reverse | Method::Rest);
+        let standing = stands_in_place(&self.rig, &raw);
         let results: Vec<MethodResult> = methods
             .par_iter()
             .map(|&m| MethodResult {
@@ -566,20 +615,22 @@ impl Cyclifier {
                         if !is_technique(m) || options.foot_lock == FootLock::Off {
                             return (p, f);
                         }
-                        let Ok(locked) = super::lock_feet(&self.rig, &p) else {
+                        let planted = if standing { p.in_place(&self.rig) } else { Ok(p.clone()) };
+                        let Ok(locked) = planted.and_then(|q| super::lock_feet(&self.rig, &q)) else {
                             return (p, f);
                         };
                         let fl = seam_figures_against(&self.rig, &locked, &reference);
                         let helps = fl.foot_skate < f.foot_skate
-                            && fl.step_ratio <= f.step_ratio.max(1.3)
-                            && fl.accel_ratio <= f.accel_ratio.max(1.5);
+                            && fl.step_ratio <= f.step_ratio.max(f.class.step_limit())
+                            && fl.accel_ratio <= f.accel_ratio.max(f.class.accel_limit())
+                            && (fl.keeps_fidelity() || !f.keeps_fidelity());
                         if options.foot_lock == FootLock::On || helps { (locked, fl) } else { (p, f) }
                     })
                     .map_err(|e| e.to_string()),
             })
             .collect();
         let (pick, reason) = if options.method == Method::Auto {
-            choose(&results).map_or((None, String::new()), |(m, why)| (Some(m), why))
+            choose(&results, &category).map_or((None, String::new()), |(m, why)| (Some(m), why))
         } else {
             (Some(options.method), "asked for".to_string())
         };
@@ -606,6 +657,14 @@ impl Cyclifier {
             after,
         })
     }
+}
+
+/// Whether a cycle stands in place: both feet in contact on at least nine frames in ten.
+fn stands_in_place(rig: &Rig, raw: &Piece) -> bool {
+    let poses = forward_kinematics(&raw.clip);
+    let contacts = crate::events::detect_contacts(&poses, &rig.body, raw.clip.frame_time_secs());
+    let share = |flags: &[bool]| flags.iter().filter(|c| **c).count() as f32 / flags.len().max(1) as f32;
+    share(&contacts.left) >= 0.9 && share(&contacts.right) >= 0.9
 }
 
 /// How many clips each method brings within the whole bar, and `auto` (the method it chose),

@@ -93,17 +93,80 @@ fn channels(rig: &Rig, clip: &Clip, pose: &LocalPose) -> (Channels, RootPose) {
     (Channels { rotations, translations: pose.translations.clone(), height: root.height }, root)
 }
 
+/// Offset spreading over the rest (spec section 7, motion that starts and ends at rest): the
+/// difference between the pose that follows the cycle's last frame and its first frame is
+/// spread over the frames either side of the seam where the body rests, and so is the velocity
+/// mismatch (a smoothstep for the pose, a cubic for the velocity, both flat where a window meets
+/// the action), so that neither the pose nor its velocity jumps at the seam and the action
+/// between the rests is left as captured. Each end's window is the run of
+/// frames from the seam whose pose change stays under half the loop's median (at least a
+/// quarter of a second, at most 40% of the loop); the difference is shared between the two
+/// windows in proportion to their lengths.
+pub fn rest_spread(rig: &Rig, clip: &Clip, a: f64, b: f64) -> Result<Piece, CyclifyError> {
+    let piece = Piece::cut(rig, clip, a, b)?;
+    let n = piece.clip.frame_count();
+    let f = super::metrics::features(rig, &piece.clip);
+    let steps: Vec<f32> = (1..n).map(|k| super::fidelity::rms_distance(&f[k], &f[k - 1])).collect();
+    let still = 0.5 * crate::math::percentile(&steps, 0.5);
+    let dt = piece.clip.frame_time_secs();
+    let least = ((0.25 / dt).round() as usize).clamp(1, (n / 2).max(1));
+    let most = ((0.4 * n as f64) as usize).max(least);
+    let run = |iter: &mut dyn Iterator<Item = &f32>| iter.take_while(|s| **s <= still).count();
+    let w_start = run(&mut steps.iter()).clamp(least, most);
+    let w_end = run(&mut steps.iter().rev()).clamp(least, most);
+    let alpha = w_start as f32 / (w_start + w_end) as f32;
+    let smooth = |u: f32| {
+        let u = u.clamp(0.0, 1.0);
+        u * u * (3.0 - 2.0 * u)
+    };
+    // Position share and velocity share (in frames) at frame k: each window's cubic
+    // `u^3 - u^2` is flat where the window meets the action and has unit slope at the seam, so
+    // the velocity mismatch is closed too, split between the windows like the position.
+    let share = |k: usize| -> (f32, f32) {
+        let (mut g, mut v) = (0.0, 0.0);
+        if k < w_start {
+            let u = 1.0 - k as f32 / w_start as f32;
+            g -= alpha * smooth(u);
+            v += alpha * (u * u * u - u * u) * w_start as f32;
+        }
+        if k + w_end >= n {
+            let u = (k + 1 + w_end - n) as f32 / w_end as f32;
+            g += (1.0 - alpha) * smooth(u);
+            v += (1.0 - alpha) * (u * u * u - u * u) * w_end as f32;
+        }
+        (g, v)
+    };
+    spread_by(rig, clip, a, b, &piece, share)
+}
+
 fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piece, CyclifyError> {
     let piece = Piece::cut(rig, clip, a, b)?;
     let n = piece.clip.frame_count();
-    let dt = clip.frame_time_secs();
+    spread_by(rig, clip, a, b, &piece, |i| {
+        let u = (i + 1) as f32 / n as f32;
+        // Position weight and velocity weight (in frames) of the correction at frame i.
+        if inertial { (u * u * (3.0 - 2.0 * u), (u * u * u - u * u) * n as f32) } else { (u, 0.0) }
+    })
+}
+
+/// The raw cut `piece` of `[a, b)` with the seam's mismatch (position, and velocity per frame)
+/// added to frame `i` with the weights `weights(i)`.
+fn spread_by(
+    rig: &Rig,
+    clip: &Clip,
+    a: f64,
+    b: f64,
+    piece: &Piece,
+    weights: impl Fn(usize) -> (f32, f32),
+) -> Result<Piece, CyclifyError> {
+    let n = piece.clip.frame_count();
     let step = (b - a) / n as f64;
     let pose_at = |t: f64| sample_clip(rig, clip, t).0;
     let first = piece.clip.pose(0);
     let second = pose_at(a + step);
     let last = piece.clip.pose(n - 1);
-    let next = pose_at(b);
-    let after_next = pose_at(b + step);
+    // What follows the last frame: past the clip's end, the motion carried on by its last step.
+    let next = super::ops::pose_continued(clip, b);
     let sk = piece.clip.skeleton_arc().clone();
     let root_slot = sk.translation_slot(rig.root);
     // Mismatch at the seam: what the first frame is, relative to what follows the last one.
@@ -112,7 +175,6 @@ fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piec
     let (c_next, _) = channels(rig, clip, &next);
     let (c_second, _) = channels(rig, clip, &second);
     let (c_last, _) = channels(rig, clip, &last);
-    let (c_after, _) = channels(rig, clip, &after_next);
     let q_of = |c: &Channels, j: usize| from_scaled_axis(c.rotations[j]);
     let joints = sk.len();
     let dq: Vec<Vec3> = (0..joints).map(|j| diff_q(q_of(&c_next, j), q_of(&c_first, j))).collect();
@@ -120,7 +182,6 @@ fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piec
     let dv: Vec<Vec3> = (0..joints)
         .map(|j| diff_q(q_of(&c_first, j), q_of(&c_second, j)) - diff_q(q_of(&c_last, j), q_of(&c_next, j)))
         .collect();
-    let _ = c_after;
     let dt_t: Vec<Vec3> = c_first.translations.iter().zip(&c_next.translations).map(|(f, x)| *f - *x).collect();
     let dv_t: Vec<Vec3> = (0..c_first.translations.len())
         .map(|s| {
@@ -129,12 +190,9 @@ fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piec
         .collect();
     let dh = c_first.height - c_next.height;
     let dv_h = (c_second.height - c_first.height) - (c_next.height - c_last.height);
-    let _ = dt;
     let poses: Vec<LocalPose> = (0..n)
         .map(|i| {
-            let u = (i + 1) as f32 / n as f32;
-            // Position weight and velocity weight (in frames) of the correction at frame i.
-            let (wp, wv) = if inertial { (u * u * (3.0 - 2.0 * u), (u * u * u - u * u) * n as f32) } else { (u, 0.0) };
+            let (wp, wv) = weights(i);
             let mut pose = piece.clip.pose(i);
             let (c, root) = channels(rig, &piece.clip, &pose);
             for j in 0..joints {
@@ -154,5 +212,5 @@ fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piec
             pose
         })
         .collect();
-    Ok(Piece { clip: Clip::from_poses(sk, dt, &poses)?, next_root: piece.next_root })
+    Ok(Piece { clip: Clip::from_poses(sk, clip.frame_time_secs(), &poses)?, next_root: piece.next_root })
 }

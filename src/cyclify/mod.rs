@@ -17,7 +17,7 @@ pub use auto::{
     BarTally, CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, MethodResult,
     bar_score, choose, fidelity_score, seam_score,
 };
-pub use baselines::{crossfade, inertialize, offset_linear, raw_cut};
+pub use baselines::{crossfade, inertialize, offset_linear, raw_cut, rest_spread};
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
 pub use fidelity::{Limbs, Take};
 pub use footlock::lock_feet;

@@ -86,6 +86,33 @@ pub fn sample_clip(rig: &Rig, clip: &Clip, t: f64) -> (LocalPose, RootPose) {
     (pose, root)
 }
 
+/// The pose at time `t`, interpolated, and past the clip's last frame carried on by its last
+/// step (rotations by the last frame-to-frame rotation, translations by the last difference),
+/// so that the pose that would follow the final frame is the motion's own continuation rather
+/// than a repeat of the final frame.
+pub fn pose_continued(clip: &Clip, t: f64) -> LocalPose {
+    let f = t / clip.frame_time_secs();
+    let frames = clip.frame_count();
+    let last = frames - 1;
+    if f <= last as f64 || frames < 2 {
+        return clip.sample(f);
+    }
+    let k = (f - last as f64) as f32;
+    let (a, b) = (clip.pose(last - 1), clip.pose(last));
+    LocalPose {
+        rotations: a
+            .rotations
+            .iter()
+            .zip(&b.rotations)
+            .map(|(qa, qb)| {
+                let step = crate::math::to_scaled_axis(qa.inverse() * *qb);
+                (*qb * crate::math::from_scaled_axis(step * k)).normalize()
+            })
+            .collect(),
+        translations: a.translations.iter().zip(&b.translations).map(|(ta, tb)| *tb + (*tb - *ta) * k).collect(),
+    }
+}
+
 /// [`sample_clip`] into a pose whose buffers are reused; returns the root.
 pub fn sample_clip_into(rig: &Rig, clip: &Clip, t: f64, pose: &mut LocalPose) -> RootPose {
     clip.sample_into(t / clip.frame_time_secs(), pose);
@@ -176,6 +203,27 @@ impl Piece {
     /// The root of frame `k`.
     pub fn root(&self, rig: &Rig, k: usize) -> RootPose {
         RootPose::of_frame(rig, &self.clip, k)
+    }
+
+    /// The piece with its loop delta removed: the root's travel and heading change from the
+    /// first frame to `next_root` taken back a little on every frame, so that the next
+    /// repetition starts where this one did.
+    pub fn in_place(&self, rig: &Rig) -> Result<Piece, CyclifyError> {
+        let n = self.clip.frame_count();
+        let start = self.root(rig, 0);
+        let travel = self.next_root.ground - start.ground;
+        let drift = super::root::wrap_angle(self.next_root.yaw - start.yaw);
+        let sk = self.clip.skeleton_arc().clone();
+        let (mut rotations, mut translations) = (Vec::with_capacity(self.clip.rotations().len()), Vec::new());
+        for k in 0..n {
+            let u = k as f32 / n as f32;
+            let mut r = RootPose::of_frame(rig, &self.clip, k);
+            r.ground -= travel * u;
+            r.yaw -= drift * u;
+            r.push_frame(rig, &self.clip, k, &mut rotations, &mut translations);
+        }
+        let next_root = RootPose { ground: start.ground, yaw: start.yaw, ..self.next_root };
+        Ok(Piece { clip: Clip::from_unit_parts(sk, self.clip.frame_time_secs(), rotations, translations)?, next_root })
     }
 
     /// The heading change (radians, unwrapped) from the first frame to `next_root`.

@@ -30,7 +30,8 @@ struct Thresholds {
 /// A foot is in contact where its ankle or its toe is low and still. Low: near its local floor
 /// (the lowest it gets within a second either side, so slopes and calibration drift do not
 /// matter; dips shorter than 50 ms do not count), within a fraction of its own swing height
-/// (95th percentile above that floor) and never more than 5% of body height above it. Still:
+/// (95th percentile above that floor) or 1% of body height, whichever is more (a standing foot
+/// has only jitter for a swing), and never more than 5% of body height above it. Still:
 /// 3-D speed relative to the ground under a fraction of its own 95th percentile speed. The
 /// ground's own speed is the median horizontal velocity of whichever foot is lower (at its
 /// toe, where there is one): zero for a clip with root motion, the treadmill speed for an
@@ -97,7 +98,9 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     let min_run = ((0.05 / dt).round() as usize).max(1);
     let low_and_still = |(above, vel): &(Vec<f32>, Vec<Vec3>), t: &Thresholds| -> Vec<bool> {
         let speed: Vec<f32> = vel.iter().map(|v| (*v - v_ground).length()).collect();
-        let h_max = (percentile(above, 0.95) * t.height_fraction).min(0.05 * body.height);
+        // A foot that never lifts (standing) has no swing height to speak of: within 1% of body
+        // height of its floor it is low whatever its jitter.
+        let h_max = (percentile(above, 0.95) * t.height_fraction).max(0.01 * body.height).min(0.05 * body.height);
         let v_max = (t.speed_fraction * percentile(&speed, 0.95)).max(t.speed_min * body.height);
         (0..frames).map(|f| above[f] <= h_max && speed[f] < v_max).collect()
     };

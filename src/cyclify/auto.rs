@@ -456,8 +456,8 @@ impl Cyclifier {
         CycleEvents::from_three(a, mid, b)
     }
 
-    /// The whole clip without broken end frames (a pose jump over eight times the median step,
-    /// like a T-pose frame left at the start) or a repeated closing frame, and the time of its
+    /// The whole clip without broken end frames (a pose jump over eight times the median step
+    /// within the first or last ten frames, like a T-pose frame left at the start) or a repeated closing frame, and the time of its
     /// pose farthest from the start.
     fn whole_clip_span(&self) -> (f64, f64, f64) {
         self.whole_clip_span_with(&forward_kinematics(&self.clip))
@@ -476,14 +476,12 @@ impl Cyclifier {
         let stride = (n / 256).max(1);
         let sampled: Vec<f32> = (0..n.saturating_sub(1)).step_by(stride).map(step).collect();
         let median = crate::math::percentile(&sampled, 0.5).max(1e-9);
-        let mut first = 0;
-        while first < n.saturating_sub(1).min(10) && step(first) > 8.0 * median {
-            first += 1;
-        }
-        let mut last = n - 1;
-        while last > first + 4 && n - 1 - last < 10 && step(last - 1) > 8.0 * median {
-            last -= 1;
-        }
+        // Broken: any of the first (last) ten frames from which a jump follows, and every frame
+        // before (after) it: a T-pose can take a few frames to blend out, with a quieter step
+        // among them.
+        let broken = |k: usize| step(k) > 8.0 * median;
+        let first = (0..n.saturating_sub(1).min(10)).filter(|&k| broken(k)).last().map_or(0, |k| k + 1);
+        let last = (1..n).rev().take(10).filter(|&k| k > first + 4 && broken(k - 1)).last().map_or(n - 1, |k| k - 1);
         let start = feature(first);
         let far = (first..=last)
             .step_by(stride)

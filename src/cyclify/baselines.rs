@@ -129,8 +129,10 @@ pub fn rest_spread(rig: &Rig, clip: &Clip, a: f64, b: f64) -> Result<Piece, Cycl
             g -= alpha * smooth(u);
             v += alpha * (u * u * u - u * u) * w_start as f32;
         }
+        // The end window reaches its full share at the seam itself, one frame past the last:
+        // there the loop goes on into the start window.
         if k + w_end >= n {
-            let u = (k + 1 + w_end - n) as f32 / w_end as f32;
+            let u = (k + w_end - n) as f32 / w_end as f32;
             g += (1.0 - alpha) * smooth(u);
             v += (1.0 - alpha) * (u * u * u - u * u) * w_end as f32;
         }

@@ -101,7 +101,8 @@ fn channels(rig: &Rig, clip: &Clip, pose: &LocalPose) -> (Channels, RootPose) {
 /// between the rests is left as captured. Each end's window is the run of
 /// frames from the seam whose pose change stays under half the loop's median (at least a
 /// quarter of a second, at most 40% of the loop); the difference is shared between the two
-/// windows in proportion to their lengths.
+/// windows in proportion to their lengths. The feet are then put back where the capture has
+/// them ([`super::lock_feet`]'s leg IK), so the correction moves the body, not the feet.
 pub fn rest_spread(rig: &Rig, clip: &Clip, a: f64, b: f64) -> Result<Piece, CyclifyError> {
     let piece = Piece::cut(rig, clip, a, b)?;
     let n = piece.clip.frame_count();
@@ -138,7 +139,8 @@ pub fn rest_spread(rig: &Rig, clip: &Clip, a: f64, b: f64) -> Result<Piece, Cycl
         }
         (g, v)
     };
-    spread_by(rig, clip, a, b, &piece, share)
+    let spread = spread_by(rig, clip, a, b, &piece, share)?;
+    super::footlock::keep_feet_of(rig, &spread, &piece)
 }
 
 fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piece, CyclifyError> {

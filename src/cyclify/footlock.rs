@@ -61,6 +61,39 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
     })
 }
 
+/// The piece with each ankle put back, by the same leg IK, where it is in the same frame of
+/// `feet_of` (a piece of as many frames on the same trajectory, such as the raw cut a
+/// correction was applied to), the foot keeping that frame's model-space rotation: a
+/// correction spread over the joints' channels moves the pelvis and the legs, and with them
+/// the feet, which should stay on the floor where the capture put them.
+pub fn keep_feet_of(rig: &Rig, piece: &Piece, feet_of: &Piece) -> Result<Piece, CyclifyError> {
+    let n = piece.clip.frame_count();
+    if feet_of.clip.frame_count() != n {
+        return Ok(piece.clone());
+    }
+    let sk = piece.clip.skeleton();
+    let poses = forward_kinematics(&piece.clip);
+    let wanted = forward_kinematics(&feet_of.clip);
+    let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
+    for foot in [rig.body.feet.left, rig.body.feet.right] {
+        let (Some(knee), true) = (sk.parent(foot), true) else { continue };
+        let Some(hip) = sk.parent(knee) else { continue };
+        for (f, pose) in out.iter_mut().enumerate() {
+            solve_two_bone(&piece.clip, &poses, f, hip, knee, foot, wanted.position(f, foot), pose);
+            // The foot turned back to the orientation it had.
+            let knee_model = {
+                let parent = sk.parent(hip).map_or(Quat::IDENTITY, |p| poses.rotation(f, p));
+                parent * pose.rotations[hip.0] * pose.rotations[knee.0]
+            };
+            pose.rotations[foot.0] = (knee_model.inverse() * wanted.rotation(f, foot)).normalize();
+        }
+    }
+    Ok(Piece {
+        clip: Clip::from_poses(piece.clip.skeleton_arc().clone(), piece.clip.frame_time_secs(), &out)?,
+        next_root: piece.next_root,
+    })
+}
+
 /// Bends the knee and turns the hip so the ankle reaches `target`, writing the new local
 /// rotations of hip, knee and foot (the foot keeps its model-space rotation).
 #[allow(clippy::too_many_arguments)]
@@ -87,9 +120,11 @@ fn solve_two_bone(
     let (u, v) = ((h - k).normalize(), (a - k).normalize());
     let current = u.dot(v).clamp(-1.0, 1.0).acos();
     let wanted = ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2)).clamp(-1.0, 1.0).acos();
+    // Turning the shin about `u x v` by a positive angle opens the knee (moves it away from the
+    // thigh).
     let axis = u.cross(v);
     let bend =
-        if axis.length() > 1e-6 { Quat::from_axis_angle(axis.normalize(), current - wanted) } else { Quat::IDENTITY };
+        if axis.length() > 1e-6 { Quat::from_axis_angle(axis.normalize(), wanted - current) } else { Quat::IDENTITY };
     let rk1 = bend * rk;
     let a1 = k + bend * (a - k);
     // Hip: turn the whole leg so the ankle points at the target.

@@ -456,8 +456,9 @@ impl Cyclifier {
         CycleEvents::from_three(a, mid, b)
     }
 
-    /// The whole clip without broken end frames (a pose jump over eight times the median step
-    /// within the first or last ten frames, like a T-pose frame left at the start) or a repeated closing frame, and the time of its
+    /// The whole clip without broken end frames (within the first or last ten frames, a pose
+    /// jump that the motion around it does not keep up and no body makes, like a T-pose frame
+    /// left at the start) or a repeated closing frame, and the time of its
     /// pose farthest from the start.
     fn whole_clip_span(&self) -> (f64, f64, f64) {
         self.whole_clip_span_with(&forward_kinematics(&self.clip))
@@ -476,12 +477,21 @@ impl Cyclifier {
         let stride = (n / 256).max(1);
         let sampled: Vec<f32> = (0..n.saturating_sub(1)).step_by(stride).map(step).collect();
         let median = crate::math::percentile(&sampled, 0.5).max(1e-9);
-        // Broken: any of the first (last) ten frames from which a jump follows, and every frame
-        // before (after) it: a T-pose can take a few frames to blend out, with a quieter step
-        // among them.
-        let broken = |k: usize| step(k) > 8.0 * median;
-        let first = (0..n.saturating_sub(1).min(10)).filter(|&k| broken(k)).last().map_or(0, |k| k + 1);
-        let last = (1..n).rev().take(10).filter(|&k| k > first + 4 && broken(k - 1)).last().map_or(n - 1, |k| k - 1);
+        // Broken: any of the first (last) ten frames from which a jump follows that no body
+        // makes (over eight times the median step, over three times the median of the ten
+        // steps after it, or before it at the end, and faster than a body height per second
+        // for the joints' root mean square), and every frame before (after) it: a T-pose can
+        // take a few frames to blend out, with a quieter step among them, while a gesture that
+        // starts fast and slows into a hold is motion.
+        let dt = self.clip.frame_time_secs() as f32;
+        let typical =
+            |range: std::ops::Range<usize>| crate::math::percentile(&range.map(step).collect::<Vec<_>>(), 0.5);
+        let jump = |k: usize, around: f32| step(k) > 8.0 * median && step(k) > 3.0 * around && step(k) > dt;
+        let broken_after = |k: usize| jump(k, typical(k + 1..(k + 11).min(n - 1)));
+        let broken_before = |k: usize| jump(k, typical(k.saturating_sub(10)..k));
+        let first = (0..n.saturating_sub(1).min(10)).filter(|&k| broken_after(k)).last().map_or(0, |k| k + 1);
+        let last =
+            (1..n).rev().take(10).filter(|&k| k > first + 4 && broken_before(k - 1)).last().map_or(n - 1, |k| k - 1);
         let start = feature(first);
         let far = (first..=last)
             .step_by(stride)

@@ -5,7 +5,7 @@ use super::fidelity::Take;
 use super::fidelity::{KEPT_RATIO, Limbs, one_sided};
 use super::metrics::{
     FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
-    seam_figures_against,
+    foot_skate_allowed, seam_figures_against,
 };
 use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
 use super::root::RootPose;
@@ -145,7 +145,7 @@ impl MethodResult {
 /// The seam figures and foot skate over their limits, the worst of them: at most 1 when the
 /// seam is invisible and the feet slide no more than in the original.
 pub fn seam_score(f: &SeamFigures) -> f32 {
-    let skate = f.foot_skate / (FOOT_SKATE_LIMIT * f.foot_skate_original).max(1e-6);
+    let skate = f.foot_skate / foot_skate_allowed(f.foot_skate_original);
     (f.step_ratio / f.class.step_limit()).max(f.accel_ratio / f.class.accel_limit()).max(skate)
 }
 

@@ -1,10 +1,10 @@
 //! Baselines: how looping is done in game tooling today. Our techniques must beat them.
 
 use super::ops::{Piece, WeightCurve, sample_clip};
-use super::root::RootPose;
+use super::root::{GroundTransform, RootPose};
 use super::techniques::{CycleEvents, Neighbours, guided};
 use super::{CyclifyError, Rig};
-use crate::math::{from_scaled_axis, to_scaled_axis};
+use crate::math::{from_scaled_axis, percentile, to_scaled_axis};
 use crate::model::{Clip, LocalPose};
 use glam::Vec3;
 
@@ -95,52 +95,107 @@ fn channels(rig: &Rig, clip: &Clip, pose: &LocalPose) -> (Channels, RootPose) {
 
 /// Offset spreading over the rest (spec section 7, motion that starts and ends at rest): the
 /// difference between the pose that follows the cycle's last frame and its first frame is
-/// spread over the frames either side of the seam where the body rests, and so is the velocity
-/// mismatch (a smoothstep for the pose, a cubic for the velocity, both flat where a window meets
-/// the action), so that neither the pose nor its velocity jumps at the seam and the action
-/// between the rests is left as captured. Each end's window is the run of
-/// frames from the seam whose pose change stays under half the loop's median (at least a
-/// quarter of a second, at most 40% of the loop); the difference is shared between the two
-/// windows in proportion to their lengths. The feet are then put back where the capture has
-/// them ([`super::lock_feet`]'s leg IK), so the correction moves the body, not the feet.
+/// spread over the frames either side of the seam, and so is the velocity mismatch (a
+/// smoothstep for the pose, a cubic for the velocity, both flat where a window meets the rest
+/// of the loop), so that neither the pose nor its velocity jumps at the seam and the action
+/// between the windows is left as captured.
+///
+/// Each end's window is the run of frames from the seam whose pose change stays under half the
+/// loop's median (the rest), widened where the correction would otherwise move the body faster
+/// than the rest moves of itself (the added second difference of a smoothstep of height `m`
+/// over `w` frames is about `6 m / w^2`, of the velocity cubic `4 dv / w`), at least a quarter
+/// of a second and at most 40% of the loop; the difference is shared between the two windows
+/// in proportion to their lengths. The feet keep the capture's positions, with their own
+/// mismatch spread the same way, and the legs follow by IK: the correction moves the body, and
+/// the feet only slide as much as the loop needs, never into the floor.
 pub fn rest_spread(rig: &Rig, clip: &Clip, a: f64, b: f64) -> Result<Piece, CyclifyError> {
+    use super::fidelity::{rms_distance, rms_second};
     let piece = Piece::cut(rig, clip, a, b)?;
     let n = piece.clip.frame_count();
     let f = super::metrics::features(rig, &piece.clip);
-    let steps: Vec<f32> = (1..n).map(|k| super::fidelity::rms_distance(&f[k], &f[k - 1])).collect();
-    let still = 0.5 * crate::math::percentile(&steps, 0.5);
+    if n < 4 {
+        return Ok(piece);
+    }
+    let sk = piece.clip.skeleton();
+    let next_pose = super::ops::pose_continued(clip, b);
+    let f_next = rig.features_of(&crate::kinematics::pose_to_model(sk, &next_pose).0, &piece.next_root);
+    let steps: Vec<f32> = (1..n).map(|k| rms_distance(&f[k], &f[k - 1])).collect();
+    let seconds: Vec<f32> = (1..n - 1).map(|k| rms_second(&f[k - 1], &f[k], &f[k + 1])).collect();
+    let still = 0.5 * percentile(&steps, 0.5);
     let dt = piece.clip.frame_time_secs();
     let least = ((0.25 / dt).round() as usize).clamp(1, (n / 2).max(1));
     let most = ((0.4 * n as f64) as usize).max(least);
+    // How much the rest moves of itself: the second differences near the seam (or the loop's,
+    // when those are larger), never below a ten-thousandth of body height.
+    let near: Vec<f32> = seconds[..least.min(seconds.len())]
+        .iter()
+        .chain(&seconds[seconds.len() - least.min(seconds.len())..])
+        .copied()
+        .collect();
+    let calm = percentile(&near, 0.95).min(percentile(&seconds, 0.95)).max(1e-4);
+    let mismatch = rms_distance(&f[0], &f_next);
+    let velocity_mismatch = {
+        let d: Vec<Vec3> = (0..f[0].len()).map(|j| (f[1][j] - f[0][j]) - (f_next[j] - f[n - 1][j])).collect();
+        (d.iter().map(|v| v.length_squared()).sum::<f32>() / d.len().max(1) as f32).sqrt()
+    };
     let run = |iter: &mut dyn Iterator<Item = &f32>| iter.take_while(|s| **s <= still).count();
-    let w_start = run(&mut steps.iter()).clamp(least, most);
-    let w_end = run(&mut steps.iter().rev()).clamp(least, most);
+    let (mut w_start, mut w_end) = (run(&mut steps.iter()), run(&mut steps.iter().rev()));
+    let needed = |share: f32| (6.0 * share * mismatch / calm).sqrt().max(4.0 * share * velocity_mismatch / calm);
+    for _ in 0..2 {
+        let alpha = w_start.max(1) as f32 / (w_start.max(1) + w_end.max(1)) as f32;
+        w_start = w_start.max(needed(alpha).ceil() as usize).clamp(least, most);
+        w_end = w_end.max(needed(1.0 - alpha).ceil() as usize).clamp(least, most);
+    }
     let alpha = w_start as f32 / (w_start + w_end) as f32;
     let smooth = |u: f32| {
         let u = u.clamp(0.0, 1.0);
         u * u * (3.0 - 2.0 * u)
     };
-    // Position share and velocity share (in frames) at frame k: each window's cubic
-    // `u^3 - u^2` is flat where the window meets the action and has unit slope at the seam, so
-    // the velocity mismatch is closed too, split between the windows like the position.
-    let share = |k: usize| -> (f32, f32) {
-        let (mut g, mut v) = (0.0, 0.0);
+    // Position and velocity (in frames) shares at frame k, of the start window and of the end
+    // window: each window's cubic `u^3 - u^2` is flat where the window meets the rest of the
+    // loop and has unit slope at the seam. The end window reaches its full share at the seam
+    // itself, one frame past the last: there the loop goes on into the start window.
+    let shares = |k: usize| -> [f32; 4] {
+        let mut out = [0.0; 4];
         if k < w_start {
             let u = 1.0 - k as f32 / w_start as f32;
-            g -= alpha * smooth(u);
-            v += alpha * (u * u * u - u * u) * w_start as f32;
+            out[0] = -alpha * smooth(u);
+            out[1] = alpha * (u * u * u - u * u) * w_start as f32;
         }
-        // The end window reaches its full share at the seam itself, one frame past the last:
-        // there the loop goes on into the start window.
         if k + w_end >= n {
             let u = (k + w_end - n) as f32 / w_end as f32;
-            g += (1.0 - alpha) * smooth(u);
-            v += (1.0 - alpha) * (u * u * u - u * u) * w_end as f32;
+            out[2] = (1.0 - alpha) * smooth(u);
+            out[3] = (1.0 - alpha) * (u * u * u - u * u) * w_end as f32;
         }
-        (g, v)
+        out
     };
-    let spread = spread_by(rig, clip, a, b, &piece, share)?;
-    super::footlock::keep_feet_of(rig, &spread, &piece)
+    let spread = spread_by(rig, clip, a, b, &piece, |k| {
+        let s = shares(k);
+        (s[0] + s[2], s[1] + s[3])
+    })?;
+    // The feet: where the capture has them, with their own seam mismatch (in the ground frame
+    // of the next repetition) spread by the same shares.
+    let poses = crate::kinematics::forward_kinematics(&piece.clip);
+    let start = piece.root(rig, 0);
+    let next = GroundTransform::between(rig, (start.ground, start.yaw), (piece.next_root.ground, piece.next_root.yaw));
+    let turn = rig.yaw_rotation(next.yaw);
+    let feet: Vec<(crate::model::JointId, Vec3, Vec3)> = [rig.body.feet.left, rig.body.feet.right]
+        .into_iter()
+        .map(|foot| {
+            let x = |k: usize| poses.position(k, foot);
+            let after = 2.0 * x(n - 1) - x(n - 2);
+            let m = turn * x(0) + next.shift - after;
+            let dv = turn * (x(1) - x(0)) - (after - x(n - 1));
+            (foot, m, dv)
+        })
+        .collect();
+    super::footlock::place_feet(rig, &spread, |k, foot| {
+        let s = shares(k);
+        let (_, m, dv) = feet.iter().find(|(j, _, _)| *j == foot).copied().unwrap_or((foot, Vec3::ZERO, Vec3::ZERO));
+        let back = turn.inverse();
+        let p = poses.position(k, foot) + back * (m * s[0] + dv * s[1]) + m * s[2] + dv * s[3];
+        (p, poses.rotation(k, foot))
+    })
 }
 
 fn spread(rig: &Rig, clip: &Clip, a: f64, b: f64, inertial: bool) -> Result<Piece, CyclifyError> {

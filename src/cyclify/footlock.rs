@@ -61,31 +61,27 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
     })
 }
 
-/// The piece with each ankle put back, by the same leg IK, where it is in the same frame of
-/// `feet_of` (a piece of as many frames on the same trajectory, such as the raw cut a
-/// correction was applied to), the foot keeping that frame's model-space rotation: a
-/// correction spread over the joints' channels moves the pelvis and the legs, and with them
-/// the feet, which should stay on the floor where the capture put them.
-pub fn keep_feet_of(rig: &Rig, piece: &Piece, feet_of: &Piece) -> Result<Piece, CyclifyError> {
+/// The piece with each ankle moved by leg IK to `target(frame, foot)`'s position, the foot
+/// taking its model-space rotation: a correction spread over the joints' channels moves the
+/// pelvis and the legs, and with them the feet, which should stay where the capture put them.
+pub fn place_feet(
+    rig: &Rig,
+    piece: &Piece,
+    target: impl Fn(usize, JointId) -> (Vec3, Quat),
+) -> Result<Piece, CyclifyError> {
     let n = piece.clip.frame_count();
-    if feet_of.clip.frame_count() != n {
-        return Ok(piece.clone());
-    }
     let sk = piece.clip.skeleton();
     let poses = forward_kinematics(&piece.clip);
-    let wanted = forward_kinematics(&feet_of.clip);
     let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
     for foot in [rig.body.feet.left, rig.body.feet.right] {
-        let (Some(knee), true) = (sk.parent(foot), true) else { continue };
+        let Some(knee) = sk.parent(foot) else { continue };
         let Some(hip) = sk.parent(knee) else { continue };
         for (f, pose) in out.iter_mut().enumerate() {
-            solve_two_bone(&piece.clip, &poses, f, hip, knee, foot, wanted.position(f, foot), pose);
-            // The foot turned back to the orientation it had.
-            let knee_model = {
-                let parent = sk.parent(hip).map_or(Quat::IDENTITY, |p| poses.rotation(f, p));
-                parent * pose.rotations[hip.0] * pose.rotations[knee.0]
-            };
-            pose.rotations[foot.0] = (knee_model.inverse() * wanted.rotation(f, foot)).normalize();
+            let (p, q) = target(f, foot);
+            solve_two_bone(&piece.clip, &poses, f, hip, knee, foot, p, pose);
+            let parent = sk.parent(hip).map_or(Quat::IDENTITY, |p| poses.rotation(f, p));
+            let knee_model = parent * pose.rotations[hip.0] * pose.rotations[knee.0];
+            pose.rotations[foot.0] = (knee_model.inverse() * q).normalize();
         }
     }
     Ok(Piece {

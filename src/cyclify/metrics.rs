@@ -60,8 +60,17 @@ impl MotionClass {
 pub const INTERIOR_POP_LIMIT: f32 = 1.6;
 /// The largest `turn_error_deg` (either way) of a faithful loop.
 pub const TURN_ERROR_LIMIT_DEG: f32 = 25.0;
-/// The loop's foot skate may be at most this many times the original's.
+/// The loop's foot skate may be at most this many times the original's ...
 pub const FOOT_SKATE_LIMIT: f32 = 1.25;
+/// ... plus this much (body heights per second, under 2 mm/s for a body of 1.75 m): below what
+/// capture jitter and a viewer resolve, so that feet a capture holds perfectly still (skate 0)
+/// do not make any loop fail.
+pub const FOOT_SKATE_SLACK: f32 = 0.001;
+
+/// The most foot skate a loop may have given the original's.
+pub fn foot_skate_allowed(original: f32) -> f32 {
+    FOOT_SKATE_LIMIT * original + FOOT_SKATE_SLACK
+}
 
 /// The figures of one loop against the original cycle it was made from and the take it was
 /// cut from (spec sections 6 and 7). Pose changes are measured on pose features (joint
@@ -136,11 +145,11 @@ impl SeamFigures {
 
     /// Whether the seam is invisible and the feet do not slide more than in the original:
     /// `step_ratio` and `accel_ratio` within the class's limits, `foot_skate` at most 1.25
-    /// times the original's.
+    /// times the original's (plus [`FOOT_SKATE_SLACK`]).
     pub fn meets_seam(&self) -> bool {
         self.step_ratio <= self.class.step_limit()
             && self.accel_ratio <= self.class.accel_limit()
-            && self.foot_skate <= FOOT_SKATE_LIMIT * self.foot_skate_original
+            && self.foot_skate <= foot_skate_allowed(self.foot_skate_original)
     }
 
     /// The whole bar: fidelity and seam.

@@ -343,7 +343,7 @@ fn print_report(input: &std::path::Path, r: &CyclifyReport) {
         r.cycle.end(),
         r.cycle.events[r.cycle.mid_index()],
         r.candidates.len(),
-        r.chosen.map(|i| format!(", chose #{i} (most typical)")).unwrap_or_else(|| ", span by hand".into())
+        r.chosen.map(|i| format!(", chose #{i}")).unwrap_or_default()
     );
     println!(
         "category: mirror {:.4}, reverse {:.4} -> {}",
@@ -420,7 +420,13 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
         match r {
             Err(e) => println!("  error: {e}"),
             Ok(r) => {
-                println!("  cycle {:.3}..{:.3} s, auto chose {}", r.cycle.start(), r.cycle.end(), r.method.name());
+                println!(
+                    "  cycle {:.3}..{:.3} s, auto chose {}: {}",
+                    r.cycle.start(),
+                    r.cycle.end(),
+                    r.method.name(),
+                    r.reason
+                );
                 println!("  {FIGURES_HEADER}");
                 for m in &r.results {
                     if let Ok((_, f)) = &m.outcome {

@@ -3,38 +3,183 @@
 mod common;
 
 use cyclify::cyclify::{
-    CycleChoice, Cyclifier, CyclifyOptions, Method, RootBlend, WeightCurve, features, mirrored, seam_figures,
+    CycleChoice, Cyclifier, CyclifyOptions, Method, MotionClass, Rig, RootBlend, RootMode, WeightCurve, features,
+    mirrored, seam_figures, stream,
 };
 use cyclify::events::EventOptions;
+use cyclify::kinematics::forward_kinematics;
 
 fn load(rel: &str) -> cyclify::model::Clip {
     cyclify::io::read_clip(&common::shared_clips().join(rel)).unwrap().clip
 }
 
+/// Walks, runs, dashes, walk-backs, side-steps and walking turns: the gait clips of
+/// `common::GAIT_CLIPS` and those of `bandai-namco/sample/` by the motion kind in their name
+/// (`dataset-N_KIND_STYLE_TAKE.bvh`).
+fn is_gait_clip(rel: &str) -> bool {
+    let kind = rel.strip_prefix("bandai-namco/sample/").and_then(|name| name.split('_').nth(1));
+    common::GAIT_CLIPS.contains(&rel) || kind.is_some_and(|k| ["walk", "run", "dash"].iter().any(|g| k.starts_with(g)))
+}
+
+/// What a stream of three loops shows when read as plain joint positions: the largest
+/// frame-to-frame change of the joints relative to the root joint (root mean square over the
+/// body) over the 99th percentile of the same in the take, and the heading change of the hip
+/// axis over each repetition. Nothing of the seam figures is used.
+struct StreamCheck {
+    pop: f32,
+    turns_deg: Vec<f32>,
+}
+
+fn hip_heading(rig: &Rig, poses: &cyclify::kinematics::ModelPoses, f: usize) -> f32 {
+    let (l, r) = rig.body.hips;
+    let axis = rig.ground(poses.position(f, l) - poses.position(f, r));
+    let side = rig.up.cross(rig.reference_forward);
+    axis.dot(side).atan2(axis.dot(rig.reference_forward))
+}
+
+fn relative_steps(rig: &Rig, poses: &cyclify::kinematics::ModelPoses, frames: std::ops::Range<usize>) -> Vec<f32> {
+    let rel = |f: usize| -> Vec<glam::Vec3> {
+        let root = poses.position(f, rig.root);
+        rig.body_joints.iter().map(|j| (poses.position(f, *j) - root) / rig.body.height).collect()
+    };
+    frames
+        .clone()
+        .skip(1)
+        .map(|f| {
+            let (a, b) = (rel(f - 1), rel(f));
+            (a.iter().zip(&b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
+        })
+        .collect()
+}
+
+fn check_stream(c: &Cyclifier, loop_piece: &cyclify::cyclify::Piece) -> StreamCheck {
+    let n = loop_piece.clip.frame_count();
+    let s = stream(&c.rig, loop_piece, 3, RootMode::Travel).unwrap();
+    let poses = forward_kinematics(&s);
+    let take = forward_kinematics(&c.clip);
+    let dt = c.clip.frame_time_secs();
+    let first = (c.data.0 / dt).ceil() as usize;
+    let last = ((c.data.1 / dt).floor() as usize).min(c.clip.frame_count() - 1);
+    let take_last = c.junction.map_or(last, |j| ((j / dt).round() as usize).saturating_sub(1).min(last));
+    let p99 = cyclify::math::percentile(&relative_steps(&c.rig, &take, first..take_last + 1), 0.99).max(1e-9);
+    let largest = relative_steps(&c.rig, &poses, 0..3 * n).into_iter().fold(0.0, f32::max);
+    let turn = |from: usize, to: usize| {
+        cyclify::cyclify::wrap_angle(hip_heading(&c.rig, &poses, to) - hip_heading(&c.rig, &poses, from)).to_degrees()
+    };
+    StreamCheck { pop: largest / p99, turns_deg: vec![turn(0, n), turn(n, 2 * n)] }
+}
+
+/// The standard of the fidelity work: on every shared clip, default settings, `auto`'s loop
+/// meets the whole bar (fidelity, seam and foot skate), and so does a stream of three loops
+/// read back as plain joint positions: no pop at any seam, every repetition turning like the
+/// raw cut. At least 95% of the clips, and every gait clip.
 #[test]
-fn auto_meets_the_bar_on_gait_clips() {
-    let mut failures = Vec::new();
-    println!("| clip | method | step | accel | deviation % | skate / original |");
-    println!("|---|---|---|---|---|---|");
-    for rel in common::GAIT_CLIPS {
-        let clip = load(rel);
-        let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
-        let r = c.run(&CyclifyOptions::default()).unwrap_or_else(|e| panic!("{rel}: {e}"));
-        let f = &r.after;
-        println!(
-            "| {rel} | {} | {:.2} | {:.2} | {:.2} | {:.3} / {:.3} |",
-            r.method.name(),
-            f.step_ratio,
-            f.accel_ratio,
-            f.deviation,
-            f.foot_skate,
-            f.foot_skate_original
-        );
-        if !f.meets_bar() {
-            failures.push(format!("{rel}: {f:?}"));
+fn auto_meets_the_whole_bar_on_the_shared_clips_in_a_loop_and_in_a_stream() {
+    use rayon::prelude::*;
+    let dir = common::shared_clips();
+    let files = common::all_shared_clips();
+    let rows: Vec<(String, Result<(String, bool, bool, String), String>)> = files
+        .par_iter()
+        .map(|path| {
+            let rel = path.strip_prefix(&dir).unwrap().to_string_lossy().replace('\\', "/");
+            let result = (|| -> Result<(String, bool, bool, String), String> {
+                let clip = cyclify::io::read_clip(path).map_err(|e| e.to_string())?.clip;
+                let c = Cyclifier::new(&clip, &EventOptions::default(), None).map_err(|e| e.to_string())?;
+                let r = c.run(&CyclifyOptions::default()).map_err(|e| e.to_string())?;
+                let f = &r.after;
+                let st = check_stream(&c, &r.result);
+                let raw_turn = f.loop_delta_yaw_deg - f.turn_error_deg;
+                let stream_ok = st.pop <= cyclify::cyclify::INTERIOR_POP_LIMIT
+                    && st.turns_deg.iter().all(|t| {
+                        cyclify::cyclify::wrap_angle((t - raw_turn).to_radians()).to_degrees().abs()
+                            <= cyclify::cyclify::TURN_ERROR_LIMIT_DEG
+                    });
+                let mut why = f.misses();
+                if !stream_ok {
+                    why.push(format!("stream: pop {:.2}, turns {:?} against {raw_turn:.1}", st.pop, st.turns_deg));
+                }
+                let line = format!(
+                    "{} | pop {:.2} | turn {:+.1} | lat {} | posedev {:.2}% | step {:.2} | accel {:.2} | skate {:.3}/{:.3} | stream pop {:.2}",
+                    r.method.name(),
+                    f.interior_pop,
+                    f.turn_error_deg,
+                    f.laterality.map_or("-".to_string(), |l| format!("{l:.1}")),
+                    f.pose_deviation,
+                    f.step_ratio,
+                    f.accel_ratio,
+                    f.foot_skate,
+                    f.foot_skate_original,
+                    st.pop
+                );
+                Ok((line, f.meets_bar() && stream_ok, f.class == MotionClass::Gait, why.join(", ")))
+            })();
+            (rel, result)
+        })
+        .collect();
+    let mut misses = Vec::new();
+    let mut gait_misses = Vec::new();
+    let mut met = 0;
+    for (rel, row) in &rows {
+        match row {
+            Ok((line, ok, gait_class, why)) => {
+                println!("{rel} | {line} | {}", if *ok { "meets".to_string() } else { format!("misses: {why}") });
+                met += *ok as usize;
+                if !ok {
+                    misses.push(format!("{rel}: {why}"));
+                }
+                if is_gait_clip(rel) && !(*ok && *gait_class) {
+                    gait_misses.push(format!("{rel}: gait class {gait_class}, {why}"));
+                }
+            }
+            Err(e) => {
+                println!("{rel} | error: {e}");
+                misses.push(format!("{rel}: {e}"));
+                if is_gait_clip(rel) {
+                    gait_misses.push(format!("{rel}: {e}"));
+                }
+            }
         }
     }
-    assert!(failures.is_empty(), "below the bar:\n{}", failures.join("\n"));
+    let needed = (0.95 * rows.len() as f64).ceil() as usize;
+    println!("{met} of {} clips meet the whole bar (needed {needed}); misses:\n{}", rows.len(), misses.join("\n"));
+    assert!(gait_misses.is_empty(), "gait clips below the gait bar:\n{}", gait_misses.join("\n"));
+    assert!(met >= needed, "{met} of {} clips meet the bar, fewer than 95%:\n{}", rows.len(), misses.join("\n"));
+    assert_eq!(rows.iter().filter(|(rel, _)| is_gait_clip(rel)).count(), 70, "the gait clips of the shared set");
+}
+
+/// The loops the issue found popping or spinning: measured as plain joint positions in a
+/// stream, no repetition pops or turns more than the raw cut, with `auto` and with the guided
+/// technique where it applies.
+#[test]
+fn the_clips_that_popped_or_spun_no_longer_do() {
+    for rel in [
+        "deep-motion-editing/xia_test/angry_13_000.bvh",
+        "bandai-namco/dataset-1/dataset-1_walk-back_normal_001.bvh",
+        "animation-toolkit/mixamo/jump.bvh",
+        "bandai-namco/dataset-1/dataset-1_run_normal_001.bvh",
+        "deep-motion-editing/xia_test/depressed_18_000.bvh",
+        "bandai-namco/dataset-1/dataset-1_kick_normal_001.bvh",
+    ] {
+        let clip = load(rel);
+        let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
+        for method in [Method::Auto, Method::Guided, Method::Reverse] {
+            let Ok(r) = c.run(&CyclifyOptions { method, ..CyclifyOptions::default() }) else { continue };
+            let st = check_stream(&c, &r.result);
+            let raw_turn = r.after.loop_delta_yaw_deg - r.after.turn_error_deg;
+            println!(
+                "{rel} {}: stream pop {:.2}, turns {:?} (raw {raw_turn:.1}), pop {:.2}, turn error {:.1}",
+                method.name(),
+                st.pop,
+                st.turns_deg,
+                r.after.interior_pop,
+                r.after.turn_error_deg
+            );
+            assert!(r.after.turn_error_deg.abs() <= 25.0, "{rel} {}: {:?}", method.name(), r.after);
+            if method != Method::Reverse {
+                assert!(st.pop <= 1.6 && r.after.interior_pop <= 1.6, "{rel} {}: stream pop {}", method.name(), st.pop);
+            }
+        }
+    }
 }
 
 #[test]

@@ -304,6 +304,9 @@ pub struct Cyclifier {
 impl Cyclifier {
     /// Detects the key events (or takes the given ones: hand edits are never re-detected).
     pub fn new(clip: &Clip, options: &EventOptions, events: Option<Vec<KeyEvent>>) -> Result<Cyclifier, CyclifyError> {
+        if clip.frame_count() < super::MIN_LOOP_FRAMES {
+            return Err(CyclifyError::TooShort { frames: clip.frame_count() });
+        }
         let poses = forward_kinematics(clip);
         let mut rig = Rig::with_poses(clip, &poses, &options.feet)?;
         let folded = super::rig::fold_moving_ancestors(clip, rig.root);
@@ -347,6 +350,9 @@ impl Cyclifier {
 
     /// A cyclifier with a rig measured with the given feet.
     pub fn with_feet(clip: &Clip, feet: &FootChoice, events: Vec<KeyEvent>) -> Result<Cyclifier, CyclifyError> {
+        if clip.frame_count() < super::MIN_LOOP_FRAMES {
+            return Err(CyclifyError::TooShort { frames: clip.frame_count() });
+        }
         let poses = forward_kinematics(clip);
         let mut rig = Rig::with_poses(clip, &poses, feet)?;
         let folded = super::rig::fold_moving_ancestors(clip, rig.root);
@@ -595,8 +601,67 @@ impl Cyclifier {
     }
 
     /// Chooses the cycle, runs the requested method (or every one, for `auto`) and measures.
+    ///
+    /// With `auto` for both the cycle and the method, a cycle on which no method meets the
+    /// whole bar is not the last word: the whole clip (first, for motion other than gait: a
+    /// gesture's natural loop is the whole action, rest to rest) and the next most typical
+    /// candidates (up to three) are tried, and the first on which a loop meets the bar is kept,
+    /// the reason saying so. Otherwise the most typical cycle's report stands.
     pub fn run(&self, options: &CyclifyOptions) -> Result<CyclifyReport, CyclifyError> {
+        let fraction = options.neighbour_fraction;
+        if !(fraction > 0.0 && fraction <= 0.5) {
+            return Err(CyclifyError::BadNeighbourFraction(fraction));
+        }
         let (candidates, chosen, cycle) = self.cycle(&options.cycle)?;
+        let first = self.run_on(candidates, chosen, cycle, options)?;
+        if options.method != Method::Auto || options.cycle != CycleChoice::Auto || first.after.meets_bar() {
+            return Ok(first);
+        }
+        let (a, b, extreme) = self.whole_clip_span();
+        let whole = self.span_cycle(a, b, Some(extreme)).ok().filter(|w| *w != first.cycle);
+        let mut others: Vec<usize> = (0..first.candidates.len()).filter(|i| Some(*i) != first.chosen).collect();
+        others.sort_by(|i, j| first.candidates[*i].score.total_cmp(&first.candidates[*j].score));
+        let mut tries: Vec<(Option<usize>, CycleEvents, String)> = others
+            .into_iter()
+            .take(3)
+            .map(|i| (Some(i), first.candidates[i].cycle.clone(), format!("candidate #{i}")))
+            .collect();
+        if let Some(w) = whole {
+            let entry = (None, w, "the whole clip".to_string());
+            if self.is_gait { tries.push(entry) } else { tries.insert(0, entry) }
+        }
+        for (index, cycle, label) in tries {
+            let Ok(mut r) = self.run_on(first.candidates.clone(), index, cycle, options) else { continue };
+            if r.after.meets_bar() {
+                r.reason = format!(
+                    "{label} ({:.3}..{:.3} s): {}; the most typical cycle ({:.3}..{:.3} s) had no loop within the bar \
+                     (its best, {}, misses {})",
+                    r.cycle.start(),
+                    r.cycle.end(),
+                    r.reason,
+                    first.cycle.start(),
+                    first.cycle.end(),
+                    first.method.name(),
+                    first.after.misses().join(", ")
+                );
+                return Ok(r);
+            }
+        }
+        Ok(first)
+    }
+
+    /// [`Cyclifier::run`] on one cycle.
+    fn run_on(
+        &self,
+        candidates: Vec<Candidate>,
+        chosen: Option<usize>,
+        cycle: CycleEvents,
+        options: &CyclifyOptions,
+    ) -> Result<CyclifyReport, CyclifyError> {
+        let frames = (cycle.end() - cycle.start()) / self.clip.frame_time_secs();
+        if frames < super::MIN_LOOP_FRAMES as f64 - 0.5 {
+            return Err(CyclifyError::CycleTooShort { start_secs: cycle.start(), end_secs: cycle.end(), frames });
+        }
         let raw = self.run_method(Method::Raw, &cycle, options)?;
         let class = if self.cycle_is_gait(&cycle) { MotionClass::Gait } else { MotionClass::Other };
         let take_start =

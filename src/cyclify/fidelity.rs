@@ -272,3 +272,52 @@ pub fn one_sided(speeds: &[(f32, f32)]) -> Vec<(usize, bool, f32)> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (no dependency for a test).
+    fn noise(seed: &mut u64) -> f32 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 40) as f32 / (1u64 << 24) as f32) - 0.5
+    }
+
+    #[test]
+    fn nearest_pose_matches_a_search_of_every_frame() {
+        let mut seed = 7;
+        // A smooth take (a random walk of 12 joints) and queries near it and far from it.
+        let mut pose: Vec<Vec3> = (0..12).map(|_| Vec3::ZERO).collect();
+        let take: Vec<Vec<Vec3>> = (0..900)
+            .map(|_| {
+                for p in &mut pose {
+                    *p += 0.02 * Vec3::new(noise(&mut seed), noise(&mut seed), noise(&mut seed));
+                }
+                pose.clone()
+            })
+            .collect();
+        let index = Take::new(&take);
+        let mean = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).map(|(x, y)| x.distance(*y)).sum::<f32>() / a.len() as f32;
+        for q in 0..200 {
+            let spread = if q % 2 == 0 { 0.01 } else { 0.5 };
+            let query: Vec<Vec3> = take[(q * 37) % take.len()]
+                .iter()
+                .map(|p| *p + spread * Vec3::new(noise(&mut seed), noise(&mut seed), noise(&mut seed)))
+                .collect();
+            let brute = take.iter().map(|t| mean(&query, t)).fold(f32::INFINITY, f32::min);
+            let (d, frame) = index.nearest(&query, (q * 11) % take.len());
+            assert!((d - brute).abs() <= 1e-5 * (1.0 + brute), "query {q}: {d} vs {brute}");
+            assert!((mean(&query, &take[frame]) - d).abs() <= 1e-5 * (1.0 + d), "query {q}: frame {frame}");
+        }
+    }
+
+    #[test]
+    fn the_takes_percentiles_are_those_of_its_steps_and_second_differences() {
+        // One joint moving by 1 per frame along x, then standing: steps 1 or 0.
+        let take: Vec<Vec<Vec3>> = (0..200).map(|f| vec![Vec3::new(f.min(150) as f32, 0.0, 0.0)]).collect();
+        let t = Take::new(&take);
+        assert!((t.step_p99 - 1.0).abs() < 1e-6);
+        // A single second difference of 1 (where it stops) among 198: below the 99th percentile.
+        assert!(t.accel_p99 < 1e-3);
+    }
+}

@@ -35,6 +35,10 @@ pub use techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
 
 use crate::model::{Clip, ModelError};
 
+/// The fewest frames a loop may have: fewer cannot hold a motion and its seam (the figures
+/// need neighbouring frames either side of it).
+pub const MIN_LOOP_FRAMES: usize = 8;
+
 /// Why a loop could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum CyclifyError {
@@ -50,6 +54,15 @@ pub enum CyclifyError {
     Empty,
     #[error("the cycle {start_secs:.3}..{end_secs:.3} s lies outside the clip (0..{duration_secs:.3} s) or is empty")]
     BadCycle { start_secs: f64, end_secs: f64, duration_secs: f64 },
+    #[error("a loop needs at least {MIN_LOOP_FRAMES} frames; the clip has {frames}")]
+    TooShort { frames: usize },
+    #[error(
+        "the cycle {start_secs:.3}..{end_secs:.3} s spans {frames:.1} frames; a loop needs at least {MIN_LOOP_FRAMES} \
+         (check the key events)"
+    )]
+    CycleTooShort { start_secs: f64, end_secs: f64, frames: f64 },
+    #[error("the neighbour fraction is {0}; it must be a number above 0 and at most 0.5 (of the cycle)")]
+    BadNeighbourFraction(f64),
     #[error(transparent)]
     Body(#[from] crate::kinematics::BodyError),
     #[error(transparent)]

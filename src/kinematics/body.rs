@@ -27,7 +27,10 @@ pub enum BodyError {
     NoSuchJoint(String),
     #[error("the left and right foot are the same joint '{0}'")]
     SameFoot(String),
-    #[error("no left and right foot joints found by name or by topology; name them explicitly")]
+    #[error(
+        "no legs found: no joints are named as feet and no two leg chains branch below the hips \
+         (arms are not taken for legs); name the foot joints explicitly"
+    )]
     NoFeet,
 }
 
@@ -227,6 +230,19 @@ fn topology_feet(skeleton: &Skeleton, poses: &ModelPoses) -> Option<Feet> {
         }
     };
     let (a, b) = (foot_of(ends[0].1), foot_of(ends[1].1));
+    // The lowest ends of an upper body (or of a skeleton hanging its arms below the first
+    // branching joint) are hands: a chain named like an arm is not a leg.
+    let arm_like = |j: JointId| {
+        skeleton.ancestors(j).take_while(|x| *x != pelvis).any(|x| {
+            let n = normalised(&skeleton.joint(x).name);
+            ["arm", "hand", "wrist", "elbow", "shoulder", "clavicle", "collar", "finger", "thumb"]
+                .iter()
+                .any(|w| n.contains(w))
+        })
+    };
+    if arm_like(a) || arm_like(b) {
+        return None;
+    }
     // The foot on the +X side of the pelvis in the first frame is taken as the left one.
     let px = poses.position(0, pelvis).x;
     let (left, right) = if poses.position(0, a).x - px >= poses.position(0, b).x - px { (a, b) } else { (b, a) };

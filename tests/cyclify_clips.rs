@@ -147,23 +147,27 @@ fn auto_meets_the_whole_bar_on_the_shared_clips_in_a_loop_and_in_a_stream() {
     assert_eq!(rows.iter().filter(|(rel, _)| is_gait_clip(rel)).count(), 70, "the gait clips of the shared set");
 }
 
-/// The loops the issue found popping or spinning: measured as plain joint positions in a
-/// stream, no repetition pops or turns more than the raw cut, with `auto` and with the guided
-/// technique where it applies.
+/// The loops that popped or spun: measured as plain joint positions in a stream, no repetition
+/// pops or turns more than the raw cut. The guided technique popped where its neighbour data
+/// reached across the seam of a clip taken as a loop, or across travel carried by a moving
+/// `joint_Root`; the kick spun because the blend did not keep the turn of the part it replaced.
+/// (On the jump and the punch, whose cycles are not repeated in their takes, guided blends
+/// unlike poses and is ruled out by its figures; `auto` loops them whole.)
 #[test]
 fn the_clips_that_popped_or_spun_no_longer_do() {
-    for rel in [
-        "deep-motion-editing/xia_test/angry_13_000.bvh",
-        "bandai-namco/dataset-1/dataset-1_walk-back_normal_001.bvh",
-        "animation-toolkit/mixamo/jump.bvh",
-        "bandai-namco/dataset-1/dataset-1_run_normal_001.bvh",
-        "deep-motion-editing/xia_test/depressed_18_000.bvh",
-        "bandai-namco/dataset-1/dataset-1_kick_normal_001.bvh",
+    let all = [Method::Auto, Method::Guided, Method::Reverse];
+    for (rel, methods) in [
+        ("deep-motion-editing/xia_test/angry_13_000.bvh", &all[..]),
+        ("bandai-namco/dataset-1/dataset-1_walk-back_normal_001.bvh", &all[..]),
+        ("bandai-namco/dataset-1/dataset-1_run_normal_001.bvh", &all[..]),
+        ("bandai-namco/dataset-1/dataset-1_kick_normal_001.bvh", &all[..]),
+        ("animation-toolkit/mixamo/jump.bvh", &all[..1]),
+        ("deep-motion-editing/xia_test/depressed_18_000.bvh", &all[..1]),
     ] {
         let clip = load(rel);
         let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
-        for method in [Method::Auto, Method::Guided, Method::Reverse] {
-            let Ok(r) = c.run(&CyclifyOptions { method, ..CyclifyOptions::default() }) else { continue };
+        for &method in methods {
+            let r = c.run(&CyclifyOptions { method, ..CyclifyOptions::default() }).unwrap();
             let st = check_stream(&c, &r.result);
             let raw_turn = r.after.loop_delta_yaw_deg - r.after.turn_error_deg;
             println!(
@@ -175,9 +179,10 @@ fn the_clips_that_popped_or_spun_no_longer_do() {
                 r.after.turn_error_deg
             );
             assert!(r.after.turn_error_deg.abs() <= 25.0, "{rel} {}: {:?}", method.name(), r.after);
-            if method != Method::Reverse {
-                assert!(st.pop <= 1.6 && r.after.interior_pop <= 1.6, "{rel} {}: stream pop {}", method.name(), st.pop);
+            for t in &st.turns_deg {
+                assert!((t - raw_turn).abs() <= 25.0, "{rel} {}: turns {:?}", method.name(), st.turns_deg);
             }
+            assert!(st.pop <= 1.6 && r.after.interior_pop <= 1.6, "{rel} {}: stream pop {}", method.name(), st.pop);
         }
     }
 }

@@ -120,13 +120,15 @@ fn streams_carry_the_root_on_and_in_place_removes_travel() {
 }
 
 #[test]
-fn auto_picks_a_technique_and_reports_every_method() {
+fn auto_keeps_a_loop_within_the_bar_and_reports_every_method() {
     // An uneven swing: left-right symmetric but not the same played backwards.
     let w = Walker { fps: 30.0, frames: 150, harmonic: 0.3, ..Walker::default() };
     let clip = w.clip();
     let c = Cyclifier::new(&clip, &cyclify::events::EventOptions::default(), None).unwrap();
     let r = c.run(&CyclifyOptions::default()).unwrap();
-    assert!(matches!(r.method, Method::Guided | Method::Mirror | Method::Reverse));
+    println!("auto: {}: {}", r.method.name(), r.reason);
+    assert_ne!(r.method, Method::Auto);
+    assert!(r.after.meets_bar(), "{}: {:?}", r.reason, r.after);
     assert_eq!(r.results.len(), Method::ALL.len());
     assert!(r.category.mirror < r.category.reverse, "a walk is mirror material: {:?}", r.category);
     // The walker's feet slide by construction, so the foot lock moves its legs a little.

@@ -359,14 +359,15 @@ pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) ->
     // Second differences, cyclic.
     let second = |k: usize| -> f32 { rms_second(&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]) };
     let inner: Vec<f32> = (1..n.saturating_sub(1)).map(second).collect();
-    // The yardsticks: the loop's typical motion, or the motion just around the seam where that
-    // is less (a seam inside a rest is judged by the rest's own tiny motion).
+    // The yardsticks: the loop's typical motion, or, where the seam falls inside a rest (the
+    // body moving less on both sides of it), the rest's own tiny motion: the larger of the
+    // typical motions just before and just after the seam.
     let w = seam_window(n, looped.clip.frame_time_secs());
-    let near: Vec<f32> = steps[..w].iter().chain(&steps[steps.len() - w..]).copied().collect();
-    let near_second: Vec<f32> =
-        inner[..w.min(inner.len())].iter().chain(&inner[inner.len() - w.min(inner.len())..]).copied().collect();
-    let step_yardstick = median_step.min(percentile(&near, 0.5).max(STILL));
-    let accel_yardstick = percentile(&inner, 0.95).min(percentile(&near_second, 0.95).max(STILL)).max(1e-9);
+    let wi = w.min(inner.len());
+    let around = |before: &[f32], after: &[f32], p: f32| percentile(before, p).max(percentile(after, p));
+    let step_yardstick = median_step.min(around(&steps[steps.len() - w..], &steps[..w], 0.5).max(STILL));
+    let accel_yardstick =
+        percentile(&inner, 0.95).min(around(&inner[inner.len() - wi..], &inner[..wi], 0.95).max(STILL)).max(1e-9);
     let step_ratio = seam_step / step_yardstick;
     let accel_ratio = second(0).max(second(n - 1)) / accel_yardstick;
     let joint_ratio = |j: usize| {

@@ -1,13 +1,17 @@
 //! Cyclification benchmarks: one technique on a 120-frame, 31-joint cycle; `auto` on a
-//! one-minute 120 fps take including cycle extraction; `cyclify report` over every shared clip
-//! (reading, detection, every method, in parallel). They read `../shared/clips`.
+//! one-minute 120 fps take including cycle extraction; the fidelity figures' own cost on that
+//! take; `cyclify report` over every shared clip (reading, detection, every method, in
+//! parallel). They read `../shared/clips`.
 
 mod common;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use cyclify::cyclify::{CycleEvents, Cyclifier, CyclifyOptions, Neighbours, Rig, WeightCurve, guided, mirrored};
+use cyclify::cyclify::{
+    CycleEvents, Cyclifier, CyclifyOptions, Limbs, Neighbours, Rig, Take, WeightCurve, features, guided, mirrored,
+};
 use cyclify::events::EventOptions;
 use cyclify::kinematics::FootChoice;
+use cyclify::kinematics::forward_kinematics;
 use std::hint::black_box;
 
 fn technique(c: &mut Criterion) {
@@ -52,6 +56,36 @@ fn auto(c: &mut Criterion) {
     g.finish();
 }
 
+/// What the fidelity figures cost on their own, measured on the one-minute take: the take's
+/// pose features and nearest-pose index, and the figures of every method's loop of `auto`.
+/// In `auto` the take is measured while the key events are found and the loops' figures on
+/// all cores, so this (done serially) is the most they add to it.
+fn fidelity(c: &mut Criterion) {
+    let take = common::one_minute_take();
+    let cy = Cyclifier::new(&take, &EventOptions::default(), None).unwrap();
+    let report = cy.run(&CyclifyOptions::default()).unwrap();
+    let poses = forward_kinematics(&take);
+    let loops: Vec<_> = report
+        .results
+        .iter()
+        .filter_map(|m| m.outcome.as_ref().ok())
+        .map(|(p, _)| features(&cy.rig, &p.clip))
+        .collect();
+    let mut g = c.benchmark_group("fidelity_figures_one_minute_120fps");
+    g.sample_size(10);
+    g.bench_function("take_index", |b| {
+        b.iter(|| Take::of_poses(&cy.rig, black_box(&take), &poses, 0..take.frame_count()))
+    });
+    g.bench_function(format!("pose_deviation_of_{}_loops", loops.len()), |b| {
+        b.iter(|| loops.iter().map(|f| cy.take.pose_deviation(black_box(f), cy.take_first)).sum::<f32>())
+    });
+    let limbs = Limbs::of(&cy.rig);
+    g.bench_function(format!("laterality_of_{}_loops", loops.len()), |b| {
+        b.iter(|| loops.iter().map(|f| limbs.speeds(black_box(f), take.frame_time_secs()).len()).sum::<usize>())
+    });
+    g.finish();
+}
+
 fn report(c: &mut Criterion) {
     let files = cyclify::cli::bvh_files(&[common::clips_dir()]).unwrap();
     let mut g = c.benchmark_group("report_all_shared_clips");
@@ -62,5 +96,5 @@ fn report(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, technique, auto, report);
+criterion_group!(benches, technique, auto, fidelity, report);
 criterion_main!(benches);

@@ -5,10 +5,9 @@ use super::fidelity::Take;
 use super::fidelity::{KEPT_RATIO, Limbs, one_sided};
 use super::metrics::{
     FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
-    foot_skate_allowed, seam_figures_against,
+    figures_but_pose_deviation, foot_skate_allowed, pose_deviation, seam_figures_against,
 };
 use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
-use super::root::RootPose;
 use super::techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
 use super::{CyclifyError, Rig, baselines};
 use crate::events::{EventAnalysis, EventKind, EventOptions, KeyEvent, analyse};
@@ -315,17 +314,27 @@ impl Cyclifier {
         }
         let clip = folded.as_ref().unwrap_or(clip);
         let given = events.is_some();
-        let (events, is_gait) = match events {
-            Some(e) => {
-                let gait = e.iter().any(|e| e.kind == crate::events::EventKind::Strike);
-                (e, gait)
-            }
-            None => {
-                let a: EventAnalysis = analyse(clip, &poses, options)?;
-                (a.events, a.is_gait)
-            }
-        };
-        let c = Cyclifier::measured(clip.clone(), rig, events, is_gait, &poses);
+        // The take is measured while the key events are found: neither needs the other.
+        let mut c = Cyclifier::unmeasured(clip.clone(), rig, Vec::new(), false);
+        c.data = c.usable_span_with(&poses);
+        let (found, (take, take_first)) = rayon::join(
+            || -> Result<(Vec<KeyEvent>, bool), CyclifyError> {
+                Ok(match events {
+                    Some(e) => {
+                        let gait = e.iter().any(|e| e.kind == crate::events::EventKind::Strike);
+                        (e, gait)
+                    }
+                    None => {
+                        let a: EventAnalysis = analyse(clip, &poses, options)?;
+                        (a.events, a.is_gait)
+                    }
+                })
+            },
+            || c.take_of(&poses),
+        );
+        (c.events, c.is_gait) = found?;
+        (c.take, c.take_first) = (take, take_first);
+        let is_gait = c.is_gait;
         if !given && is_gait && candidate_cycles(&c.events).is_empty() {
             let (a, b, _) = c.whole_clip_span_with(&poses);
             let once = baselines::raw_cut(&c.rig, &c.clip, a, b)?;
@@ -366,7 +375,15 @@ impl Cyclifier {
 
     /// The usable span and the take measured from the clip's poses.
     fn measured(clip: Clip, rig: Rig, events: Vec<KeyEvent>, is_gait: bool, poses: &ModelPoses) -> Cyclifier {
-        let mut c = Cyclifier {
+        let mut c = Cyclifier::unmeasured(clip, rig, events, is_gait);
+        c.data = c.usable_span_with(poses);
+        c.measure_take(poses);
+        c
+    }
+
+    /// A cyclifier whose usable span and take are still to be measured.
+    fn unmeasured(clip: Clip, rig: Rig, events: Vec<KeyEvent>, is_gait: bool) -> Cyclifier {
+        Cyclifier {
             clip,
             rig,
             events,
@@ -376,23 +393,20 @@ impl Cyclifier {
             junction: None,
             take: Arc::new(Take::new(&[])),
             take_first: 0,
-        };
-        c.data = c.usable_span_with(poses);
-        c.measure_take(poses);
-        c
+        }
     }
 
-    /// The pose features of the usable span.
     fn measure_take(&mut self, poses: &ModelPoses) {
+        (self.take, self.take_first) = self.take_of(poses);
+    }
+
+    /// The pose features of the usable span, measured, and its first frame.
+    fn take_of(&self, poses: &ModelPoses) -> (Arc<Take>, usize) {
         let dt = self.clip.frame_time_secs();
         let last = self.clip.frame_count() - 1;
         let first = ((self.data.0 / dt - 1e-6).ceil().max(0.0) as usize).min(last);
         let end = ((self.data.1 / dt + 1e-6).floor() as usize).clamp(first, last);
-        let features: Vec<Vec<Vec3>> = (first..=end)
-            .map(|f| self.rig.features_of(poses.frame_positions(f), &RootPose::of_frame(&self.rig, &self.clip, f)))
-            .collect();
-        self.take = Arc::new(Take::new(&features));
-        self.take_first = first;
+        (Arc::new(Take::of_poses(&self.rig, &self.clip, poses, first..end + 1)), first)
     }
 
     fn usable_span_with(&self, poses: &crate::kinematics::ModelPoses) -> (f64, f64) {
@@ -681,25 +695,40 @@ impl Cyclifier {
             .par_iter()
             .map(|&m| MethodResult {
                 method: m,
-                outcome: self
-                    .run_method(m, &cycle, options)
-                    .map(|p| {
-                        let f = seam_figures_against(&self.rig, &p, &reference);
-                        if !is_technique(m) || options.foot_lock == FootLock::Off {
-                            return (p, f);
-                        }
-                        let planted = if standing { p.in_place(&self.rig) } else { Ok(p.clone()) };
-                        let Ok(locked) = planted.and_then(|q| super::lock_feet(&self.rig, &q)) else {
-                            return (p, f);
-                        };
-                        let fl = seam_figures_against(&self.rig, &locked, &reference);
-                        let helps = fl.foot_skate < f.foot_skate
-                            && fl.step_ratio <= f.step_ratio.max(f.class.step_limit())
-                            && fl.accel_ratio <= f.accel_ratio.max(f.class.accel_limit())
-                            && (fl.keeps_fidelity() || !f.keeps_fidelity());
-                        if options.foot_lock == FootLock::On || helps { (locked, fl) } else { (p, f) }
-                    })
-                    .map_err(|e| e.to_string()),
+                outcome: if m == Method::Raw {
+                    Ok((raw.clone(), before.clone()))
+                } else {
+                    self.run_method(m, &cycle, options)
+                        .map(|p| {
+                            let (f, features) = figures_but_pose_deviation(&self.rig, &p, &reference);
+                            let (p, mut f, features) = if !is_technique(m) || options.foot_lock == FootLock::Off {
+                                (p, f, features)
+                            } else {
+                                let planted = if standing { p.in_place(&self.rig) } else { Ok(p.clone()) };
+                                match planted.and_then(|q| super::lock_feet(&self.rig, &q)) {
+                                    Err(_) => (p, f, features),
+                                    Ok(locked) => {
+                                        let (fl, locked_features) =
+                                            figures_but_pose_deviation(&self.rig, &locked, &reference);
+                                        // Decided before the nearest-pose search, which leg IK
+                                        // hardly changes.
+                                        let helps = fl.foot_skate < f.foot_skate
+                                            && fl.step_ratio <= f.step_ratio.max(f.class.step_limit())
+                                            && fl.accel_ratio <= f.accel_ratio.max(f.class.accel_limit())
+                                            && (fl.keeps_fidelity() || !f.keeps_fidelity());
+                                        if options.foot_lock == FootLock::On || helps {
+                                            (locked, fl, locked_features)
+                                        } else {
+                                            (p, f, features)
+                                        }
+                                    }
+                                }
+                            };
+                            f.pose_deviation = pose_deviation(&features, &reference);
+                            (p, f)
+                        })
+                        .map_err(|e| e.to_string())
+                },
             })
             .collect();
         let (pick, reason) = if options.method == Method::Auto {

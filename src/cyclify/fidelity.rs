@@ -11,28 +11,119 @@
 use super::Rig;
 use crate::math::percentile;
 use glam::Vec3;
+use rayon::prelude::*;
+
+/// How many projections [`Take::nearest`] orders and prunes its candidates by.
+const KEYS: usize = 6;
+/// Frames in a leaf of the k-d tree.
+const LEAF: usize = 32;
+/// Joints summed at once in the scan.
+const LANES: usize = 8;
+
+/// `sum |a_i - b_i|` over equally long slices whose length is a multiple of [`LANES`], stopping
+/// (with infinity) once past `limit`.
+fn l1_within(a: &[f32], b: &[f32], limit: f32) -> f32 {
+    let mut sum = 0.0;
+    for (x, y) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+        let mut acc = [0.0f32; LANES];
+        for l in 0..LANES {
+            acc[l] = (x[l] - y[l]).abs();
+        }
+        sum += acc.iter().sum::<f32>();
+        if sum > limit {
+            return f32::INFINITY;
+        }
+    }
+    sum
+}
+
+/// `sum |a_j - b_j|` over joints given as three rows of coordinates each (`[3][lanes]`),
+/// stopping (with infinity) once past `limit`.
+fn distance_within(a: &[f32], b: &[f32], lanes: usize, limit: f32) -> f32 {
+    let mut sum = 0.0;
+    for start in (0..lanes).step_by(LANES) {
+        let mut acc = [0.0f32; LANES];
+        for l in 0..LANES {
+            let i = start + l;
+            let (dx, dy, dz) = (a[i] - b[i], a[lanes + i] - b[lanes + i], a[2 * lanes + i] - b[2 * lanes + i]);
+            acc[l] = (dx * dx + dy * dy + dz * dz).sqrt();
+        }
+        sum += acc.iter().sum::<f32>();
+        if sum > limit {
+            return f32::INFINITY;
+        }
+    }
+    sum
+}
+
+/// A box of the k-d tree: stored positions `start..end`, the keys' range over them, and its
+/// two halves (`None` for a leaf).
+#[derive(Clone, Debug)]
+struct Node {
+    start: u32,
+    end: u32,
+    low: [f32; KEYS],
+    high: [f32; KEYS],
+    children: Option<(u32, u32)>,
+}
+
+/// Builds the node over `frames` (take frames, reordered in place), stored from position
+/// `offset`, and its descendants; returns its index.
+fn build_node(frames: &mut [u32], offset: usize, keys: &[[f32; KEYS]], nodes: &mut Vec<Node>) -> u32 {
+    let (mut low, mut high) = ([f32::INFINITY; KEYS], [f32::NEG_INFINITY; KEYS]);
+    for &f in frames.iter() {
+        for d in 0..KEYS {
+            low[d] = low[d].min(keys[f as usize][d]);
+            high[d] = high[d].max(keys[f as usize][d]);
+        }
+    }
+    let index = nodes.len() as u32;
+    nodes.push(Node { start: offset as u32, end: (offset + frames.len()) as u32, low, high, children: None });
+    if frames.len() > LEAF {
+        let dim = (0..KEYS).max_by(|a, b| (high[*a] - low[*a]).total_cmp(&(high[*b] - low[*b]))).unwrap_or(0);
+        let mid = frames.len() / 2;
+        frames.select_nth_unstable_by(mid, |a, b| keys[*a as usize][dim].total_cmp(&keys[*b as usize][dim]));
+        let (left, right) = frames.split_at_mut(mid);
+        let l = build_node(left, offset, keys, nodes);
+        let r = build_node(right, offset + mid, keys, nodes);
+        nodes[index as usize].children = Some((l, r));
+    }
+    index
+}
 
 /// The take a loop is made from, measured once and shared by every method tried on it.
 ///
 /// # Invariants
-/// `features` holds `frames * joints` entries, `[frame][joint]`, with `frames >= 1`;
-/// `sorted` is a permutation of `0..frames` ordered by `key[0]`.
+/// `rows` holds `frames * 3 * lanes` entries and `projections` `frames * lanes`; `sorted` is a
+/// permutation of `0..frames` in the leaf order of `nodes` and `position` its inverse; an
+/// empty take (no frames or no joints) finds every pose at distance 0.
 #[derive(Clone, Debug)]
 pub struct Take {
     joints: usize,
+    /// Indexed poses, and the take frames between two of them (indexed pose `i` is take frame
+    /// `i * every`).
     frames: usize,
-    /// Features in `sorted` order, joints in `joint_order` order (the scan reads them in a
-    /// row and abandons a candidate after its busiest joints).
-    features: Vec<Vec3>,
+    every: usize,
+    /// The poses in `sorted` order as rows of x, y and z coordinates (`[position][3][lanes]`),
+    /// joints in `joint_order` order (busiest first, so that a far candidate is abandoned
+    /// early), padded with zeros to `lanes` joints for a scan that runs eight joints at a time.
+    rows: Vec<f32>,
+    lanes: usize,
     /// Take frame of each sorted position, and the sorted position of each take frame.
     sorted: Vec<u32>,
     position: Vec<u32>,
     joint_order: Vec<usize>,
-    /// Two projections whose difference between two poses never exceeds their mean joint
-    /// distance (per-joint weights of length at most 1, averaged over the joints), at each
-    /// sorted position.
-    keys: [Vec<f32>; 2],
-    weights: [Vec<Vec3>; 2],
+    /// Keys: the joints' projections (below) weighed by the signs of a principal direction of
+    /// them and averaged over the joints: the difference of two poses' keys never exceeds their
+    /// mean joint distance. `keys[k][position]`; signs in `joint_order` order.
+    keys: Vec<[f32; KEYS]>,
+    nodes: Vec<Node>,
+    signs: [Vec<f32>; KEYS],
+    /// Each joint's principal direction of motion, and every stored pose's joints projected on
+    /// it (`[position][joint]`): the mean over the joints of the projections' differences is
+    /// a tighter lower bound of the mean joint distance.
+    axes: Vec<Vec3>,
+    projections: Vec<f32>,
     /// The 99th percentile of the pose change between neighbouring frames (body heights per
     /// frame) and of the second differences.
     pub step_p99: f32,
@@ -52,47 +143,139 @@ pub(crate) fn rms_second(a: &[Vec3], b: &[Vec3], c: &[Vec3]) -> f32 {
 }
 
 impl Take {
+    /// The take of frames `frames` of a clip whose model-space poses are `poses` (its pose
+    /// features computed on all cores).
+    pub fn of_poses(
+        rig: &Rig,
+        clip: &crate::model::Clip,
+        poses: &crate::kinematics::ModelPoses,
+        frames: std::ops::Range<usize>,
+    ) -> Take {
+        let joints = rig.body_joints.len();
+        let first = frames.start;
+        let mut features = vec![Vec3::ZERO; frames.len() * joints];
+        features.par_chunks_mut(joints.max(1) * 256).enumerate().for_each(|(c, chunk)| {
+            let mut frame = Vec::with_capacity(joints);
+            for (i, out) in chunk.chunks_mut(joints.max(1)).enumerate() {
+                let f = first + c * 256 + i;
+                frame.clear();
+                rig.features_into(
+                    poses.frame_positions(f),
+                    clip.rotation(f, rig.root),
+                    clip.translation(f, rig.root),
+                    &mut frame,
+                );
+                out.copy_from_slice(&frame);
+            }
+        });
+        Take::from_flat(&features, joints)
+    }
+
     /// The take of pose features `[frame][joint]` (at least one frame).
     pub fn new(features: &[Vec<Vec3>]) -> Take {
-        let frames = features.len().max(1);
         let joints = features.first().map_or(0, Vec::len);
-        let at = |f: usize| features.get(f).map_or(&[][..], |v| &v[..]);
-        let steps: Vec<f32> = (1..features.len()).map(|f| rms_distance(at(f), at(f - 1))).collect();
-        let seconds: Vec<f32> = (2..features.len()).map(|f| rms_second(at(f - 2), at(f - 1), at(f))).collect();
+        let flat: Vec<Vec3> = features.iter().flat_map(|f| f.iter().copied()).collect();
+        Take::from_flat(&flat, joints)
+    }
+
+    /// The take of pose features given flat, `[frame][joint]` with `joints` joints a frame.
+    pub fn from_flat(features: &[Vec3], joints: usize) -> Take {
+        let count = if joints == 0 { 0 } else { features.len() / joints };
+        let at = |f: usize| if f < count { &features[f * joints..(f + 1) * joints] } else { &[][..] };
+        // Frame-to-frame changes and second differences, in blocks on all cores.
+        let scale = 1.0 / joints.max(1) as f32;
+        let measure = |f: usize| -> (f32, f32) {
+            let (a, b) = (at(f - 1), at(f));
+            let mut step = 0.0;
+            for k in 0..joints {
+                step += (b[k] - a[k]).length_squared();
+            }
+            let mut second = f32::NAN;
+            if f >= 2 {
+                let z = at(f - 2);
+                let mut sum = 0.0;
+                for k in 0..joints {
+                    sum += (z[k] - 2.0 * a[k] + b[k]).length_squared();
+                }
+                second = (sum * scale).sqrt();
+            }
+            ((step * scale).sqrt(), second)
+        };
+        let changes: Vec<(f32, f32)> = (1..count.max(1)).into_par_iter().with_min_len(512).map(measure).collect();
+        let steps: Vec<f32> = changes.iter().map(|c| c.0).collect();
+        let seconds: Vec<f32> = changes.iter().map(|c| c.1).filter(|s| !s.is_nan()).collect();
         let step_p99 = percentile(&steps, 0.99).max(1e-9);
         let accel_p99 = percentile(&seconds, 0.99).max(1e-9);
-        // Principal directions of a sample of the poses, by power iteration: projections onto
-        // them spread the poses widest, so the search window they give is narrow.
-        let stride = (features.len() / 400).max(1);
-        let sample: Vec<&[Vec3]> = (0..features.len()).step_by(stride).map(at).collect();
+        // The index holds at most `INDEXED` poses: every `every`-th frame of a longer take (the
+        // motion between them stands in for the frames in between).
+        let all = count;
+        let every = all.div_ceil(INDEXED).max(1);
+        let count = all.div_ceil(every);
+        let at = |i: usize| at(i * every);
+        // A sample of the poses, centred.
+        let stride = (count / 256).max(1);
+        let sample: Vec<&[Vec3]> = (0..count).step_by(stride).map(at).collect();
         let mut mean = vec![Vec3::ZERO; joints];
-        for s in &sample {
-            for (m, x) in mean.iter_mut().zip(s.iter()) {
-                *m += *x;
+        for x in &sample {
+            mean.iter_mut().zip(x.iter()).for_each(|(m, v)| *m += *v);
+        }
+        mean.iter_mut().for_each(|m| *m /= sample.len().max(1) as f32);
+        let centred: Vec<Vec3> = sample.iter().flat_map(|x| x.iter().zip(&mean).map(|(v, m)| *v - *m)).collect();
+        let sample_rows = || centred.chunks(joints.max(1));
+        // Joints that move most first, so that a far candidate is abandoned early.
+        let mut spread: Vec<(f32, usize)> =
+            (0..joints).map(|j| (sample_rows().map(|x| x[j].length_squared()).sum::<f32>(), j)).collect();
+        spread.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let joint_order: Vec<usize> = spread.into_iter().map(|(_, j)| j).collect();
+        // Each joint's principal direction of motion (power iteration on its 3x3 covariance).
+        let axes: Vec<Vec3> = joint_order
+            .iter()
+            .map(|&j| {
+                let cov = sample_rows().fold(glam::Mat3::ZERO, |m, x| {
+                    let v = x[j];
+                    m + glam::Mat3::from_cols(v * v.x, v * v.y, v * v.z)
+                });
+                let mut e = Vec3::new(0.577, 0.577, 0.577);
+                for _ in 0..24 {
+                    let next = cov * e;
+                    if next.length_squared() < 1e-30 {
+                        break;
+                    }
+                    e = next.normalize();
+                }
+                e
+            })
+            .collect();
+        // Every frame's joints projected on their axes, `[frame][joint]` in `joint_order` order.
+        let mut projected = vec![0.0f32; count * joints];
+        for f in 0..count {
+            let x = at(f);
+            for (k, (&j, e)) in joint_order.iter().zip(&axes).enumerate() {
+                projected[f * joints + k] = x[j].dot(*e);
             }
         }
-        for m in &mut mean {
-            *m /= sample.len().max(1) as f32;
-        }
-        let centred: Vec<Vec<Vec3>> =
-            sample.iter().map(|s| s.iter().zip(&mean).map(|(x, m)| *x - *m).collect()).collect();
-        let dot = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).map(|(x, y)| x.dot(*y)).sum::<f32>();
-        let mut directions: Vec<Vec<Vec3>> = Vec::new();
-        for d in 0..2 {
-            let mut v: Vec<Vec3> =
-                (0..joints).map(|j| Vec3::new(1.0 + j as f32 * 0.01, 0.5 - d as f32, 0.25 + d as f32)).collect();
+        let prow = |f: usize| &projected[f * joints..(f + 1) * joints];
+        // Principal directions of the projected poses (power iteration, each new direction kept
+        // orthogonal to those before). A key weighs each joint's projection by the sign of its
+        // component: never more than 1, so the key's difference over the joint count bounds the
+        // mean joint distance from below, and every joint counts fully.
+        let sdot = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f32>();
+        let s_rows: Vec<&[f32]> = (0..count).step_by(stride).map(prow).collect();
+        let mut directions: Vec<Vec<f32>> = Vec::with_capacity(KEYS);
+        for d in 0..KEYS {
+            let mut v: Vec<f32> =
+                (0..joints).map(|j| 1.0 + 0.37 * ((j * 7 + d * 3) % 5) as f32 - 0.6 * (j % 2) as f32).collect();
             for _ in 0..16 {
-                let mut next = vec![Vec3::ZERO; joints];
-                for x in &centred {
-                    let mut x = x.clone();
-                    for u in &directions {
-                        let c = dot(&x, u);
-                        x.iter_mut().zip(u).for_each(|(a, b)| *a -= *b * c);
-                    }
-                    let c = dot(&x, &v);
-                    next.iter_mut().zip(&x).for_each(|(a, b)| *a += *b * c);
+                let mut next = vec![0.0f32; joints];
+                for x in &s_rows {
+                    let c = sdot(x, &v);
+                    next.iter_mut().zip(x.iter()).for_each(|(a, b)| *a += *b * c);
                 }
-                let len = dot(&next, &next).sqrt();
+                for u in &directions {
+                    let c = sdot(&next, u);
+                    next.iter_mut().zip(u).for_each(|(a, b)| *a -= *b * c);
+                }
+                let len = sdot(&next, &next).sqrt();
                 if !(len > 1e-20) {
                     break;
                 }
@@ -100,35 +283,59 @@ impl Take {
             }
             directions.push(v);
         }
-        // Scaled so that the largest joint weight has length 1: then the projection of a pose
-        // difference, over the joint count, is at most the mean joint distance.
-        let weights: [Vec<Vec3>; 2] = std::array::from_fn(|d| {
-            let v = &directions[d];
-            let largest = v.iter().map(|w| w.length()).fold(0f32, f32::max);
-            if largest > 0.0 { v.iter().map(|w| *w / largest).collect() } else { vec![Vec3::ZERO; joints] }
-        });
-        let key = |w: &[Vec3], x: &[Vec3]| dot(w, x) / joints.max(1) as f32;
-        let raw_keys: Vec<f32> = (0..frames).map(|f| key(&weights[0], at(f))).collect();
-        let mut sorted: Vec<u32> = (0..frames as u32).collect();
-        sorted.sort_by(|a, b| raw_keys[*a as usize].total_cmp(&raw_keys[*b as usize]));
-        let mut position = vec![0u32; frames];
+        let signs: [Vec<f32>; KEYS] =
+            std::array::from_fn(|d| directions[d].iter().map(|c| if *c < 0.0 { -1.0 } else { 1.0 }).collect());
+        let inv_joints = 1.0 / joints.max(1) as f32;
+        let frame_keys: Vec<[f32; KEYS]> =
+            (0..count).map(|f| std::array::from_fn(|d| sdot(&signs[d], prow(f)) * inv_joints)).collect();
+        // A k-d tree over the keys: frames in leaf order, each node with its keys' box.
+        let mut sorted: Vec<u32> = (0..count as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * count / LEAF + 2);
+        build_node(&mut sorted, 0, &frame_keys, &mut nodes);
+        let mut position = vec![0u32; count];
         for (p, f) in sorted.iter().enumerate() {
             position[*f as usize] = p as u32;
         }
-        // Joints that move most first, so that a far candidate is abandoned early.
-        let mut spread: Vec<(f32, usize)> =
-            (0..joints).map(|j| (centred.iter().map(|x| x[j].length_squared()).sum::<f32>(), j)).collect();
-        spread.sort_by(|a, b| b.0.total_cmp(&a.0));
-        let joint_order: Vec<usize> = spread.into_iter().map(|(_, j)| j).collect();
-        let mut stored = Vec::with_capacity(frames * joints);
-        for &f in &sorted {
-            let x = at(f as usize);
-            stored.extend(joint_order.iter().map(|&j| x.get(j).copied().unwrap_or(Vec3::ZERO)));
+        // Stored for the scan: joint coordinates as three rows per pose, and the projections,
+        // each padded with zeros to a whole number of lanes.
+        let lanes = joints.div_ceil(LANES) * LANES;
+        let mut rows = vec![0.0f32; count * 3 * lanes];
+        let mut projections = vec![0.0f32; count * lanes];
+        let mut keys = vec![[0.0f32; KEYS]; count];
+        // Read in frame order (the features lie that way), written where the tree puts them.
+        for f in 0..count {
+            let p = position[f] as usize;
+            let x = at(f);
+            let row = &mut rows[p * 3 * lanes..(p + 1) * 3 * lanes];
+            for (k, &j) in joint_order.iter().enumerate() {
+                let v = x[j];
+                row[k] = v.x;
+                row[lanes + k] = v.y;
+                row[2 * lanes + k] = v.z;
+            }
+            projections[p * lanes..p * lanes + joints].copy_from_slice(prow(f));
+            keys[p] = frame_keys[f];
         }
-        let keys = std::array::from_fn(|d| sorted.iter().map(|&f| key(&weights[d], at(f as usize))).collect());
-        Take { joints, frames, features: stored, sorted, position, joint_order, keys, weights, step_p99, accel_p99 }
+        Take {
+            joints,
+            frames: count,
+            every,
+            rows,
+            lanes,
+            sorted,
+            position,
+            joint_order,
+            keys,
+            nodes,
+            signs,
+            axes,
+            projections,
+            step_p99,
+            accel_p99,
+        }
     }
 
+    /// How many poses the search indexes.
     pub fn frame_count(&self) -> usize {
         self.frames
     }
@@ -137,70 +344,149 @@ impl Take {
     /// that pose's frame. `hint` is a frame likely to be near (the previous answer, for a run
     /// of neighbouring frames): it only makes the search faster.
     ///
-    /// Exact: candidates are visited in the order of the first projection outwards from the
-    /// pose's own, and the visit stops once that projection alone differs by more than the
-    /// best distance found (it bounds the distance from below); a candidate is abandoned once
-    /// its partial distance exceeds the best.
+    /// The take's poses are its frames and the motion between neighbouring frames (a loop
+    /// resampled between the capture's frames holds the capture's poses): the nearest frame is
+    /// refined along the segments to its neighbours. The frame is found by visiting candidates
+    /// in the order of the first key outwards from the pose's own; the visit stops once that
+    /// key alone differs by more than the best distance found (it bounds the distance from
+    /// below); a candidate is passed over when another key, or the joints' own principal
+    /// directions, already put it farther, and abandoned once its partial distance does.
+    /// Within [`NEAREST_TOLERANCE`] of exact: a pose that close to the hint's frame or its
+    /// segments is taken as found, and a candidate whose lower bound is within that of the best
+    /// is not refined.
     pub fn nearest(&self, pose: &[Vec3], hint: usize) -> (f32, usize) {
         let j = self.joints;
-        if j == 0 || pose.len() != j {
+        if j == 0 || self.frames == 0 || pose.len() != j {
             return (0.0, 0);
         }
+        let jf = j as f32;
         let q: Vec<Vec3> = self.joint_order.iter().map(|&k| pose[k]).collect();
-        let key = |d: usize| self.weights[d].iter().zip(pose).map(|(w, x)| w.dot(*x)).sum::<f32>() / j as f32;
-        let (k0, k1) = (key(0), key(1));
+        let qs: Vec<f32> = q.iter().zip(&self.axes).map(|(p, e)| p.dot(*e)).collect();
+        let qk: [f32; KEYS] =
+            std::array::from_fn(|d| qs.iter().zip(&self.signs[d]).map(|(a, b)| a * b).sum::<f32>() / jf);
+        let slack = NEAREST_TOLERANCE * jf;
+        let lanes = self.lanes;
+        let mut q_rows = vec![0.0f32; 3 * lanes];
+        let mut q_proj = vec![0.0f32; lanes];
+        for (k, p) in q.iter().enumerate() {
+            for c in 0..3 {
+                q_rows[c * lanes + k] = p[c];
+            }
+            q_proj[k] = qs[k];
+        }
         let distance = |p: usize, limit: f32| -> f32 {
-            let x = &self.features[p * j..(p + 1) * j];
+            distance_within(&q_rows, &self.rows[p * 3 * lanes..(p + 1) * 3 * lanes], lanes, limit)
+        };
+        let within = |p: usize, limit: f32| -> bool {
+            let k = &self.keys[p];
+            if (0..KEYS).any(|d| (k[d] - qk[d]).abs() * jf >= limit) {
+                return false;
+            }
+            l1_within(&q_proj, &self.projections[p * lanes..(p + 1) * lanes], limit) <= limit
+        };
+        // The motion between two neighbouring frames is the capture's too: the distance to the
+        // segment between them, at the point that is nearest in the least-squares sense.
+        let segment = |p: usize, r: usize| -> f32 {
+            let (x, y) =
+                (&self.rows[p * 3 * lanes..(p + 1) * 3 * lanes], &self.rows[r * 3 * lanes..(r + 1) * 3 * lanes]);
+            let (mut num, mut den) = (0.0f32, 0.0f32);
+            for i in 0..3 * lanes {
+                let d = y[i] - x[i];
+                num += (q_rows[i] - x[i]) * d;
+                den += d * d;
+            }
+            let t = if den > 0.0 { (num / den).clamp(0.0, 1.0) } else { 0.0 };
             let mut sum = 0.0;
-            for (a, b) in q.iter().zip(x) {
-                sum += a.distance(*b);
-                if sum > limit {
-                    return f32::INFINITY;
-                }
+            for i in 0..lanes {
+                let c = |r: usize| x[r * lanes + i] + (y[r * lanes + i] - x[r * lanes + i]) * t - q_rows[r * lanes + i];
+                let (dx, dy, dz) = (c(0), c(1), c(2));
+                sum += (dx * dx + dy * dy + dz * dz).sqrt();
             }
             sum
         };
-        let start = self.position[hint.min(self.frames - 1)] as usize;
-        let mut best_sum = distance(start, f32::INFINITY);
-        let mut best_pos = start;
-        let visit = |p: usize, best_sum: &mut f32, best_pos: &mut usize| {
-            if (self.keys[1][p] - k1).abs() * j as f32 >= *best_sum {
-                return;
+        let around = |f: usize| -> f32 {
+            let p = self.position[f] as usize;
+            let mut d = distance(p, f32::INFINITY);
+            if f > 0 {
+                d = d.min(segment(self.position[f - 1] as usize, p));
             }
-            let d = distance(p, *best_sum);
-            if d < *best_sum {
-                *best_sum = d;
-                *best_pos = p;
+            if f + 1 < self.frames {
+                d = d.min(segment(p, self.position[f + 1] as usize));
+            }
+            d
+        };
+        let hint = (hint / self.every).min(self.frames - 1);
+        let near_hint = around(hint);
+        if near_hint <= slack {
+            return (near_hint / jf, hint * self.every);
+        }
+        let start = self.position[hint] as usize;
+        let mut best = (distance(start, f32::INFINITY), start);
+        let visit = |p: usize, best: &mut (f32, usize)| {
+            let limit = best.0 - slack;
+            if within(p, limit) {
+                let d = distance(p, limit);
+                if d < best.0 {
+                    *best = (d, p);
+                }
             }
         };
-        let centre = self.keys[0].partition_point(|k| *k < k0);
-        let mut up = centre;
-        let jf = j as f32;
-        while up < self.frames && (self.keys[0][up] - k0) * jf < best_sum {
-            visit(up, &mut best_sum, &mut best_pos);
-            up += 1;
+        // Depth first, the nearer half first, boxes the best distance cannot reach skipped.
+        let box_gap = |n: &Node| (0..KEYS).map(|d| (n.low[d] - qk[d]).max(qk[d] - n.high[d])).fold(0f32, f32::max) * jf;
+        let mut stack = vec![(0u32, 0f32)];
+        while let Some((index, gap)) = stack.pop() {
+            if gap >= best.0 - slack {
+                continue;
+            }
+            let node = &self.nodes[index as usize];
+            match node.children {
+                None => (node.start..node.end).for_each(|p| visit(p as usize, &mut best)),
+                Some((l, r)) => {
+                    let (gl, gr) = (box_gap(&self.nodes[l as usize]), box_gap(&self.nodes[r as usize]));
+                    if gl <= gr {
+                        stack.push((r, gr));
+                        stack.push((l, gl));
+                    } else {
+                        stack.push((l, gl));
+                        stack.push((r, gr));
+                    }
+                }
+            }
         }
-        let mut down = centre;
-        while down > 0 && (k0 - self.keys[0][down - 1]) * jf < best_sum {
-            down -= 1;
-            visit(down, &mut best_sum, &mut best_pos);
-        }
-        (best_sum / j as f32, self.sorted[best_pos] as usize)
+        let frame = self.sorted[best.1] as usize;
+        let refined = around(frame);
+        if near_hint < refined { (near_hint / jf, hint * self.every) } else { (refined / jf, frame * self.every) }
     }
 
     /// Mean over `poses` of the distance to the nearest pose of the take, percent of body
-    /// height (`pose_deviation`).
+    /// height (`pose_deviation`): over every pose of a loop of up to [`POSE_SAMPLES`] frames,
+    /// and over every `k`-th of a longer one, at least [`POSE_SAMPLES`] of them (at 120 frames
+    /// per second neighbouring frames are near copies; the mean changes by hundredths of a
+    /// percent). `first_hint` is a take frame near the first pose.
     pub fn pose_deviation(&self, poses: &[Vec<Vec3>], first_hint: usize) -> f32 {
+        let stride = (poses.len() / POSE_SAMPLES).max(1);
         let mut hint = first_hint;
-        let mut total = 0.0;
-        for p in poses {
+        let (mut total, mut count) = (0.0, 0usize);
+        for p in poses.iter().step_by(stride) {
             let (d, f) = self.nearest(p, hint);
             total += d;
-            hint = (f + 1).min(self.frames - 1);
+            count += 1;
+            hint = f + stride;
         }
-        100.0 * total / poses.len().max(1) as f32
+        100.0 * total / count.max(1) as f32
     }
 }
+
+/// The fewest loop frames [`Take::pose_deviation`] averages over (all of a shorter loop).
+pub const POSE_SAMPLES: usize = 64;
+/// The most poses of a take the nearest-pose search indexes (a minute at 60 frames per
+/// second); a longer take is indexed every other frame, or sparser.
+const INDEXED: usize = 4096;
+
+/// How far (body heights) [`Take::nearest`] may be from the exact nearest distance: a
+/// two-thousandth of body height, under a millimetre on a body of 1.75 m, a sixtieth of the
+/// 3% goal of `pose_deviation`.
+pub const NEAREST_TOLERANCE: f32 = 5e-4;
 
 /// The left/right limb pairs whose sides are compared (hands, feet), as indices into the pose
 /// features (`Rig::body_joints` order), with the pelvis they are measured against.
@@ -284,7 +570,7 @@ mod tests {
     }
 
     #[test]
-    fn nearest_pose_matches_a_search_of_every_frame() {
+    fn nearest_pose_matches_a_search_of_every_frame_and_the_motion_between() {
         let mut seed = 7;
         // A smooth take (a random walk of 12 joints) and queries near it and far from it.
         let mut pose: Vec<Vec3> = (0..12).map(|_| Vec3::ZERO).collect();
@@ -298,16 +584,26 @@ mod tests {
             .collect();
         let index = Take::new(&take);
         let mean = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).map(|(x, y)| x.distance(*y)).sum::<f32>() / a.len() as f32;
+        let along = |q: &[Vec3], a: &[Vec3], b: &[Vec3], t: f32| {
+            q.iter().zip(a).zip(b).map(|((q, a), b)| (*a + (*b - *a) * t).distance(*q)).sum::<f32>() / q.len() as f32
+        };
         for q in 0..200 {
             let spread = if q % 2 == 0 { 0.01 } else { 0.5 };
             let query: Vec<Vec3> = take[(q * 37) % take.len()]
                 .iter()
                 .map(|p| *p + spread * Vec3::new(noise(&mut seed), noise(&mut seed), noise(&mut seed)))
                 .collect();
-            let brute = take.iter().map(|t| mean(&query, t)).fold(f32::INFINITY, f32::min);
+            let frames = take.iter().map(|t| mean(&query, t)).fold(f32::INFINITY, f32::min);
+            let continuous = take
+                .windows(2)
+                .flat_map(|w| (0..=64).map(|i| along(&query, &w[0], &w[1], i as f32 / 64.0)).collect::<Vec<_>>())
+                .fold(frames, f32::min);
             let (d, frame) = index.nearest(&query, (q * 11) % take.len());
-            assert!((d - brute).abs() <= 1e-5 * (1.0 + brute), "query {q}: {d} vs {brute}");
-            assert!((mean(&query, &take[frame]) - d).abs() <= 1e-5 * (1.0 + d), "query {q}: frame {frame}");
+            // Never nearer than the take's motion allows, never farther than its nearest frame
+            // by more than the tolerance.
+            assert!(d >= continuous - 1e-4 * (1.0 + continuous), "query {q}: {d} below {continuous}");
+            assert!(d <= frames + NEAREST_TOLERANCE + 1e-6, "query {q}: {d} above {frames}");
+            assert!(mean(&query, &take[frame]) <= frames + 2.0 * NEAREST_TOLERANCE + 0.05, "query {q}: frame {frame}");
         }
     }
 

@@ -2,8 +2,9 @@
 //! so that blending does not make them slide.
 
 use super::ops::Piece;
-use super::{CyclifyError, Rig, RootMode, stream};
-use crate::events::detect_contacts;
+use super::root::GroundTransform;
+use super::{CyclifyError, Rig};
+use crate::events::detect_contacts_of;
 use crate::kinematics::forward_kinematics;
 use crate::model::{Clip, JointId, LocalPose};
 use glam::{Quat, Vec3};
@@ -21,9 +22,16 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
     if n < 4 {
         return Ok(piece.clone());
     }
-    let three = stream(rig, piece, 3, RootMode::Travel)?;
-    let poses = forward_kinematics(&three);
-    let contacts = detect_contacts(&poses, &rig.body, three.frame_time_secs());
+    // The three plays are the loop moved rigidly (as `stream` plays it): the loop's own poses,
+    // turned and shifted, give every play's feet.
+    let poses = forward_kinematics(&piece.clip);
+    let start = piece.root(rig, 0);
+    let delta = GroundTransform::between(rig, (start.ground, start.yaw), (piece.next_root.ground, piece.next_root.yaw));
+    let moves = [GroundTransform::IDENTITY, delta, delta.after(rig, &delta)];
+    let turns = moves.map(|t| rig.yaw_rotation(t.yaw));
+    let at = |f: usize, j: JointId| turns[f / n] * poses.position(f % n, j) + moves[f / n].shift;
+    let track = |j: JointId| -> Vec<Vec3> { (0..3 * n).map(|f| at(f, j)).collect() };
+    let contacts = detect_contacts_of(3 * n, &track, &rig.body, piece.clip.frame_time_secs());
     let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
     for (foot, flags) in [(rig.body.feet.left, &contacts.left), (rig.body.feet.right, &contacts.right)] {
         let Some(knee) = sk.parent(foot) else {
@@ -46,12 +54,13 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
                 continue;
             }
             let mid = (start + end) / 2;
-            let target_ground = rig.ground(poses.position(mid, foot));
+            let target_ground = rig.ground(at(mid, foot));
             for f in start.max(n)..end.min(2 * n) {
                 let ramp = ((f - start + 1).min(end - f) as f32 / RAMP_FRAMES as f32).min(1.0);
-                let a = poses.position(f, foot);
-                let target = a + (target_ground - rig.ground(a)) * ramp;
-                solve_two_bone(&three, &poses, f, hip, knee, foot, target, &mut out[f - n]);
+                // The pin in the middle play's frame, carried back onto the loop's own.
+                let pull = turns[1].inverse() * (target_ground - rig.ground(at(f, foot)));
+                let target = poses.position(f - n, foot) + pull * ramp;
+                solve_two_bone(&piece.clip, &poses, f - n, hip, knee, foot, target, &mut out[f - n]);
             }
         }
     }

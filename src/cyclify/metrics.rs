@@ -5,8 +5,7 @@
 use super::Rig;
 use super::fidelity::{KEPT_RATIO, Limbs, Take, one_sided, rms_distance, rms_second};
 use super::ops::Piece;
-use super::root::{RootPose, wrap_angle};
-use crate::events::detect_contacts;
+use super::root::{GroundTransform, wrap_angle};
 use crate::kinematics::forward_kinematics;
 use crate::math::{percentile, to_scaled_axis};
 use crate::model::{Clip, JointId};
@@ -281,7 +280,7 @@ pub fn features(rig: &Rig, clip: &Clip) -> Vec<Vec<Vec3>> {
 /// [`features`] from poses already computed.
 pub fn features_with(rig: &Rig, clip: &Clip, poses: &crate::kinematics::ModelPoses) -> Vec<Vec<Vec3>> {
     (0..clip.frame_count())
-        .map(|f| rig.features_of(poses.frame_positions(f), &RootPose::of_frame(rig, clip, f)))
+        .map(|f| rig.features_at(poses.frame_positions(f), clip.rotation(f, rig.root), clip.translation(f, rig.root)))
         .collect()
 }
 
@@ -348,8 +347,26 @@ fn seam_window(frames: usize, frame_time_secs: f64) -> usize {
 
 /// [`seam_figures`] against a prepared reference.
 pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) -> SeamFigures {
+    let (mut f, fa) = figures_but_pose_deviation(rig, looped, reference);
+    f.pose_deviation = pose_deviation(&fa, reference);
+    f
+}
+
+/// The loop's `pose_deviation` from its pose features (the nearest-pose search: the dearest
+/// of the figures, left for last when a choice can be made without it).
+pub(crate) fn pose_deviation(features: &[Vec<Vec3>], reference: &Reference) -> f32 {
+    reference.take.pose_deviation(features, reference.take_start)
+}
+
+/// Every figure but `pose_deviation` (left at 0), and the loop's pose features.
+pub(crate) fn figures_but_pose_deviation(
+    rig: &Rig,
+    looped: &Piece,
+    reference: &Reference,
+) -> (SeamFigures, Vec<Vec<Vec3>>) {
     let original = &reference.piece;
-    let fa = features(rig, &looped.clip);
+    let poses = forward_kinematics(&looped.clip);
+    let fa = features_with(rig, &looped.clip, &poses);
     let fo = &reference.features;
     let n = fa.len();
     let joints = rig.body_joints.len();
@@ -405,13 +422,13 @@ pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) ->
         .collect();
     let laterality = ratios.iter().map(|r| r.0).reduce(f32::min);
     let laterality_original = ratios.iter().map(|r| r.1).reduce(f32::min);
-    SeamFigures {
+    let figures = SeamFigures {
         class: reference.class,
         step_ratio,
         accel_ratio,
         max_joint_step_ratio: max_joint,
         deviation,
-        foot_skate: foot_skate(rig, looped, 2),
+        foot_skate: foot_skate_with(rig, looped, &poses, 2),
         foot_skate_original: reference.skate,
         joint_range_ok: range_ok,
         joint_range_excess_deg: excess,
@@ -422,24 +439,45 @@ pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) ->
         turn_error_deg: wrap_angle((dy.to_degrees() - reference.yaw_deg).to_radians()).to_degrees(),
         laterality,
         laterality_original,
-        pose_deviation: take.pose_deviation(&fa, reference.take_start),
-    }
+        pose_deviation: 0.0,
+    };
+    (figures, fa)
 }
 
 /// Mean horizontal speed of feet in contact (body heights per second) over `repeats` plays.
 pub fn foot_skate(rig: &Rig, piece: &Piece, repeats: usize) -> f32 {
-    let Ok(stream) = super::stream(rig, piece, repeats, super::RootMode::Travel) else {
-        return 0.0;
+    foot_skate_with(rig, piece, &forward_kinematics(&piece.clip), repeats)
+}
+
+/// [`foot_skate`] from the loop's model-space poses: each repetition is the loop moved rigidly
+/// (turned about up and shifted along the ground by the loop delta, as [`super::stream`]
+/// plays it), so only the feet's tracks are carried on.
+pub fn foot_skate_with(rig: &Rig, piece: &Piece, poses: &crate::kinematics::ModelPoses, repeats: usize) -> f32 {
+    let n = piece.clip.frame_count();
+    let reps = repeats.max(1);
+    let start = piece.root(rig, 0);
+    let delta = GroundTransform::between(rig, (start.ground, start.yaw), (piece.next_root.ground, piece.next_root.yaw));
+    let mut moves = vec![GroundTransform::IDENTITY];
+    for r in 1..reps {
+        moves.push(delta.after(rig, &moves[r - 1]));
+    }
+    let turns: Vec<glam::Quat> = moves.iter().map(|t| rig.yaw_rotation(t.yaw)).collect();
+    let track = |j: JointId| -> Vec<Vec3> {
+        moves
+            .iter()
+            .zip(&turns)
+            .flat_map(|(t, turn)| (0..n).map(move |k| *turn * poses.position(k, j) + t.shift))
+            .collect()
     };
-    let poses = forward_kinematics(&stream);
-    let dt = stream.frame_time_secs();
-    let contacts = detect_contacts(&poses, &rig.body, dt);
+    let dt = piece.clip.frame_time_secs();
+    let contacts = crate::events::detect_contacts_of(n * reps, &track, &rig.body, dt);
     let mut total = 0.0;
     let mut count = 0usize;
     for (foot, flags) in [(rig.body.feet.left, &contacts.left), (rig.body.feet.right, &contacts.right)] {
-        for f in 1..poses.frame_count() {
+        let positions = track(foot);
+        for f in 1..positions.len() {
             if flags[f] && flags[f - 1] {
-                total += rig.ground(poses.position(f, foot) - poses.position(f - 1, foot)).length() / dt as f32;
+                total += rig.ground(positions[f] - positions[f - 1]).length() / dt as f32;
                 count += 1;
             }
         }

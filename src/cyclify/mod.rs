@@ -19,7 +19,7 @@ pub use auto::{
 };
 pub use baselines::{crossfade, inertialize, offset_linear, raw_cut, rest_spread};
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
-pub use fidelity::{Limbs, Take};
+pub use fidelity::{Limbs, NEAREST_TOLERANCE, POSE_SAMPLES, Take};
 pub use footlock::lock_feet;
 pub use metrics::{
     FOOT_SKATE_LIMIT, FOOT_SKATE_SLACK, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
@@ -95,6 +95,28 @@ pub fn stream(rig: &Rig, piece: &Piece, repeats: usize, mode: RootMode) -> Resul
     let mut rotations = Vec::with_capacity(n * reps * sk.len());
     let mut translations = Vec::with_capacity(n * reps * sk.translated_joints().len());
     let mut t = GroundTransform::IDENTITY;
+    if mode == RootMode::Travel {
+        // Each repetition is the loop moved rigidly (turned about up and shifted along the
+        // ground): the root's rotation and position are, nothing else.
+        let (nj, nt) = (sk.len(), sk.translated_joints().len());
+        let slot = sk.translation_slot(rig.root);
+        for _ in 0..reps {
+            let turn = rig.yaw_rotation(t.yaw);
+            for k in 0..n {
+                let (rb, tb) = (rotations.len(), translations.len());
+                rotations.extend_from_slice(piece.clip.frame_rotations(k));
+                translations.extend_from_slice(piece.clip.frame_translations(k));
+                rotations[rb + rig.root.0] = (turn * rotations[rb + rig.root.0]).normalize();
+                if let Some(s) = slot {
+                    translations[tb + s] = turn * translations[tb + s] + t.shift;
+                }
+            }
+            t = delta.after(rig, &t);
+        }
+        debug_assert_eq!(rotations.len(), n * reps * nj);
+        debug_assert_eq!(translations.len(), n * reps * nt);
+        return Ok(Clip::new(sk, piece.clip.frame_time_secs(), rotations, translations)?);
+    }
     for _ in 0..reps {
         for k in 0..n {
             let mut r = RootPose::of_frame(rig, &piece.clip, k);

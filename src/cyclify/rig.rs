@@ -97,6 +97,38 @@ impl Rig {
         (yaw, Quat::from_xyzw(self.up.x * hs, self.up.y * hs, self.up.z * hs, hc))
     }
 
+    /// The heading rotation of a root rotation alone (as `heading(q).1`, without the yaw
+    /// angle's arctangent).
+    pub fn heading_rotation(&self, root_rotation: Quat) -> Quat {
+        let facing = self.facing_unnormalised(root_rotation);
+        let len = facing.length();
+        let (c, s, len) = if len > 1e-12 && len.is_finite() {
+            (facing.dot(self.reference_forward), self.reference_forward.cross(facing).dot(self.up), len)
+        } else {
+            (1.0, 0.0, 1.0)
+        };
+        let (hc, hs) = if c >= 0.0 { (len + c, s) } else { (s, len - c) };
+        let norm = (hc * hc + hs * hs).sqrt().recip();
+        let (hc, hs) = if hc < 0.0 { (-hc * norm, -hs * norm) } else { (hc * norm, hs * norm) };
+        Quat::from_xyzw(self.up.x * hs, self.up.y * hs, self.up.z * hs, hc)
+    }
+
+    /// Pose features (as [`Rig::features_of`]) of model-space positions whose root joint has
+    /// local rotation `root_rotation` and position `root_position`.
+    pub fn features_at(&self, positions: &[Vec3], root_rotation: Quat, root_position: Vec3) -> Vec<Vec3> {
+        let mut out = Vec::with_capacity(self.body_joints.len());
+        self.features_into(positions, root_rotation, root_position, &mut out);
+        out
+    }
+
+    /// [`Rig::features_at`] appended to `out`.
+    pub fn features_into(&self, positions: &[Vec3], root_rotation: Quat, root_position: Vec3, out: &mut Vec<Vec3>) {
+        let scale = self.body.height.recip();
+        let turn = glam::Mat3::from_quat(self.heading_rotation(root_rotation).inverse()) * scale;
+        let ground = self.ground(root_position);
+        out.extend(self.body_joints.iter().map(|j| turn * (positions[j.0] - ground)));
+    }
+
     /// The facing direction of a root rotation: `cross(lateral, up)` in the ground plane.
     pub fn facing(&self, root_rotation: Quat) -> Vec3 {
         self.facing_unnormalised(root_rotation).normalize_or(self.reference_forward)

@@ -38,7 +38,18 @@ struct Thresholds {
 /// in-place clip. Runs of contact or of no contact shorter than 50 ms are merged into their
 /// neighbours.
 pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
-    let frames = poses.frame_count();
+    detect_contacts_of(poses.frame_count(), &|j| poses.track(j), body, dt)
+}
+
+/// [`detect_contacts`] from the model-space tracks of the feet and toes, `track(joint)` giving
+/// `frames` positions (for motion whose poses are not all computed, such as a loop and its
+/// repetitions moved rigidly).
+pub fn detect_contacts_of(
+    frames: usize,
+    track: &(dyn Fn(crate::model::JointId) -> Vec<Vec3> + Sync),
+    body: &Body,
+    dt: f64,
+) -> Contacts {
     if frames < 3 {
         return Contacts { left: vec![true; frames], right: vec![true; frames], ground_velocity: Vec3::ZERO };
     }
@@ -68,7 +79,7 @@ pub fn detect_contacts(poses: &ModelPoses, body: &Body, dt: f64) -> Contacts {
     };
     // Per joint: height above the local floor and velocity, computed once.
     let measure = |j: crate::model::JointId| {
-        let track = poses.track(j);
+        let track = track(j);
         (above_floor(&track), velocity(&track))
     };
     // The four joints are independent: measure them on all cores.

@@ -6,7 +6,7 @@ mod contacts;
 mod detect;
 mod json;
 
-pub use contacts::{Contacts, contact_onsets, detect_contacts};
+pub use contacts::{Contacts, contact_onsets, detect_contacts, detect_contacts_of};
 pub use detect::{DistanceMode, EventAnalysis, EventOptions, FootDistance, analyse, find_extrema, foot_distance};
 pub use json::{EventsDocument, EventsJsonError};
 

@@ -156,3 +156,93 @@ proptest! {
         let _ = read_bvh(&bytes[..cut]);
     }
 }
+
+#[test]
+fn a_byte_order_mark_and_cr_only_line_ends_read() {
+    let with_bom = format!("\u{feff}{GOOD}");
+    assert_eq!(read_bvh(with_bom.as_bytes()).unwrap().clip.frame_count(), 2);
+    let cr = GOOD.replace('\n', "\r");
+    let f = read_bvh(cr.as_bytes()).unwrap();
+    assert_eq!(f.clip.frame_count(), 2);
+    // Line numbers count CR-only lines as lines.
+    let (line, _) = kind_of(&cr.replace("11 21 31", "11 abc 31"));
+    assert_eq!(line, 20);
+}
+
+#[test]
+fn utf16_is_named() {
+    let mut bytes = vec![0xff, 0xfe];
+    bytes.extend(GOOD.encode_utf16().flat_map(|u| u.to_le_bytes()));
+    assert_eq!(read_bvh(&bytes).unwrap_err().kind, BvhErrorKind::Utf16);
+}
+
+#[test]
+fn frame_times_outside_the_plausible_range() {
+    for bad in ["1e-300", "1e-9", "0.00005", "11", "1e300"] {
+        let (line, kind) = kind_of(&GOOD.replace("Frame Time: 0.033333", &format!("Frame Time: {bad}")));
+        assert_eq!((line, kind), (18, BvhErrorKind::FrameTimeOutOfRange(bad.into())), "{bad}");
+    }
+    let msg = read_bvh(GOOD.replace("0.033333", "1e-9").as_bytes()).unwrap_err().to_string();
+    assert!(msg.contains("0.0001") && msg.contains("10 s"), "{msg}");
+    for ok in ["0.0001", "10", "0.001"] {
+        assert!(read_bvh(GOOD.replace("0.033333", ok).as_bytes()).is_ok(), "{ok}");
+    }
+}
+
+#[test]
+fn values_beyond_the_limits_are_refused_on_their_own_line() {
+    // A translation that would overflow single precision in forward kinematics.
+    let (line, kind) = kind_of(&GOOD.replace("0 1 1 0 0 0", "0 3e38 1 0 0 0"));
+    assert_eq!((line, kind), (20, BvhErrorKind::PositionOutOfRange("3e38".into())));
+    // One that overflows single precision itself (it once was reported on the frame time line).
+    let (line, kind) = kind_of(&GOOD.replace("0 1 1 0 0 0", "0 1e39 1 0 0 0"));
+    assert_eq!((line, kind), (20, BvhErrorKind::PositionOutOfRange("1e39".into())));
+    let (line, kind) = kind_of(&GOOD.replace("11 21 31", "11 1e30 31"));
+    assert_eq!((line, kind), (20, BvhErrorKind::RotationOutOfRange("1e30".into())));
+    let (line, kind) = kind_of(&GOOD.replace("OFFSET 0 -1 0\n\t\tCHANNELS", "OFFSET 0 -1e7 0\n\t\tCHANNELS"));
+    assert_eq!((line, kind), (8, BvhErrorKind::PositionOutOfRange("-1e7".into())));
+    // Within the limits: many turns read as the same rotation as the angle less those turns.
+    let turned = read_bvh(GOOD.replace("11 21 31", "11 360021 31").as_bytes()).unwrap().clip;
+    let plain = read_bvh(GOOD.as_bytes()).unwrap().clip;
+    let (a, b) = (turned.rotation(1, cyclify::model::JointId(1)), plain.rotation(1, cyclify::model::JointId(1)));
+    assert!(a.dot(b).abs() > 1.0 - 1e-6, "{a} {b}");
+}
+
+#[test]
+fn too_many_joints_frames_or_words() {
+    let mut text = String::from("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 0\n");
+    for i in 0..1200 {
+        text.push_str(&format!("JOINT J{i}\n{{\nOFFSET 0 0 0\nCHANNELS 0\n}}\n"));
+    }
+    text.push_str("}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\n");
+    let (line, kind) = kind_of(&text);
+    assert_eq!(kind, BvhErrorKind::TooManyJoints);
+    assert_eq!(line, 6 + 5 * 999);
+    // Two million and one frames of a root with one channel: the frame beyond the limit is named.
+    let mut text = GOOD
+        .split("MOTION")
+        .next()
+        .unwrap()
+        .replace("CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation", "CHANNELS 1 Xposition")
+        .replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 0");
+    text.push_str("MOTION\nFrames: 2000001\nFrame Time: 0.01\n");
+    text.push_str(&"0\n".repeat(2_000_001));
+    let (line, kind) = kind_of(&text);
+    assert_eq!(kind, BvhErrorKind::TooManyFrames(2_000_000, 2));
+    assert_eq!(line, 18 + 2_000_001);
+    let words = format!("HIERARCHY\nROOT A\n{}", "x ".repeat(1_000_001));
+    assert_eq!(kind_of(&words).1, BvhErrorKind::HeaderTooLong);
+}
+
+#[test]
+fn control_characters_are_escaped_in_messages_and_refused_in_names() {
+    let mut text = GOOD.replace("11 21 31", "11 2\u{0}1 31");
+    // Beyond the first 4 KiB a NUL is not taken for a binary file.
+    text = text.replace("HIERARCHY\n", &format!("HIERARCHY\n{}", " \n".repeat(3000)));
+    let msg = read_bvh(text.as_bytes()).unwrap_err().to_string();
+    assert!(msg.contains("'2\\01'") && !msg.contains('\u{0}'), "{msg}");
+    let (line, kind) = kind_of(&GOOD.replace("JOINT Leg", "JOINT Le\u{1b}[31mg"));
+    assert_eq!((line, kind), (6, BvhErrorKind::ControlInName("Le\\u{1b}[31mg".into())));
+    let msg = read_bvh(GOOD.replace("HIERARCHY", "HIER\u{200b}ARCHY").as_bytes()).unwrap_err().to_string();
+    assert!(msg.contains("\\u{200b}"), "{msg}");
+}

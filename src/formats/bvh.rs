@@ -1,9 +1,20 @@
 //! BVH (Biovision hierarchy) reading and writing.
 //!
-//! Reading accepts tabs, CRLF line ends, namespaced joint names, missing `End Site` blocks,
-//! position channels on any joint and a different rotation order on every joint. Position
-//! channels replace the joint's rest offset (the convention of files that put six channels on
-//! every joint). Each frame is one line of numbers.
+//! Reading accepts tabs, CRLF, LF or CR-only line ends, a UTF-8 byte-order mark, namespaced
+//! joint names, missing `End Site` blocks, position channels on any joint and a different
+//! rotation order on every joint. Position channels replace the joint's rest offset (the
+//! convention of files that put six channels on every joint). Each frame is one line of
+//! numbers.
+//!
+//! # Limits
+//! A file beyond any of these is refused with the line where it goes beyond, so that no input
+//! makes the reader, or anything after it, allocate without bound or compute on nonsense:
+//! - frame time from [`MIN_FRAME_TIME_SECS`] to [`MAX_FRAME_TIME_SECS`] (10,000 to 0.1 fps);
+//! - positions and offsets within ±[`MAX_ABS_POSITION`] units, rotations within
+//!   ±[`MAX_ABS_DEGREES`] degrees (10,000 turns);
+//! - at most [`MAX_JOINTS`] joints, [`MAX_FRAMES`] frames and [`MAX_JOINT_FRAMES`] joint
+//!   rotations in all (a 120 fps take of 31 joints for 2.5 hours), and at most
+//!   [`MAX_HEADER_WORDS`] words before the frame data.
 
 use crate::math::{Axis, EulerOrder};
 use crate::model::{Channel, Clip, Joint, JointId, ModelError, Skeleton};
@@ -53,6 +64,8 @@ pub enum BvhErrorKind {
     Empty,
     #[error("the file is binary or not UTF-8 text, not BVH")]
     Binary,
+    #[error("the file is UTF-16 text; BVH is read as UTF-8 (or ASCII): save it as UTF-8")]
+    Utf16,
     #[error("expected {expected}, found {found}")]
     Expected { expected: &'static str, found: String },
     #[error("unknown channel '{0}' (expected Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation)")]
@@ -73,22 +86,108 @@ pub enum BvhErrorKind {
     NoFrames,
     #[error("the frame time {0} is not a positive number of seconds")]
     BadFrameTime(f64),
+    #[error(
+        "the frame time {0} s is outside the range cyclify reads, {MIN_FRAME_TIME_SECS} to {MAX_FRAME_TIME_SECS} s (10000 to 0.1 frames per second)"
+    )]
+    FrameTimeOutOfRange(String),
+    #[error("'{0}' is beyond the limit for a position or an offset, ±{MAX_ABS_POSITION}")]
+    PositionOutOfRange(String),
+    #[error("the rotation '{0}' degrees is beyond the limit of ±{MAX_ABS_DEGREES} degrees (10000 turns)")]
+    RotationOutOfRange(String),
+    #[error("the hierarchy has more than {MAX_JOINTS} joints, the limit")]
+    TooManyJoints,
+    #[error("the file has more than {0} frames, the limit for a skeleton of {1} joints")]
+    TooManyFrames(usize, usize),
+    #[error("the header holds more than {MAX_HEADER_WORDS} words before the frame data, the limit")]
+    HeaderTooLong,
+    #[error("the joint name '{0}' holds a control character")]
+    ControlInName(String),
     #[error("{0}")]
     Model(ModelError),
 }
 
 const MAX_DEPTH: usize = 512;
 
+/// The shortest frame time read, seconds (10,000 frames per second).
+pub const MIN_FRAME_TIME_SECS: f64 = 1e-4;
+/// The longest frame time read, seconds (0.1 frames per second).
+pub const MAX_FRAME_TIME_SECS: f64 = 10.0;
+/// The largest position or offset read, in the file's units (10 km in centimetres).
+pub const MAX_ABS_POSITION: f64 = 1e6;
+/// The largest rotation read, degrees: 10,000 turns (writers that keep Euler angles continuous
+/// let a spinning joint's angle grow, but not that far).
+pub const MAX_ABS_DEGREES: f64 = 3.6e6;
+/// The most joints in a hierarchy.
+pub const MAX_JOINTS: usize = 1000;
+/// The most frames in a file (4.6 hours at 120 frames per second).
+pub const MAX_FRAMES: usize = 2_000_000;
+/// The most joint rotations (frames times joints) in a file: 512 MiB of rotations.
+pub const MAX_JOINT_FRAMES: usize = 1 << 25;
+/// The most words in the header (the hierarchy up to the frame time).
+pub const MAX_HEADER_WORDS: usize = 1_000_000;
+
 fn err(line: usize, kind: BvhErrorKind) -> BvhError {
     BvhError { line, kind }
 }
 
+/// At most 32 characters of `s` for a message, with control and invisible characters escaped
+/// (a NUL byte shows as `\0`, a byte-order mark as `\u{feff}`).
 fn shorten(s: &str) -> String {
-    let mut out: String = s.chars().take(32).collect();
-    if s.chars().count() > 32 {
+    let mut out = String::new();
+    for c in s.chars().take(32) {
+        if is_hidden(c) {
+            out.extend(c.escape_debug());
+            if !c.is_control() && out.ends_with(c) {
+                // escape_debug leaves some format characters as they are.
+                out.pop();
+                out.extend(c.escape_unicode());
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    if s.chars().nth(32).is_some() {
         out.push_str("...");
     }
     out
+}
+
+/// Characters that print as nothing or move the cursor: controls, byte-order marks, zero-width
+/// and direction marks.
+fn is_hidden(c: char) -> bool {
+    c.is_control()
+        || matches!(c, '\u{feff}' | '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2060}'..='\u{206f}')
+}
+
+/// Lines of `text` with their 1-based number and the byte offset just past their end. A line
+/// ends at `\n`, `\r\n` or a lone `\r` (files from classic Mac OS tools).
+struct Lines<'a> {
+    text: &'a str,
+    pos: usize,
+    number: usize,
+}
+
+impl<'a> Lines<'a> {
+    fn new(text: &'a str) -> Lines<'a> {
+        Lines { text, pos: 0, number: 0 }
+    }
+}
+
+impl<'a> Iterator for Lines<'a> {
+    type Item = (usize, &'a str, usize);
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let rest = self.text.get(self.pos..).filter(|r| !r.is_empty())?;
+        let bytes = rest.as_bytes();
+        let (len, used) = match memchr::memchr2(b'\n', b'\r', bytes) {
+            Some(i) if bytes[i] == b'\r' && bytes.get(i + 1) == Some(&b'\n') => (i, i + 2),
+            Some(i) => (i, i + 1),
+            None => (bytes.len(), bytes.len()),
+        };
+        self.pos += used;
+        self.number += 1;
+        Some((self.number, &rest[..len], self.pos))
+    }
 }
 
 /// A header token and its 1-based line.
@@ -127,16 +226,16 @@ impl<'a> Header<'a> {
         }
     }
 
-    fn number(&mut self, expected: &'static str) -> Result<f64, BvhError> {
-        let t = self.next(expected)?;
-        parse_number(t.text).map_err(|k| err(t.line, k))
-    }
-
     fn vec3(&mut self) -> Result<Vec3, BvhError> {
-        let x = self.number("an OFFSET value")?;
-        let y = self.number("an OFFSET value")?;
-        let z = self.number("an OFFSET value")?;
-        Ok(Vec3::new(x as f32, y as f32, z as f32))
+        let mut v = [0.0; 3];
+        for c in &mut v {
+            let t = self.next("an OFFSET value")?;
+            *c = parse_number(t.text).map_err(|k| err(t.line, k))?;
+            if c.abs() > MAX_ABS_POSITION {
+                return Err(err(t.line, BvhErrorKind::PositionOutOfRange(shorten(t.text))));
+            }
+        }
+        Ok(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32))
     }
 
     /// The rest of the tokens on the current line, joined by single spaces (a joint name), and
@@ -177,25 +276,31 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(err(0, BvhErrorKind::Empty));
     }
+    if bytes.starts_with(&[0xff, 0xfe]) || bytes.starts_with(&[0xfe, 0xff]) {
+        return Err(err(0, BvhErrorKind::Utf16));
+    }
     let probe = &bytes[..bytes.len().min(4096)];
     if probe.contains(&0) {
         return Err(err(0, BvhErrorKind::Binary));
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count();
+        let upto = &bytes[..e.valid_up_to()];
+        let text = std::str::from_utf8(upto).unwrap_or_default();
+        // The bad byte is on the line after the last complete one.
+        let complete = Lines::new(text).count();
+        let line = if complete == 0 || text.ends_with(['\n', '\r']) { complete + 1 } else { complete };
         err(line, BvhErrorKind::Binary)
     })?;
+    // A byte-order mark is not part of the first word.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
 
     // Tokenise the header up to and including the frame time; remember where the data starts.
     let mut tokens = Vec::new();
     let mut data_offset = text.len();
     let mut data_line = 0;
-    let mut offset = 0;
     let mut seen_motion = false;
     let mut frame_time_line = None;
-    for (i, raw) in text.split_inclusive('\n').enumerate() {
-        let line = i + 1;
-        offset += raw.len();
+    for (line, raw, end) in Lines::new(text) {
         for word in raw.split_ascii_whitespace() {
             if word.eq_ignore_ascii_case("MOTION") {
                 seen_motion = true;
@@ -216,8 +321,11 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
                 tokens.push(Token { text: w, line });
             }
         }
+        if tokens.len() > MAX_HEADER_WORDS {
+            return Err(err(line, BvhErrorKind::HeaderTooLong));
+        }
         if frame_time_line == Some(line) {
-            data_offset = offset;
+            data_offset = end;
             data_line = line;
             break;
         }
@@ -274,6 +382,9 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
     if dt <= 0.0 {
         return Err(err(dt_tok.line, BvhErrorKind::BadFrameTime(dt)));
     }
+    if !(MIN_FRAME_TIME_SECS..=MAX_FRAME_TIME_SECS).contains(&dt) {
+        return Err(err(dt_tok.line, BvhErrorKind::FrameTimeOutOfRange(shorten(dt_tok.text))));
+    }
     if let Some(t) = h.peek() {
         return Err(err(
             t.line,
@@ -283,41 +394,53 @@ pub fn read_bvh(bytes: &[u8]) -> Result<BvhFile, BvhError> {
 
     let skeleton = Arc::new(Skeleton::new(joints).map_err(|e| err(root.line, BvhErrorKind::Model(e)))?);
     let plan = FramePlan::new(&skeleton);
+    let nj = skeleton.len();
+    let nt = skeleton.translated_joints().len();
 
-    // Frame lines: one per non-blank line after the header.
-    let data = &text[data_offset.min(text.len())..];
-    let lines: Vec<(usize, &str)> = data
-        .split('\n')
-        .enumerate()
-        .map(|(i, l)| (data_line + 1 + i, l))
-        .filter(|(_, l)| !l.trim_ascii().is_empty())
-        .collect();
+    // Frame lines: one per non-blank line after the header, at most the limits allow.
+    let max_frames = MAX_FRAMES.min(MAX_JOINT_FRAMES / nj);
+    let mut lines: Vec<(usize, &str)> = Vec::new();
+    for (i, line, _) in Lines::new(&text[data_offset.min(text.len())..]) {
+        if line.trim_ascii().is_empty() {
+            continue;
+        }
+        if lines.len() == max_frames {
+            return Err(err(data_line + i, BvhErrorKind::TooManyFrames(max_frames, nj)));
+        }
+        lines.push((data_line + i, line));
+    }
     if lines.is_empty() {
         return Err(err(data_line, BvhErrorKind::NoFrames));
     }
-    let nj = skeleton.len();
-    let nt = skeleton.translated_joints().len();
-    // Frames are independent: parse chunks of lines in parallel, then join them in order.
+    // Frames are independent: chunks of lines are parsed in parallel straight into the clip's
+    // arrays; the error reported is the one on the first bad line.
     const CHUNK: usize = 64;
-    let chunks = lines
+    let mut rotations = vec![Quat::IDENTITY; lines.len() * nj];
+    let mut translations = vec![Vec3::ZERO; lines.len() * nt];
+    let mut trans_chunks: Vec<&mut [Vec3]> = if nt == 0 {
+        (0..lines.len().div_ceil(CHUNK)).map(|_| <&mut [Vec3]>::default()).collect()
+    } else {
+        translations.chunks_mut(CHUNK * nt).collect()
+    };
+    let first_error = lines
         .par_chunks(CHUNK)
-        .map(|chunk| {
-            let mut rot = vec![Quat::IDENTITY; chunk.len() * nj];
-            let mut trans = vec![Vec3::ZERO; chunk.len() * nt];
+        .zip(rotations.par_chunks_mut(CHUNK * nj))
+        .zip(trans_chunks.par_iter_mut())
+        .filter_map(|((chunk, rot), trans)| {
             let mut values = Vec::with_capacity(plan.values_per_frame);
             for (k, (line_no, line)) in chunk.iter().enumerate() {
                 let tr = &mut trans[k * nt..(k + 1) * nt];
-                plan.parse_line(line, *line_no, &mut values, &mut rot[k * nj..(k + 1) * nj], tr)?;
+                if let Err(e) = plan.parse_line(line, *line_no, &mut values, &mut rot[k * nj..(k + 1) * nj], tr) {
+                    return Some(e);
+                }
             }
-            Ok((rot, trans))
+            None
         })
-        .collect::<Result<Vec<_>, BvhError>>()?;
-    let mut rotations = Vec::with_capacity(lines.len() * nj);
-    let mut translations = Vec::with_capacity(lines.len() * nt);
-    for (r, t) in chunks {
-        rotations.extend_from_slice(&r);
-        translations.extend_from_slice(&t);
+        .min_by_key(|e| e.line);
+    if let Some(e) = first_error {
+        return Err(e);
     }
+    drop(trans_chunks);
     let mut warnings = Vec::new();
     if declared_frames != lines.len() as u64 {
         warnings.push(BvhWarning::FrameCountMismatch {
@@ -343,6 +466,12 @@ fn parse_joint(
     let (name, mut brace) = h.rest_of_line(line);
     if name.is_empty() {
         return Err(err(line, BvhErrorKind::Expected { expected: "a joint name", found: "nothing".into() }));
+    }
+    if name.chars().any(is_hidden) {
+        return Err(err(line, BvhErrorKind::ControlInName(shorten(&name))));
+    }
+    if joints.len() == MAX_JOINTS {
+        return Err(err(line, BvhErrorKind::TooManyJoints));
     }
     if !brace {
         h.keyword("{")?;
@@ -494,7 +623,16 @@ impl FramePlan {
         for (j, plan) in self.joints.iter().enumerate() {
             let mut q = Quat::IDENTITY;
             for &(axis, k) in &plan.rotations {
-                let a = (values[k] as f32).to_radians();
+                let mut degrees = values[k];
+                if degrees.abs() > 720.0 {
+                    if degrees.abs() > MAX_ABS_DEGREES {
+                        return Err(err(line_no, BvhErrorKind::RotationOutOfRange(nth_token(line, k))));
+                    }
+                    // Whole turns taken off in double precision, so that the angle keeps its
+                    // precision in single.
+                    degrees %= 360.0;
+                }
+                let a = (degrees as f32).to_radians();
                 q *= match axis {
                     Axis::X => Quat::from_rotation_x(a),
                     Axis::Y => Quat::from_rotation_y(a),
@@ -503,12 +641,22 @@ impl FramePlan {
             }
             rot[j] = q;
             if let Some((slot, comps, rest)) = plan.translation {
+                for k in comps.into_iter().flatten() {
+                    if values[k].abs() > MAX_ABS_POSITION {
+                        return Err(err(line_no, BvhErrorKind::PositionOutOfRange(nth_token(line, k))));
+                    }
+                }
                 let c = |axis: usize, rest: f32| comps[axis].map_or(rest, |k| values[k] as f32);
                 trans[slot] = Vec3::new(c(0, rest.x), c(1, rest.y), c(2, rest.z));
             }
         }
         Ok(())
     }
+}
+
+/// The `k`-th (0-based) whitespace-separated word of a line, shortened for a message.
+fn nth_token(line: &str, k: usize) -> String {
+    shorten(line.split_ascii_whitespace().nth(k).unwrap_or_default())
 }
 
 fn token_at(line: &str, start: usize) -> String {
@@ -520,36 +668,124 @@ fn token_at(line: &str, start: usize) -> String {
 /// Writes a clip as BVH text: the skeleton with each joint's channels in their original order,
 /// and each frame's Euler angles chosen continuous with the frame before (no +/-180 flips).
 pub fn write_bvh(clip: &Clip) -> String {
+    let mut out = Vec::with_capacity(clip.frame_count() * clip.skeleton().len() * 30 + 4096);
+    write_bvh_to(clip, &mut out).expect("writing to memory does not fail");
+    // Every byte written is ASCII or comes from the joint names, which are UTF-8.
+    String::from_utf8(out).unwrap_or_else(|e| String::from_utf8_lossy(e.as_bytes()).into_owned())
+}
+
+/// [`write_bvh`] into a writer, block by block: each joint's angles are found in order (the
+/// joints in parallel), then the block's lines are formatted in parallel. Memory stays that of
+/// one block, whatever the length of the clip.
+pub fn write_bvh_to<W: std::io::Write>(clip: &Clip, out: &mut W) -> std::io::Result<()> {
+    const BLOCK: usize = 4096;
+    const LINES: usize = 256;
     let skeleton = clip.skeleton();
-    let mut out = String::with_capacity(clip.frame_count() * skeleton.len() * 30 + 4096);
-    out.push_str("HIERARCHY\n");
-    write_joint(&mut out, skeleton, JointId(0), 0);
-    let _ = writeln!(out, "MOTION\nFrames: {}\nFrame Time: {}", clip.frame_count(), clip.frame_time_secs());
-    let mut previous: Vec<Option<[f64; 3]>> = vec![None; skeleton.len()];
-    for f in 0..clip.frame_count() {
-        let mut first = true;
-        for (j, joint) in skeleton.joints().iter().enumerate() {
-            let id = JointId(j);
-            let angles = euler_for(skeleton, id, clip.rotation(f, id), previous[j]);
-            previous[j] = Some(angles);
-            let t = clip.translation(f, id);
-            let mut rot_index = 0;
-            for c in &joint.channels {
-                if !first {
-                    out.push(' ');
+    let mut header = String::from("HIERARCHY\n");
+    write_joint(&mut header, skeleton, JointId(0), 0);
+    let _ = writeln!(header, "MOTION\nFrames: {}\nFrame Time: {}", clip.frame_count(), clip.frame_time_secs());
+    out.write_all(header.as_bytes())?;
+    let joints = skeleton.len();
+    let mut previous: Vec<Option<[f64; 3]>> = vec![None; joints];
+    let mut start = 0;
+    while start < clip.frame_count() {
+        let end = (start + BLOCK).min(clip.frame_count());
+        let angles: Vec<Vec<[f64; 3]>> = (0..joints)
+            .into_par_iter()
+            .map(|j| {
+                let id = JointId(j);
+                if skeleton.rotation_axes(id).is_empty() {
+                    return Vec::new();
                 }
-                first = false;
-                if c.is_rotation() {
-                    let _ = write!(out, "{:.6}", angles[rot_index].to_degrees());
-                    rot_index += 1;
-                } else {
-                    let _ = write!(out, "{}", t[c.axis().index()]);
-                }
+                let mut prev = previous[j];
+                (start..end)
+                    .map(|f| {
+                        let a = euler_for(skeleton, id, clip.rotation(f, id), prev);
+                        prev = Some(a);
+                        a
+                    })
+                    .collect()
+            })
+            .collect();
+        for (p, a) in previous.iter_mut().zip(&angles) {
+            if let Some(last) = a.last() {
+                *p = Some(*last);
             }
         }
-        out.push('\n');
+        let frames: Vec<usize> = (start..end).collect();
+        let texts: Vec<Vec<u8>> = frames
+            .par_chunks(LINES)
+            .map(|chunk| {
+                let mut text = Vec::with_capacity(chunk.len() * joints * 30);
+                for &f in chunk {
+                    write_frame(&mut text, clip, &angles, f - start, f);
+                }
+                text
+            })
+            .collect();
+        for t in &texts {
+            out.write_all(t)?;
+        }
+        start = end;
     }
-    out
+    Ok(())
+}
+
+/// One frame line: `angles[joint][k]` are the joint's angles on this frame (radians).
+fn write_frame(out: &mut Vec<u8>, clip: &Clip, angles: &[Vec<[f64; 3]>], k: usize, frame: usize) {
+    let mut first = true;
+    for (j, joint) in clip.skeleton().joints().iter().enumerate() {
+        let mut rot_index = 0;
+        for c in &joint.channels {
+            if !first {
+                out.push(b' ');
+            }
+            first = false;
+            if c.is_rotation() {
+                push_fixed6(out, angles[j][k][rot_index].to_degrees());
+                rot_index += 1;
+            } else {
+                push_shortest(out, clip.translation(frame, JointId(j))[c.axis().index()]);
+            }
+        }
+    }
+    out.push(b'\n');
+}
+
+/// `v` as `format!("{v}")` writes it (the shortest decimal that reads back as the same `f32`,
+/// never in exponent form), at a fraction of its cost.
+fn push_shortest(out: &mut Vec<u8>, v: f32) {
+    let a = v.abs();
+    if a != 0.0 && !(1e-5..1e15).contains(&a) {
+        // Where ryu would use an exponent.
+        let _ = std::io::Write::write_fmt(out, format_args!("{v}"));
+        return;
+    }
+    let mut buf = ryu::Buffer::new();
+    let text = buf.format_finite(v);
+    out.extend_from_slice(text.strip_suffix(".0").unwrap_or(text).as_bytes());
+}
+
+/// `v` with six decimals, as `format!("{v:.6}")` writes it (to within one in the last digit),
+/// at a fraction of its cost.
+fn push_fixed6(out: &mut Vec<u8>, v: f64) {
+    let scaled = (v * 1e6).round();
+    if !(scaled.abs() < 1e15) {
+        let _ = std::io::Write::write_fmt(out, format_args!("{v:.6}"));
+        return;
+    }
+    let n = scaled as i64;
+    if n < 0 {
+        out.push(b'-');
+    }
+    let n = n.unsigned_abs();
+    let mut buf = itoa::Buffer::new();
+    out.extend_from_slice(buf.format(n / 1_000_000).as_bytes());
+    out.push(b'.');
+    let frac = n % 1_000_000;
+    let digits = buf.format(frac).as_bytes();
+    out.extend(std::iter::repeat_n(b'0', 6 - digits.len()));
+    out.extend_from_slice(digits);
 }
 
 /// Angles (radians) for the joint's rotation channels, in their order; unused entries are 0.

@@ -5,11 +5,11 @@ use crate::cyclify::{
     WeightCurve, stream, with_closing_frame,
 };
 use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
-use crate::io::{FileError, read_clip, same_file, write_atomic, write_clip};
+use crate::io::{AtomicFile, FileError, check_outputs, read_clip, write_atomic, write_clip};
 use crate::kinematics::{FootChoice, forward_kinematics};
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Parser, Debug)]
 #[command(name = "cyclify", version, about = "Makes motion-capture cycles loop seamlessly.")]
@@ -129,6 +129,10 @@ pub fn parse_cycle(text: &str, frame_time_secs: f64) -> Result<CycleChoice> {
     let (a, b) = t.split_once("..").ok_or_else(|| {
         anyhow::anyhow!("--cycle {t:?}: expected auto, a candidate number, A..B (seconds) or Af..Bf (frames)")
     })?;
+    anyhow::ensure!(
+        !a.trim_end().ends_with('.') && !b.trim_start().starts_with('.'),
+        "--cycle {t:?}: a span has two dots between its ends, as in 1.0..2.0 or 120f..240f"
+    );
     let value = |s: &str| -> Result<f64> {
         let s = s.trim();
         let (num, frames) = match s.strip_suffix(['f', 'F']) {
@@ -175,9 +179,7 @@ impl DetectArgs {
 pub fn run(command: Command) -> Result<()> {
     match command {
         Command::Convert { input, output, force } => {
-            if same_file(&input, &output) && !force {
-                return Err(FileError::WouldOverwriteInput { path: output }.into());
-            }
+            check_paths(&[&input], &[&output], Some(force))?;
             let file = read_clip(&input)?;
             for w in &file.warnings {
                 eprintln!("warning: {}: {w}", input.display());
@@ -194,6 +196,7 @@ pub fn run(command: Command) -> Result<()> {
         Command::Loop(args) => run_loop(&args),
         Command::Report { paths, csv, detect } => run_report(&paths, csv.as_deref(), &detect),
         Command::Events { input, json, curve, detect } => {
+            check_paths(&[&input], curve.as_deref().as_slice(), None)?;
             let file = read_clip(&input)?;
             for w in &file.warnings {
                 eprintln!("warning: {}: {w}", input.display());
@@ -281,10 +284,22 @@ fn curve_csv(poses: &crate::kinematics::ModelPoses, a: &crate::events::EventAnal
     out
 }
 
-fn run_loop(args: &LoopArgs) -> Result<()> {
-    if same_file(&args.input, &args.output) && !args.force {
-        return Err(FileError::WouldOverwriteInput { path: args.output.clone() }.into());
+/// Checks the outputs against the inputs before any work (see [`check_outputs`]). `force`:
+/// `Some` for the subcommands with `--force`, which lets an output replace an input.
+fn check_paths(inputs: &[&Path], outputs: &[&Path], force: Option<bool>) -> Result<()> {
+    let inputs = if force == Some(true) { &[] } else { inputs };
+    match check_outputs(inputs, outputs) {
+        Err(FileError::OutputIsInput { output, .. }) if force.is_some() => {
+            Err(FileError::WouldOverwriteInput { path: output }.into())
+        }
+        r => Ok(r?),
     }
+}
+
+fn run_loop(args: &LoopArgs) -> Result<()> {
+    let mut inputs = vec![args.input.as_path()];
+    inputs.extend(args.events.as_deref());
+    check_paths(&inputs, &[&args.output], Some(args.force))?;
     let file = read_clip(&args.input)?;
     for w in &file.warnings {
         eprintln!("warning: {}: {w}", args.input.display());
@@ -293,7 +308,8 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
     let detect = args.detect.options();
     let events = match &args.events {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+            let bytes = crate::io::read_input(path)?;
+            let text = String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))?;
             let doc = EventsDocument::parse(&text).with_context(|| path.display().to_string())?;
             Some(doc.to_events(clip.duration_secs()).with_context(|| path.display().to_string())?)
         }
@@ -373,110 +389,290 @@ fn print_report(input: &std::path::Path, r: &CyclifyReport) {
     println!("result: {} (frames {})", r.method.name(), r.result.clip.frame_count());
 }
 
-pub fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    let mut stack: Vec<PathBuf> = paths.to_vec();
-    while let Some(p) = stack.pop() {
-        if p.is_dir() {
-            for e in std::fs::read_dir(&p).with_context(|| p.display().to_string())? {
-                stack.push(e.with_context(|| p.display().to_string())?.path());
+/// The clips a list of paths names: each file given, and every `.bvh` file below each folder
+/// given, sorted, each file once. The walk follows symbolic links but enters each folder once,
+/// so links that loop back are harmless. A path that does not exist or a folder that cannot be
+/// read is a problem (path, why), reported with the clips.
+pub fn walk_clips(paths: &[PathBuf]) -> (Vec<PathBuf>, Vec<(PathBuf, String)>) {
+    let mut files = Vec::new();
+    let mut problems = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    #[cfg(unix)]
+    let node = |m: &std::fs::Metadata| {
+        use std::os::unix::fs::MetadataExt;
+        Some((m.dev(), m.ino()))
+    };
+    #[cfg(not(unix))]
+    let node = |_: &std::fs::Metadata| None::<(u64, u64)>;
+    // A node already listed or walked is skipped (a folder reached again through a link).
+    let mut first_visit = |m: &std::fs::Metadata| node(m).is_none_or(|n| seen.insert(n));
+    for given in paths {
+        let mut stack = vec![given.clone()];
+        while let Some(p) = stack.pop() {
+            let m = match std::fs::metadata(&p) {
+                Ok(m) => m,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                    let why = if &p == given { "no such file or folder" } else { "a symbolic link to nothing" };
+                    problems.push((p, why.to_string()));
+                    continue;
+                }
+                Err(e) => {
+                    problems.push((p, e.to_string()));
+                    continue;
+                }
+            };
+            if m.is_dir() {
+                if !first_visit(&m) {
+                    continue;
+                }
+                match std::fs::read_dir(&p) {
+                    Ok(entries) => {
+                        for e in entries {
+                            match e {
+                                Ok(e) => stack.push(e.path()),
+                                Err(e) => problems.push((p.clone(), e.to_string())),
+                            }
+                        }
+                    }
+                    Err(e) => problems.push((p, format!("cannot read the folder: {e}"))),
+                }
+            } else if (&p == given || p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh"))) && first_visit(&m) {
+                files.push(p);
             }
-        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) || paths.contains(&p) {
-            out.push(p);
         }
     }
-    out.sort();
-    Ok(out)
+    files.sort();
+    problems.sort();
+    (files, problems)
+}
+
+/// [`walk_clips`], failing on the first problem.
+pub fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let (files, problems) = walk_clips(paths);
+    if let Some((p, why)) = problems.into_iter().next() {
+        anyhow::bail!("{}: {why}", p.display());
+    }
+    Ok(files)
+}
+
+/// What `report` keeps of one clip: every method's seam figures (or why it failed) and the
+/// method `auto` chose. The loops themselves are dropped as soon as they are measured, so that
+/// a report over a whole library holds a few clips in memory at a time, not all of them.
+#[derive(Clone, Debug)]
+pub struct ClipFigures {
+    pub start_secs: f64,
+    pub end_secs: f64,
+    /// The method `auto` chose and its figures.
+    pub chosen: crate::cyclify::Method,
+    pub after: SeamFigures,
+    /// Every method tried, in [`crate::cyclify::Method::ALL`] order.
+    pub methods: Vec<(crate::cyclify::Method, Result<SeamFigures, String>)>,
+}
+
+impl ClipFigures {
+    pub fn of(r: &CyclifyReport) -> ClipFigures {
+        ClipFigures {
+            start_secs: r.cycle.start(),
+            end_secs: r.cycle.end(),
+            chosen: r.method,
+            after: r.after.clone(),
+            methods: r
+                .results
+                .iter()
+                .map(|m| (m.method, m.outcome.as_ref().map(|(_, f)| f.clone()).map_err(Clone::clone)))
+                .collect(),
+        }
+    }
+}
+
+/// One clip of a report: its path and its figures, or why it produced no loop.
+pub type ReportRow = (PathBuf, Result<ClipFigures, String>);
+
+/// Every method on one clip.
+pub fn report_row(path: &Path, opts: &EventOptions) -> ReportRow {
+    let result = (|| -> Result<ClipFigures> {
+        let file = read_clip(path)?;
+        let c = Cyclifier::new(&file.clip, opts, None)?;
+        let report = c.run(&CyclifyOptions { events: opts.clone(), ..CyclifyOptions::default() })?;
+        Ok(ClipFigures::of(&report))
+    })();
+    (path.to_owned(), result.map_err(|e| format!("{e:#}")))
 }
 
 /// What `cyclify report` computes: every method on every file, the files in parallel, each
-/// file's result or its error message. With a progress bar, it advances as files finish.
-pub fn report_rows(
+/// handed to `each` in the files' order as soon as it and those before it are done. Only the
+/// clips being worked on are in memory. When `each` fails (or panics, as printing to a closed
+/// pipe does), the files not yet started are skipped. With a progress bar, it advances as
+/// files finish.
+pub fn report_each(
     files: &[PathBuf],
     opts: &EventOptions,
-    bar: Option<indicatif::ProgressBar>,
-) -> Vec<(PathBuf, Result<CyclifyReport, String>)> {
+    bar: Option<&indicatif::ProgressBar>,
+    mut each: impl FnMut(ReportRow) -> Result<()>,
+) -> Result<()> {
     use rayon::prelude::*;
-    let one = |path: &PathBuf| {
-        let result = (|| -> Result<CyclifyReport> {
-            let file = read_clip(path)?;
-            let c = Cyclifier::new(&file.clip, opts, None)?;
-            Ok(c.run(&CyclifyOptions { events: opts.clone(), ..CyclifyOptions::default() })?)
-        })();
-        if let Some(bar) = &bar {
-            bar.inc(1);
+    use std::sync::atomic::{AtomicBool, Ordering};
+    struct StopOnDrop<'a>(&'a AtomicBool);
+    impl Drop for StopOnDrop<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Relaxed);
         }
-        (path.clone(), result.map_err(|e| format!("{e:#}")))
-    };
-    let rows = files.par_iter().map(one).collect();
+    }
+    let stop = AtomicBool::new(false);
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, ReportRow)>();
+    std::thread::scope(|scope| {
+        let stop = &stop;
+        scope.spawn(move || {
+            files.par_iter().enumerate().for_each_with(tx, |tx, (i, path)| {
+                if stop.load(Ordering::Relaxed) {
+                    return;
+                }
+                let row = report_row(path, opts);
+                if let Some(bar) = bar {
+                    bar.inc(1);
+                }
+                let _ = tx.send((i, row));
+            })
+        });
+        let _stop = StopOnDrop(stop);
+        // Rows that finished before an earlier one, held until it comes.
+        let mut waiting = std::collections::BTreeMap::new();
+        let mut next = 0;
+        for (i, row) in rx {
+            waiting.insert(i, row);
+            while let Some(row) = waiting.remove(&next) {
+                next += 1;
+                each(row)?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// [`report_each`], the rows collected.
+pub fn report_rows(files: &[PathBuf], opts: &EventOptions, bar: Option<indicatif::ProgressBar>) -> Vec<ReportRow> {
+    let mut rows = Vec::with_capacity(files.len());
+    let _ = report_each(files, opts, bar.as_ref(), |row| {
+        rows.push(row);
+        Ok(())
+    });
     if let Some(bar) = &bar {
         bar.finish();
     }
     rows
 }
 
+const CSV_HEADER: &str = "clip,method,step_ratio,accel_ratio,max_joint_step_ratio,deviation_pct,foot_skate,foot_skate_original,joint_range_ok,joint_range_excess_deg,loop_delta_distance,loop_delta_yaw_deg,chosen\n";
+
+/// How many of the clips that produced a loop each method brings within the gait bar.
+struct BarCounts {
+    clips: usize,
+    /// (method name, clips within the bar), auto first.
+    counts: Vec<(&'static str, usize)>,
+}
+
+impl BarCounts {
+    fn new() -> BarCounts {
+        let mut names: Vec<&'static str> = vec!["auto"];
+        names.extend(crate::cyclify::Method::ALL.iter().map(|m| m.name()).filter(|n| *n != "auto"));
+        BarCounts { clips: 0, counts: names.into_iter().map(|n| (n, 0)).collect() }
+    }
+
+    fn add(&mut self, r: &ClipFigures) {
+        self.clips += 1;
+        for (name, count) in &mut self.counts {
+            let figures = if *name == "auto" {
+                Some(&r.after)
+            } else {
+                r.methods.iter().find(|(m, _)| m.name() == *name).and_then(|(_, f)| f.as_ref().ok())
+            };
+            if figures.is_some_and(|f| f.meets_gait_bar()) {
+                *count += 1;
+            }
+        }
+    }
+}
+
 fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectArgs) -> Result<()> {
     use indicatif::{ProgressBar, ProgressStyle};
-    let files = bvh_files(paths)?;
-    anyhow::ensure!(!files.is_empty(), "no .bvh files in {paths:?}");
+    use std::io::Write as _;
+    let (files, mut failures) = walk_clips(paths);
+    anyhow::ensure!(!files.is_empty() || !failures.is_empty(), "no .bvh files in {paths:?}");
+    let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    check_paths(&inputs, csv.as_slice(), None)?;
+    let mut table = csv.map(AtomicFile::create).transpose()?;
+    let csv_err = |cause| FileError::Io { path: csv.unwrap_or(Path::new("")).to_owned(), cause };
+    if let Some(t) = &mut table {
+        t.write_all(CSV_HEADER.as_bytes()).map_err(csv_err)?;
+    }
     let bar = ProgressBar::new(files.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} clips {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let rows = report_rows(&files, &detect.options(), Some(bar));
-    let mut table = String::from(
-        "clip,method,step_ratio,accel_ratio,max_joint_step_ratio,deviation_pct,foot_skate,foot_skate_original,joint_range_ok,joint_range_excess_deg,loop_delta_distance,loop_delta_yaw_deg,chosen\n",
-    );
-    for (path, r) in &rows {
-        println!("\n{}", path.display());
-        match r {
-            Err(e) => println!("  error: {e}"),
-            Ok(r) => {
-                println!("  cycle {:.3}..{:.3} s, auto chose {}", r.cycle.start(), r.cycle.end(), r.method.name());
-                println!("  {FIGURES_HEADER}");
-                for m in &r.results {
-                    if let Ok((_, f)) = &m.outcome {
-                        println!("  {}", figures_row(m.method.name(), f));
-                        use std::fmt::Write as _;
-                        let values: Vec<String> = f.values().iter().map(|v| v.to_string()).collect();
-                        let chosen = (m.method == r.method) as u8;
-                        let _ = writeln!(table, "{},{},{},{chosen}", path.display(), m.method.name(), values.join(","));
-                    } else if let Err(e) = &m.outcome {
-                        println!("  {:<12} not applicable: {e}", m.method.name());
+    let mut bars = BarCounts::new();
+    // Written with errors returned, not panics: a closed pipe ends the report quietly and stops
+    // the work not yet started.
+    let mut out = std::io::stdout().lock();
+    report_each(&files, &detect.options(), Some(&bar), |(path, r)| {
+        bar.suspend(|| -> Result<()> {
+            writeln!(out, "\n{}", path.display())?;
+            match r {
+                Err(e) => {
+                    writeln!(out, "  error: {e}")?;
+                    failures.push((path, e));
+                }
+                Ok(r) => {
+                    writeln!(out, "  cycle {:.3}..{:.3} s, auto chose {}", r.start_secs, r.end_secs, r.chosen.name())?;
+                    writeln!(out, "  {FIGURES_HEADER}")?;
+                    for (method, outcome) in &r.methods {
+                        match outcome {
+                            Ok(f) => {
+                                writeln!(out, "  {}", figures_row(method.name(), f))?;
+                                if let Some(t) = &mut table {
+                                    let values: Vec<String> = f.values().iter().map(|v| v.to_string()).collect();
+                                    let chosen = (*method == r.chosen) as u8;
+                                    writeln!(t, "{},{},{},{chosen}", path.display(), method.name(), values.join(","))
+                                        .map_err(csv_err)?;
+                                }
+                            }
+                            Err(e) => writeln!(out, "  {:<12} not applicable: {e}", method.name())?,
+                        }
                     }
+                    bars.add(&r);
                 }
             }
+            Ok(())
+        })
+    })?;
+    bar.finish_and_clear();
+    // How often each method meets the gait bar, and auto (the method it chose), over the clips
+    // that produced a loop.
+    if bars.clips > 0 {
+        writeln!(out, "\nclips meeting the gait bar (step <= 1.3, accel <= 1.5, deviation <= 3%, skate <= 1.25x):")?;
+        for (name, count) in &bars.counts {
+            writeln!(out, "  {name:<12} {count:>3} of {}", bars.clips)?;
         }
     }
-    // How often each method meets the gait bar, and auto (the method it chose).
-    let done: Vec<&CyclifyReport> = rows.iter().filter_map(|(_, r)| r.as_ref().ok()).collect();
-    if !done.is_empty() {
-        let mut names: Vec<&str> = vec!["auto"];
-        names.extend(crate::cyclify::Method::ALL.iter().map(|m| m.name()).filter(|n| *n != "auto"));
-        let meets = |name: &str| {
-            done.iter()
-                .filter(|r| {
-                    let figures = if name == "auto" {
-                        Some(&r.after)
-                    } else {
-                        r.results
-                            .iter()
-                            .find(|m| m.method.name() == name)
-                            .and_then(|m| m.outcome.as_ref().ok())
-                            .map(|(_, f)| f)
-                    };
-                    figures.is_some_and(|f| f.meets_gait_bar())
-                })
-                .count()
+    if let Some(t) = table {
+        t.commit()?;
+    }
+    if !failures.is_empty() {
+        let total = bars.clips + failures.len();
+        writeln!(out, "\n{} of {total} clips produced no loop:", failures.len())?;
+        // Errors from reading a clip name it already.
+        let named = |path: &Path, why: &str| {
+            let p = path.display().to_string();
+            if why.starts_with(&p) { why.to_string() } else { format!("{p}: {why}") }
         };
-        println!("\nclips meeting the gait bar (step <= 1.3, accel <= 1.5, deviation <= 3%, skate <= 1.25x):");
-        for name in names {
-            println!("  {name:<12} {:>3} of {}", meets(name), done.len());
+        for (path, why) in &failures {
+            writeln!(out, "  {}", named(path, why))?;
         }
-    }
-    if let Some(csv) = csv {
-        write_atomic(csv, table.as_bytes())?;
+        out.flush()?;
+        for (path, why) in &failures {
+            eprintln!("{}", named(path, why));
+        }
+        anyhow::bail!("{} of {total} clips produced no loop", failures.len());
     }
     Ok(())
 }

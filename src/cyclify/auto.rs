@@ -173,6 +173,10 @@ pub struct CyclifyReport {
     pub after: SeamFigures,
 }
 
+/// The longest span, seconds, taken as the cycle of a clip with no complete cycle (see
+/// `Cyclifier::cycle`): a longer take is looped over its first 30 seconds.
+pub const MAX_WHOLE_CLIP_SECS: f64 = 30.0;
+
 /// A clip prepared for cyclification: its rig and key events.
 ///
 /// A gait clip whose detected events hold no complete cycle (a clip trimmed to about one
@@ -252,8 +256,12 @@ impl Cyclifier {
         match choice {
             CycleChoice::Span { start_secs, end_secs } => {
                 let (a, b) = (*start_secs, *end_secs);
-                if !(a >= 0.0 && b <= &self.clip.duration_secs() + 1e-9 && b - a > 4.0 * &self.clip.frame_time_secs()) {
+                if !(a >= 0.0 && b <= &self.clip.duration_secs() + 1e-9 && b > a) {
                     return Err(CyclifyError::BadCycle { start_secs: a, end_secs: b, duration_secs: duration });
+                }
+                let min_secs = 4.0 * self.clip.frame_time_secs();
+                if b - a <= min_secs {
+                    return Err(CyclifyError::CycleTooShort { start_secs: a, end_secs: b, min_secs });
                 }
                 let candidates =
                     if cycles.is_empty() { Vec::new() } else { choose_cycle(&self.rig, &self.clip, cycles)?.0 };
@@ -262,7 +270,8 @@ impl Cyclifier {
             _ if cycles.is_empty() => {
                 // No complete cycle among the events: the clip is (about) one cycle itself, or
                 // a motion the feet do not mark (a bow, a wave). Take the whole clip, less any
-                // broken frames at its ends, split at its most extreme pose.
+                // broken frames at its ends (at most its first MAX_WHOLE_CLIP_SECS), split at its
+                // most extreme pose.
                 let (a, b, extreme) = self.whole_clip_span();
                 let cycle = self.span_cycle(a, b, Some(extreme))?;
                 let candidates = choose_cycle(&self.rig, &self.clip, vec![cycle.clone()])?.0;
@@ -310,8 +319,28 @@ impl Cyclifier {
     /// The whole clip without broken end frames (a pose jump over eight times the median step,
     /// like a T-pose frame left at the start) or a repeated closing frame, and the time of its
     /// pose farthest from the start.
+    ///
+    /// A take longer than [`MAX_WHOLE_CLIP_SECS`] (standing for an hour, a slow gesture) is
+    /// taken for its first `MAX_WHOLE_CLIP_SECS` only: a loop need not be as long as the take,
+    /// and the cost of what follows grows with the span.
     fn whole_clip_span(&self) -> (f64, f64, f64) {
-        self.whole_clip_span_with(&forward_kinematics(&self.clip))
+        let dt = self.clip.frame_time_secs();
+        // Room for broken frames trimmed at the start.
+        let head = (MAX_WHOLE_CLIP_SECS / dt).round() as usize + 12;
+        if self.clip.frame_count() <= head {
+            return self.whole_clip_span_with(&forward_kinematics(&self.clip));
+        }
+        let first = Cyclifier {
+            clip: self.clip.slice(0, head),
+            rig: self.rig.clone(),
+            events: Vec::new(),
+            is_gait: self.is_gait,
+            wrapped: false,
+            data: self.data,
+        };
+        let (a, b, far) = first.whole_clip_span_with(&forward_kinematics(&first.clip));
+        let b = b.min(a + MAX_WHOLE_CLIP_SECS);
+        (a, b, far.min(b))
     }
 
     fn whole_clip_span_with(&self, poses: &crate::kinematics::ModelPoses) -> (f64, f64, f64) {
@@ -466,9 +495,7 @@ impl Cyclifier {
             .ok_or_else(|| CyclifyError::NoCycle("no method produced a loop".into()))?;
         let (result, after) = match &picked.outcome {
             Ok((p, f)) => (p.clone(), f.clone()),
-            Err(e) => {
-                return Err(CyclifyError::NotApplicable { method: picked.method.name(), needs: e.clone() });
-            }
+            Err(e) => return Err(CyclifyError::MethodFailed(e.clone())),
         };
         Ok(CyclifyReport {
             candidates,

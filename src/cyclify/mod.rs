@@ -12,7 +12,10 @@ mod rig;
 mod root;
 mod techniques;
 
-pub use auto::{CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, MethodResult};
+pub use auto::{
+    CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, MAX_WHOLE_CLIP_SECS, Method,
+    MethodResult,
+};
 pub use baselines::{crossfade, inertialize, offset_linear, raw_cut};
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
 pub use footlock::lock_feet;
@@ -42,6 +45,13 @@ pub enum CyclifyError {
     Empty,
     #[error("the cycle {start_secs:.3}..{end_secs:.3} s lies outside the clip (0..{duration_secs:.3} s) or is empty")]
     BadCycle { start_secs: f64, end_secs: f64, duration_secs: f64 },
+    #[error(
+        "the cycle {start_secs:.3}..{end_secs:.3} s is too short: a cycle needs more than 4 frames ({min_secs:.3} s)"
+    )]
+    CycleTooShort { start_secs: f64, end_secs: f64, min_secs: f64 },
+    /// A method's own error, already worded (it names the method).
+    #[error("{0}")]
+    MethodFailed(String),
     #[error(transparent)]
     Body(#[from] crate::kinematics::BodyError),
     #[error(transparent)]

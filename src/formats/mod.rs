@@ -3,4 +3,4 @@
 
 pub mod bvh;
 
-pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh};
+pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh, write_bvh_to};

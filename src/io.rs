@@ -202,10 +202,10 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<(), FileErro
     let mut seen: Vec<(&Path, PathBuf)> = Vec::new();
     for &output in outputs {
         let target = output_target(output)?;
-        if let Ok(m) = std::fs::metadata(&target) {
-            if let Some((input, _)) = inputs.iter().find(|(_, im)| same_node(im, &m)) {
-                return Err(FileError::OutputIsInput { output: output.to_owned(), input: input.to_path_buf() });
-            }
+        if let Ok(m) = std::fs::metadata(&target)
+            && let Some((input, _)) = inputs.iter().find(|(_, im)| same_node(im, &m))
+        {
+            return Err(FileError::OutputIsInput { output: output.to_owned(), input: input.to_path_buf() });
         }
         let absolute = std::path::absolute(&target).unwrap_or(target);
         if let Some((first, _)) = seen.iter().find(|(_, t)| *t == absolute) {

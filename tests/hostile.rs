@@ -319,8 +319,10 @@ fn read_expectation(class: &str, name: &str) -> Read {
 /// A file with its frame time line replaced.
 fn with_frame_time(text: &str, value: &str) -> String {
     let (h, f) = split(text);
-    let h: String =
-        h.lines().map(|l| if l.starts_with("Frame Time") { format!("Frame Time: {value}\n") } else { format!("{l}\n") }).collect();
+    let h: String = h
+        .lines()
+        .map(|l| if l.starts_with("Frame Time") { format!("Frame Time: {value}\n") } else { format!("{l}\n") })
+        .collect();
     join(&h, &f)
 }
 
@@ -374,7 +376,11 @@ fn hostile_files() -> Vec<(&'static str, String, Vec<u8>)> {
     add("foundation syntax", "extra brace", w(&|t| t.replace("MOTION", "}\nMOTION")));
     add("foundation syntax", "unknown channel", w(&|t| t.replacen("Xrotation", "Wrotation", 1)));
     for n in ["7", "99999999", "-1", "abc", "3.5"] {
-        add("foundation syntax", &format!("channel count {n}"), w(&|t| t.replacen("CHANNELS 3", &format!("CHANNELS {n}"), 1)));
+        add(
+            "foundation syntax",
+            &format!("channel count {n}"),
+            w(&|t| t.replacen("CHANNELS 3", &format!("CHANNELS {n}"), 1)),
+        );
     }
     add("foundation syntax", "duplicate channel", w(&|t| t.replacen("Zrotation Xrotation", "Zrotation Zrotation", 1)));
     add("foundation syntax", "non-numeric value", w(&|t| map_values(t, |i| i == 4, "abc")));
@@ -384,16 +390,24 @@ fn hostile_files() -> Vec<(&'static str, String, Vec<u8>)> {
         add("foundation syntax", &format!("value {v}"), w(&|t| map_values(t, |i| i == 5, v)));
     }
     add("foundation syntax", "offset nan", w(&|t| t.replacen("OFFSET 0.1 0 0", "OFFSET 0.1 nan 0", 1)));
-    add("foundation syntax", "too few values", w(&|t| {
-        let (h, mut f) = split(t);
-        f[3] = f[3].rsplit_once(' ').unwrap().0.to_string();
-        join(&h, &f)
-    }));
-    add("foundation syntax", "too many values", w(&|t| {
-        let (h, mut f) = split(t);
-        f[3].push_str(" 1");
-        join(&h, &f)
-    }));
+    add(
+        "foundation syntax",
+        "too few values",
+        w(&|t| {
+            let (h, mut f) = split(t);
+            f[3] = f[3].rsplit_once(' ').unwrap().0.to_string();
+            join(&h, &f)
+        }),
+    );
+    add(
+        "foundation syntax",
+        "too many values",
+        w(&|t| {
+            let (h, mut f) = split(t);
+            f[3].push_str(" 1");
+            join(&h, &f)
+        }),
+    );
     add("foundation syntax", "no frames", w(&|t| split(t).0));
     add("foundation syntax", "no motion section", w(&|t| t.split("MOTION").next().unwrap().to_string()));
     add("foundation syntax", "frames: -1", w(&|t| t.replace("Frames: 126", "Frames: -1")));
@@ -436,9 +450,21 @@ fn hostile_files() -> Vec<(&'static str, String, Vec<u8>)> {
     add("limits: values", "rotation 1e7 degrees", w(&|t| map_values(t, |i| i == 9, "1e7")));
     add("limits: values", "rotation 1.7e308", w(&|t| map_values(t, |i| i == 9, "1.7e308")));
     add("limits: values", "offset 1e30", w(&|t| t.replacen("OFFSET 0.1 0 0", "OFFSET 1e30 0 0", 1)));
-    add("limits: values", "offset 3e38 everywhere", w(&|t| {
-        t.lines().map(|l| if l.trim_start().starts_with("OFFSET") { "OFFSET 3e38 3e38 3e38\n".to_string() } else { format!("{l}\n") }).collect()
-    }));
+    add(
+        "limits: values",
+        "offset 3e38 everywhere",
+        w(&|t| {
+            t.lines()
+                .map(|l| {
+                    if l.trim_start().starts_with("OFFSET") {
+                        "OFFSET 3e38 3e38 3e38\n".to_string()
+                    } else {
+                        format!("{l}\n")
+                    }
+                })
+                .collect()
+        }),
+    );
     add("limits: values", "denormal values", w(&|t| map_values(t, |i| i % 2 == 0, "4e-320")));
     add("limits: values", "translations 999999", w(&|t| map_values(t, |i| i < 3, "999999")));
     add("limits: sizes", "1200 joints", {
@@ -450,16 +476,26 @@ fn hostile_files() -> Vec<(&'static str, String, Vec<u8>)> {
         text.into_bytes()
     });
     add("limits: sizes", "2000001 frames", {
-        let mut text = String::from("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xposition\n}\nMOTION\nFrames: 2000001\nFrame Time: 0.01\n");
+        let mut text = String::from(
+            "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xposition\n}\nMOTION\nFrames: 2000001\nFrame Time: 0.01\n",
+        );
         text.push_str(&"0\n".repeat(2_000_001));
         text.into_bytes()
     });
-    add("limits: sizes", "a million words of header", format!("HIERARCHY\nROOT A\n{}", "x ".repeat(1_000_001)).into_bytes());
-    add("limits: sizes", "a 20 MB frame line", w(&|t| {
-        let (h, mut f) = split(t);
-        f[1] = "1 ".repeat(10_000_000);
-        join(&h, &f)
-    }));
+    add(
+        "limits: sizes",
+        "a million words of header",
+        format!("HIERARCHY\nROOT A\n{}", "x ".repeat(1_000_001)).into_bytes(),
+    );
+    add(
+        "limits: sizes",
+        "a 20 MB frame line",
+        w(&|t| {
+            let (h, mut f) = split(t);
+            f[1] = "1 ".repeat(10_000_000);
+            join(&h, &f)
+        }),
+    );
     add("limits: sizes", "a 1 MB joint name", w(&|t| t.replacen("LeftUpLeg", &"L".repeat(1 << 20), 1)));
     add("encoding", "nul late in a frame", {
         let mut text = String::new();
@@ -476,54 +512,86 @@ fn hostile_files() -> Vec<(&'static str, String, Vec<u8>)> {
         b[at] = 0xe9;
         b
     });
-    add("degenerate motion", "one frame", w(&|t| {
-        let (h, f) = split(t);
-        join(&h, &f[..1])
-    }));
-    add("degenerate motion", "two frames", w(&|t| {
-        let (h, f) = split(t);
-        join(&h, &f[..2])
-    }));
-    add("degenerate motion", "five frames", w(&|t| {
-        let (h, f) = split(t);
-        join(&h, &f[..5])
-    }));
-    add("degenerate motion", "every frame the same", w(&|t| {
-        let (h, f) = split(t);
-        join(&h, &vec![f[0].clone(); f.len()])
-    }));
+    add(
+        "degenerate motion",
+        "one frame",
+        w(&|t| {
+            let (h, f) = split(t);
+            join(&h, &f[..1])
+        }),
+    );
+    add(
+        "degenerate motion",
+        "two frames",
+        w(&|t| {
+            let (h, f) = split(t);
+            join(&h, &f[..2])
+        }),
+    );
+    add(
+        "degenerate motion",
+        "five frames",
+        w(&|t| {
+            let (h, f) = split(t);
+            join(&h, &f[..5])
+        }),
+    );
+    add(
+        "degenerate motion",
+        "every frame the same",
+        w(&|t| {
+            let (h, f) = split(t);
+            join(&h, &vec![f[0].clone(); f.len()])
+        }),
+    );
     add("degenerate motion", "all zeros", w(&|t| map_values(t, |_| true, "0")));
-    add("degenerate motion", "root teleports", w(&|t| {
-        let (h, mut f) = split(t);
-        for (k, l) in f.iter_mut().enumerate().filter(|(k, _)| k % 9 == 0) {
-            *l = l.replacen("0.95", &format!("{}", 500.0 + k as f64), 1);
-        }
-        join(&h, &f)
-    }));
-    add("degenerate motion", "legs flail at random", w(&|t| {
-        let mut rng = Rng(7);
-        let (h, f) = split(t);
-        let f: Vec<String> = f
-            .iter()
-            .map(|l| {
-                l.split(' ')
-                    .enumerate()
-                    .map(|(i, v)| if i >= 6 { format!("{}", rng.below(720) as i64 - 360) } else { v.to_string() })
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            })
-            .collect();
-        join(&h, &f)
-    }));
+    add(
+        "degenerate motion",
+        "root teleports",
+        w(&|t| {
+            let (h, mut f) = split(t);
+            for (k, l) in f.iter_mut().enumerate().filter(|(k, _)| k % 9 == 0) {
+                *l = l.replacen("0.95", &format!("{}", 500.0 + k as f64), 1);
+            }
+            join(&h, &f)
+        }),
+    );
+    add(
+        "degenerate motion",
+        "legs flail at random",
+        w(&|t| {
+            let mut rng = Rng(7);
+            let (h, f) = split(t);
+            let f: Vec<String> = f
+                .iter()
+                .map(|l| {
+                    l.split(' ')
+                        .enumerate()
+                        .map(|(i, v)| if i >= 6 { format!("{}", rng.below(720) as i64 - 360) } else { v.to_string() })
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+                .collect();
+            join(&h, &f)
+        }),
+    );
     add("degenerate motion", "no legs (one joint)", b"HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\nMOTION\nFrames: 3\nFrame Time: 0.0333\n0 0 0 0 0 0\n0 1 0 0 0 0\n0 2 0 0 0 0\n".to_vec());
-    add("degenerate motion", "no channels at all", w(&|t| {
-        let t = t.lines().map(|l| if l.trim_start().starts_with("CHANNELS") { "CHANNELS 0\n".into() } else { format!("{l}\n") }).collect::<String>();
-        let (h, f) = split(&t);
-        join(&h, &vec![String::new(); f.len()])
-    }));
+    add(
+        "degenerate motion",
+        "no channels at all",
+        w(&|t| {
+            let t = t
+                .lines()
+                .map(|l| if l.trim_start().starts_with("CHANNELS") { "CHANNELS 0\n".into() } else { format!("{l}\n") })
+                .collect::<String>();
+            let (h, f) = split(&t);
+            join(&h, &vec![String::new(); f.len()])
+        }),
+    );
     add("degenerate motion", "capture frozen after frame 10", {
         let (h, f) = split(&capture);
-        let frozen: Vec<String> = f.iter().enumerate().map(|(k, l)| if k > 10 { f[10].clone() } else { l.clone() }).collect();
+        let frozen: Vec<String> =
+            f.iter().enumerate().map(|(k, l)| if k > 10 { f[10].clone() } else { l.clone() }).collect();
         join(&h, &frozen).into_bytes()
     });
 
@@ -548,13 +616,21 @@ fn hostile_files() -> Vec<(&'static str, String, Vec<u8>)> {
         } else {
             l.insert(at, lines[at]);
         }
-        add("random mutation", &format!("line {} #{k}", if k % 2 == 0 { "dropped" } else { "doubled" }), (l.join("\n") + "\n").into_bytes());
+        add(
+            "random mutation",
+            &format!("line {} #{k}", if k % 2 == 0 { "dropped" } else { "doubled" }),
+            (l.join("\n") + "\n").into_bytes(),
+        );
     }
     for k in 0..16 {
         let value = extremes[rng.below(extremes.len())];
         let column = rng.below(30);
         let text = if k % 2 == 0 { &walker } else { &capture };
-        add("random mutation", &format!("column {column} = {value} #{k}"), map_values(text, |i| i == column, value).into_bytes());
+        add(
+            "random mutation",
+            &format!("column {column} = {value} #{k}"),
+            map_values(text, |i| i == column, value).into_bytes(),
+        );
     }
     out
 }
@@ -596,8 +672,22 @@ fn path_cases(dir: &Path, walker: &Path) -> Vec<Case> {
         p
     };
     let walker_text = std::fs::read_to_string(walker).unwrap();
-    let mut case = |class: &'static str, name: &str, args: Vec<std::ffi::OsString>, inputs: Vec<PathBuf>, output: Option<PathBuf>, expect: Expect, names: Option<&str>| {
-        cases.push(Case { class, name: name.to_string(), args, inputs, output, expect, names: names.map(str::to_string) });
+    let mut case = |class: &'static str,
+                    name: &str,
+                    args: Vec<std::ffi::OsString>,
+                    inputs: Vec<PathBuf>,
+                    output: Option<PathBuf>,
+                    expect: Expect,
+                    names: Option<&str>| {
+        cases.push(Case {
+            class,
+            name: name.to_string(),
+            args,
+            inputs,
+            output,
+            expect,
+            names: names.map(str::to_string),
+        });
     };
 
     // Inputs that are not regular files.
@@ -626,11 +716,27 @@ fn path_cases(dir: &Path, walker: &Path) -> Vec<Case> {
             if sub != "events" {
                 args.extend([os("-o"), os("out.bvh")]);
             }
-            case("special input files", &format!("{sub} {name}"), args, vec![dir.join(name)], None, Expect::Error(why), Some(name));
+            case(
+                "special input files",
+                &format!("{sub} {name}"),
+                args,
+                vec![dir.join(name)],
+                None,
+                Expect::Error(why),
+                Some(name),
+            );
         }
     }
     let other = file("clip.txt", &walker_text);
-    case("special input files", "wrong extension", vec![os("events"), os(&other)], vec![other.clone()], None, Expect::Error("unsupported"), Some("clip.txt"));
+    case(
+        "special input files",
+        "wrong extension",
+        vec![os("events"), os(&other)],
+        vec![other.clone()],
+        None,
+        Expect::Error("unsupported"),
+        Some("clip.txt"),
+    );
 
     // Outputs that must not destroy anything.
     let input = file("input.bvh", &walker_text);
@@ -660,22 +766,102 @@ fn path_cases(dir: &Path, walker: &Path) -> Vec<Case> {
         ] {
             let mut inputs = keep.clone();
             inputs.push(dir.join("fifo.bvh"));
-            case("output paths", &format!("{sub} -o '{target}'"), vec![os(sub), os(&input), os("-o"), os(target)], inputs, None, Expect::Error(why), None);
+            case(
+                "output paths",
+                &format!("{sub} -o '{target}'"),
+                vec![os(sub), os(&input), os("-o"), os(target)],
+                inputs,
+                None,
+                Expect::Error(why),
+                None,
+            );
         }
         let target = file(&format!("copy-{sub}.bvh"), &walker_text);
         let link = dir.join(format!("to-copy-{sub}.bvh"));
         symlink(&target, &link).unwrap();
-        case("output paths", &format!("{sub} -o a symlink to another clip (written through)"), vec![os(sub), os(&input), os("-o"), os(&link)], vec![input.clone()], Some(link), Expect::Success, None);
+        case(
+            "output paths",
+            &format!("{sub} -o a symlink to another clip (written through)"),
+            vec![os(sub), os(&input), os("-o"), os(&link)],
+            vec![input.clone()],
+            Some(link),
+            Expect::Success,
+            None,
+        );
     }
-    case("output paths", "loop -o the --events file", vec![os("loop"), os(&input), os("--events"), os(&events_json), os("-o"), os(&events_json)], keep.clone(), None, Expect::Error("refusing to overwrite"), None);
-    case("output paths", "events --curve the clip", vec![os("events"), os(&input), os("--curve"), os(&input)], keep.clone(), None, Expect::Error("refusing to write over"), None);
-    case("output paths", "events --curve a symlink to the clip", vec![os("events"), os(&input), os("--curve"), os("to-input.bvh")], keep.clone(), None, Expect::Error("refusing to write over"), None);
-    case("output paths", "events --curve a FIFO", vec![os("events"), os(&input), os("--curve"), os("fifo.bvh")], keep.clone(), None, Expect::Error("FIFO"), None);
-    case("output paths", "report --csv the clip", vec![os("report"), os(&input), os("--csv"), os(&input)], keep.clone(), None, Expect::Error("refusing to write over"), None);
-    case("output paths", "report --csv a clip inside the folder", vec![os("report"), os("lib"), os("--csv"), os("lib/a.bvh")], vec![dir.join("lib/a.bvh")], None, Expect::Error("refusing to write over"), None);
-    case("output paths", "report --csv /dev/full", vec![os("report"), os(&input), os("--csv"), os("/dev/full")], keep.clone(), None, Expect::Error("character device"), None);
+    case(
+        "output paths",
+        "loop -o the --events file",
+        vec![os("loop"), os(&input), os("--events"), os(&events_json), os("-o"), os(&events_json)],
+        keep.clone(),
+        None,
+        Expect::Error("refusing to overwrite"),
+        None,
+    );
+    case(
+        "output paths",
+        "events --curve the clip",
+        vec![os("events"), os(&input), os("--curve"), os(&input)],
+        keep.clone(),
+        None,
+        Expect::Error("refusing to write over"),
+        None,
+    );
+    case(
+        "output paths",
+        "events --curve a symlink to the clip",
+        vec![os("events"), os(&input), os("--curve"), os("to-input.bvh")],
+        keep.clone(),
+        None,
+        Expect::Error("refusing to write over"),
+        None,
+    );
+    case(
+        "output paths",
+        "events --curve a FIFO",
+        vec![os("events"), os(&input), os("--curve"), os("fifo.bvh")],
+        keep.clone(),
+        None,
+        Expect::Error("FIFO"),
+        None,
+    );
+    case(
+        "output paths",
+        "report --csv the clip",
+        vec![os("report"), os(&input), os("--csv"), os(&input)],
+        keep.clone(),
+        None,
+        Expect::Error("refusing to write over"),
+        None,
+    );
+    case(
+        "output paths",
+        "report --csv a clip inside the folder",
+        vec![os("report"), os("lib"), os("--csv"), os("lib/a.bvh")],
+        vec![dir.join("lib/a.bvh")],
+        None,
+        Expect::Error("refusing to write over"),
+        None,
+    );
+    case(
+        "output paths",
+        "report --csv /dev/full",
+        vec![os("report"), os(&input), os("--csv"), os("/dev/full")],
+        keep.clone(),
+        None,
+        Expect::Error("character device"),
+        None,
+    );
     let forced = file("forced.bvh", &walker_text);
-    case("output paths", "convert --force over its input", vec![os("convert"), os(&forced), os("-o"), os(&forced), os("--force")], vec![input.clone()], Some(forced.clone()), Expect::Success, None);
+    case(
+        "output paths",
+        "convert --force over its input",
+        vec![os("convert"), os(&forced), os("-o"), os(&forced), os("--force")],
+        vec![input.clone()],
+        Some(forced.clone()),
+        Expect::Success,
+        None,
+    );
 
     // Arguments.
     for (span, why) in [
@@ -700,7 +886,15 @@ fn path_cases(dir: &Path, walker: &Path) -> Vec<Case> {
         let out = if why.is_empty() { Some(dir.join("span.bvh")) } else { None };
         let out_name = format!("span{}.bvh", cases_len(span));
         let out = out.map(|_| dir.join(&out_name));
-        case("arguments", &format!("--cycle {span}"), vec![os("loop"), os(&w), os("-o"), os(&out_name), os(format!("--cycle={span}"))], vec![w.clone()], out, expect, None);
+        case(
+            "arguments",
+            &format!("--cycle {span}"),
+            vec![os("loop"), os(&w), os("-o"), os(&out_name), os(format!("--cycle={span}"))],
+            vec![w.clone()],
+            out,
+            expect,
+            None,
+        );
     }
     for (args, why) in [
         (vec!["--repeat", "0"], "0"),
@@ -717,9 +911,25 @@ fn path_cases(dir: &Path, walker: &Path) -> Vec<Case> {
     ] {
         let mut a = vec![os("loop"), os(&w), os("-o"), os("args.bvh")];
         a.extend(args.iter().map(os));
-        case("arguments", &format!("loop {}", args.join(" ")), a, vec![w.clone(), dir.join("fifo.bvh")], None, Expect::Error(why), None);
+        case(
+            "arguments",
+            &format!("loop {}", args.join(" ")),
+            a,
+            vec![w.clone(), dir.join("fifo.bvh")],
+            None,
+            Expect::Error(why),
+            None,
+        );
     }
-    case("arguments", "loop --repeat 2000", vec![os("loop"), os(&w), os("-o"), os("many.bvh"), os("--repeat"), os("2000")], vec![w.clone()], Some(dir.join("many.bvh")), Expect::Success, None);
+    case(
+        "arguments",
+        "loop --repeat 2000",
+        vec![os("loop"), os(&w), os("-o"), os("many.bvh"), os("--repeat"), os("2000")],
+        vec![w.clone()],
+        Some(dir.join("many.bvh")),
+        Expect::Success,
+        None,
+    );
     case("arguments", "no subcommand arguments", vec![os("loop")], vec![], None, Expect::Error("required"), None);
 
     // Folders for report.
@@ -731,7 +941,15 @@ fn path_cases(dir: &Path, walker: &Path) -> Vec<Case> {
     symlink(".", lib.join("self1")).unwrap();
     symlink(".", lib.join("self2")).unwrap();
     let lib_files = vec![lib.join("a.bvh"), lib.join("sub/b.bvh")];
-    case("folders (report)", "two symlinks to itself and one up", vec![os("report"), os("lib")], lib_files.clone(), None, Expect::Success, None);
+    case(
+        "folders (report)",
+        "two symlinks to itself and one up",
+        vec![os("report"), os("lib")],
+        lib_files.clone(),
+        None,
+        Expect::Success,
+        None,
+    );
     let mixed = dir.join("mixed");
     std::fs::create_dir_all(&mixed).unwrap();
     std::fs::write(mixed.join("good.bvh"), &walker_text).unwrap();
@@ -740,10 +958,42 @@ fn path_cases(dir: &Path, walker: &Path) -> Vec<Case> {
     symlink("/dev/zero", mixed.join("zero.bvh")).unwrap();
     std::fs::write(mixed.join("tiny-frametime.bvh"), with_frame_time(&walker_text, "1e-300")).unwrap();
     let mixed_files = vec![mixed.join("good.bvh"), mixed.join("bad.bvh")];
-    case("folders (report)", "good, bad, FIFO, /dev/zero and a 1e-300 frame time", vec![os("report"), os("mixed"), os("--csv"), os("mixed.csv")], mixed_files, None, Expect::Error("4 of 5 clips produced no loop"), None);
-    case("folders (report)", "a missing path among good ones", vec![os("report"), os(&w), os("missing-folder")], vec![w.clone()], None, Expect::Error("no such file or folder"), None);
-    case("folders (report)", "only a missing path", vec![os("report"), os("missing-folder")], vec![], None, Expect::Error("no such file or folder"), None);
-    case("folders (report)", "an empty folder", vec![os("report"), os("lib/sub/up/sub/up/sub")], vec![], None, Expect::Either, None);
+    case(
+        "folders (report)",
+        "good, bad, FIFO, /dev/zero and a 1e-300 frame time",
+        vec![os("report"), os("mixed"), os("--csv"), os("mixed.csv")],
+        mixed_files,
+        None,
+        Expect::Error("4 of 5 clips produced no loop"),
+        None,
+    );
+    case(
+        "folders (report)",
+        "a missing path among good ones",
+        vec![os("report"), os(&w), os("missing-folder")],
+        vec![w.clone()],
+        None,
+        Expect::Error("no such file or folder"),
+        None,
+    );
+    case(
+        "folders (report)",
+        "only a missing path",
+        vec![os("report"), os("missing-folder")],
+        vec![],
+        None,
+        Expect::Error("no such file or folder"),
+        None,
+    );
+    case(
+        "folders (report)",
+        "an empty folder",
+        vec![os("report"), os("lib/sub/up/sub/up/sub")],
+        vec![],
+        None,
+        Expect::Either,
+        None,
+    );
     cases
 }
 

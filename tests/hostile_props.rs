@@ -17,7 +17,8 @@ use cyclify::kinematics::forward_kinematics;
 use proptest::prelude::*;
 use std::sync::LazyLock;
 
-static WALKER: LazyLock<String> = LazyLock::new(|| write_bvh(&common::Walker { frames: 60, ..Default::default() }.clip()));
+static WALKER: LazyLock<String> =
+    LazyLock::new(|| write_bvh(&common::Walker { frames: 60, ..Default::default() }.clip()));
 
 /// One change to a file.
 #[derive(Clone, Debug)]

@@ -273,6 +273,10 @@ impl Cyclifier {
                 // broken frames at its ends (at most its first MAX_WHOLE_CLIP_SECS), split at its
                 // most extreme pose.
                 let (a, b, extreme) = self.whole_clip_span();
+                let min_secs = 4.0 * self.clip.frame_time_secs();
+                if b - a <= min_secs {
+                    return Err(CyclifyError::CycleTooShort { start_secs: a, end_secs: b, min_secs });
+                }
                 let cycle = self.span_cycle(a, b, Some(extreme))?;
                 let candidates = choose_cycle(&self.rig, &self.clip, vec![cycle.clone()])?.0;
                 Ok((candidates, Some(0), cycle))

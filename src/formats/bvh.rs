@@ -687,6 +687,8 @@ pub fn write_bvh_to<W: std::io::Write>(clip: &Clip, out: &mut W) -> std::io::Res
     out.write_all(header.as_bytes())?;
     let joints = skeleton.len();
     let mut previous: Vec<Option<[f64; 3]>> = vec![None; joints];
+    // Text buffers reused from block to block (fresh large buffers cost page faults).
+    let mut texts: Vec<Vec<u8>> = vec![Vec::new(); BLOCK / LINES];
     let mut start = 0;
     while start < clip.frame_count() {
         let end = (start + BLOCK).min(clip.frame_count());
@@ -712,18 +714,15 @@ pub fn write_bvh_to<W: std::io::Write>(clip: &Clip, out: &mut W) -> std::io::Res
                 *p = Some(*last);
             }
         }
-        let frames: Vec<usize> = (start..end).collect();
-        let texts: Vec<Vec<u8>> = frames
-            .par_chunks(LINES)
-            .map(|chunk| {
-                let mut text = Vec::with_capacity(chunk.len() * joints * 30);
-                for &f in chunk {
-                    write_frame(&mut text, clip, &angles, f - start, f);
-                }
-                text
-            })
-            .collect();
-        for t in &texts {
+        let used = (end - start).div_ceil(LINES);
+        texts[..used].par_iter_mut().enumerate().for_each(|(i, text)| {
+            text.clear();
+            let mut last = LastText::default();
+            for f in start + i * LINES..(start + (i + 1) * LINES).min(end) {
+                write_frame(text, clip, &angles, f - start, f, &mut last);
+            }
+        });
+        for t in &texts[..used] {
             out.write_all(t)?;
         }
         start = end;
@@ -731,9 +730,19 @@ pub fn write_bvh_to<W: std::io::Write>(clip: &Clip, out: &mut W) -> std::io::Res
     Ok(())
 }
 
+/// The text of the last value written in each position channel of a frame line: a channel
+/// that holds the same value frame after frame (the rest offset of files with six channels on
+/// every joint) is formatted once.
+#[derive(Default)]
+struct LastText {
+    values: Vec<(u32, usize, usize)>,
+    text: Vec<u8>,
+}
+
 /// One frame line: `angles[joint][k]` are the joint's angles on this frame (radians).
-fn write_frame(out: &mut Vec<u8>, clip: &Clip, angles: &[Vec<[f64; 3]>], k: usize, frame: usize) {
+fn write_frame(out: &mut Vec<u8>, clip: &Clip, angles: &[Vec<[f64; 3]>], k: usize, frame: usize, last: &mut LastText) {
     let mut first = true;
+    let mut slot = 0;
     for (j, joint) in clip.skeleton().joints().iter().enumerate() {
         let mut rot_index = 0;
         for c in &joint.channels {
@@ -745,7 +754,27 @@ fn write_frame(out: &mut Vec<u8>, clip: &Clip, angles: &[Vec<[f64; 3]>], k: usiz
                 push_fixed6(out, angles[j][k][rot_index].to_degrees());
                 rot_index += 1;
             } else {
-                push_shortest(out, clip.translation(frame, JointId(j))[c.axis().index()]);
+                let v = clip.translation(frame, JointId(j))[c.axis().index()];
+                match last.values.get(slot) {
+                    Some(&(bits, start, end)) if bits == v.to_bits() => out.extend_from_slice(&last.text[start..end]),
+                    _ => {
+                        let start = last.text.len();
+                        push_shortest(&mut last.text, v);
+                        let entry = (v.to_bits(), start, last.text.len());
+                        out.extend_from_slice(&last.text[start..]);
+                        if slot < last.values.len() {
+                            last.values[slot] = entry;
+                        } else {
+                            last.values.push(entry);
+                        }
+                        if last.text.len() > 1 << 16 {
+                            // Start again rather than grow: entries point into the text.
+                            last.values.clear();
+                            last.text.clear();
+                        }
+                    }
+                }
+                slot += 1;
             }
         }
     }
@@ -769,12 +798,13 @@ fn push_shortest(out: &mut Vec<u8>, v: f32) {
 /// `v` with six decimals, as `format!("{v:.6}")` writes it (to within one in the last digit),
 /// at a fraction of its cost.
 fn push_fixed6(out: &mut Vec<u8>, v: f64) {
-    let scaled = (v * 1e6).round();
-    if !(scaled.abs() < 1e15) {
+    let scaled = v * 1e6;
+    if scaled.is_nan() || scaled.abs() >= 1e15 {
         let _ = std::io::Write::write_fmt(out, format_args!("{v:.6}"));
         return;
     }
-    let n = scaled as i64;
+    // Rounded half away from zero (a cast truncates toward zero; `round` is a library call).
+    let n = if scaled >= 0.0 { (scaled + 0.5) as i64 } else { (scaled - 0.5) as i64 };
     if n < 0 {
         out.push(b'-');
     }
@@ -827,4 +857,48 @@ fn write_joint(out: &mut String, skeleton: &Skeleton, id: JointId, depth: usize)
             writeln!(out, "{indent}\tEnd Site\n{indent}\t{{\n{indent}\t\tOFFSET {} {} {}\n{indent}\t}}", e.x, e.y, e.z);
     }
     let _ = writeln!(out, "{indent}}}");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_number_formatting_matches_std() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..20_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f32::from_bits(x as u32);
+            if !v.is_finite() {
+                continue;
+            }
+            let mut ours = Vec::new();
+            push_shortest(&mut ours, v);
+            let ours = String::from_utf8(ours).unwrap();
+            // Both are shortest round trips; on a tie they may pick different last digits.
+            assert_eq!(ours.parse::<f32>().unwrap(), v, "{ours} for {v}");
+            assert!(ours.len() <= format!("{v}").len(), "{ours} longer than {v}");
+            let d = ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 7.2e6;
+            let mut fixed = Vec::new();
+            push_fixed6(&mut fixed, d);
+            let fixed: f64 = String::from_utf8(fixed).unwrap().parse().unwrap();
+            let std: f64 = format!("{d:.6}").parse().unwrap();
+            assert!((fixed - std).abs() <= 1.01e-6, "{fixed} against {std}");
+        }
+    }
+
+    #[test]
+    fn constant_channels_are_written_like_changing_ones() {
+        // Six channels on every joint, offsets constant: the cached text is the same text.
+        let text = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\nJOINT B\n{\nOFFSET 0 1 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n}\n}\nMOTION\nFrames: 3\nFrame Time: 0.1\n1 2 3 0 0 0 0.5 1.25 -7 10 0 0\n1.5 2 3 0 0 0 0.5 1.25 -7 20 0 0\n1 2 3 0 0 0 0.5 1.25 -7 30 0 0\n";
+        let written = write_bvh(&read_bvh(text.as_bytes()).unwrap().clip);
+        let frames: Vec<&str> = written.lines().skip_while(|l| !l.starts_with("Frame Time")).skip(1).collect();
+        assert_eq!(frames.len(), 3);
+        for (f, expected_x) in frames.iter().zip(["1", "1.5", "1"]) {
+            let v: Vec<&str> = f.split(' ').collect();
+            assert_eq!((v[0], v[6], v[7], v[8]), (expected_x, "0.5", "1.25", "-7"), "{f}");
+        }
+    }
 }

@@ -149,7 +149,9 @@ impl Outcome {
 }
 
 /// What a file is and holds (for files too large to read whole, their size and time).
-fn snapshot(paths: &[PathBuf]) -> Vec<Option<(std::fs::FileType, u64, Option<std::time::SystemTime>, Vec<u8>)>> {
+type Snapshot = Option<(std::fs::FileType, u64, Option<std::time::SystemTime>, Vec<u8>)>;
+
+fn snapshot(paths: &[PathBuf]) -> Vec<Snapshot> {
     paths
         .iter()
         .map(|p| {

@@ -19,6 +19,12 @@ use std::path::{Path, PathBuf};
 
 const HOUR_FRAMES: usize = 432_000;
 
+/// An hour when measuring (`cargo bench`), a minute when the suite only checks that the
+/// benchmarks run (`cargo test --all-targets`, no `--bench` argument).
+fn take_frames() -> usize {
+    if std::env::args().any(|a| a == "--bench") { HOUR_FRAMES } else { HOUR_FRAMES / 60 }
+}
+
 /// A walk for an hour: a loop of the Nikki medium walk (24 joints), repeated with the root
 /// carried on.
 fn walking_hour() -> Clip {
@@ -26,8 +32,8 @@ fn walking_hour() -> Clip {
     let c = Cyclifier::new(&walk, &EventOptions::default(), None).unwrap();
     let r = c.run(&CyclifyOptions::default()).unwrap();
     let n = r.result.clip.frame_count();
-    let long = stream(&c.rig, &r.result, HOUR_FRAMES.div_ceil(n), RootMode::Travel).unwrap();
-    long.slice(0, HOUR_FRAMES)
+    let long = stream(&c.rig, &r.result, take_frames().div_ceil(n), RootMode::Travel).unwrap();
+    long.slice(0, take_frames())
 }
 
 /// Someone standing still for an hour: the first pose of CMU 131_01 (31 joints), swaying by a
@@ -35,9 +41,9 @@ fn walking_hour() -> Clip {
 fn standing_hour() -> Clip {
     let c = common::clip("cmu-bvh11/131_01.bvh");
     let sk = c.skeleton_arc().clone();
-    let rotations: Vec<_> = (0..HOUR_FRAMES).flat_map(|_| c.frame_rotations(0).to_vec()).collect();
+    let rotations: Vec<_> = (0..take_frames()).flat_map(|_| c.frame_rotations(0).to_vec()).collect();
     let nt = sk.translated_joints().len();
-    let translations: Vec<_> = (0..HOUR_FRAMES)
+    let translations: Vec<_> = (0..take_frames())
         .flat_map(|f| {
             let mut t = c.translations()[..nt].to_vec();
             t[0].x += 0.05 * (std::f32::consts::TAU * f as f32 / 480.0).sin();

@@ -277,6 +277,10 @@ pub struct CyclifyReport {
     pub after: SeamFigures,
 }
 
+/// The longest span, seconds, taken as the cycle of a clip with no complete cycle (see
+/// `Cyclifier::cycle`): a longer take is looped over its first 30 seconds.
+pub const MAX_WHOLE_CLIP_SECS: f64 = 30.0;
+
 /// A clip prepared for cyclification: its rig and key events.
 ///
 /// A gait clip whose detected events hold no complete cycle (a clip trimmed to about one
@@ -414,6 +418,15 @@ impl Cyclifier {
         (a, b.min(self.clip.duration_secs() - self.clip.frame_time_secs()))
     }
 
+    /// Refuses a cycle `[a, b)` of fewer frames than a loop needs.
+    fn long_enough(&self, a: f64, b: f64) -> Result<(), CyclifyError> {
+        let frames = (b - a) / self.clip.frame_time_secs();
+        if frames < super::MIN_LOOP_FRAMES as f64 - 0.5 {
+            return Err(CyclifyError::CycleTooShort { start_secs: a, end_secs: b, frames });
+        }
+        Ok(())
+    }
+
     /// The cycle the options choose, with the candidate list.
     pub fn cycle(&self, choice: &CycleChoice) -> Result<(Vec<Candidate>, Option<usize>, CycleEvents), CyclifyError> {
         let cycles = candidate_cycles(&self.events);
@@ -421,9 +434,10 @@ impl Cyclifier {
         match choice {
             CycleChoice::Span { start_secs, end_secs } => {
                 let (a, b) = (*start_secs, *end_secs);
-                if !(a >= 0.0 && b <= &self.clip.duration_secs() + 1e-9 && b - a > 4.0 * &self.clip.frame_time_secs()) {
+                if !(a >= 0.0 && b <= &self.clip.duration_secs() + 1e-9 && b > a) {
                     return Err(CyclifyError::BadCycle { start_secs: a, end_secs: b, duration_secs: duration });
                 }
+                self.long_enough(a, b)?;
                 let candidates =
                     if cycles.is_empty() { Vec::new() } else { choose_cycle(&self.rig, &self.clip, cycles)?.0 };
                 Ok((candidates, None, self.span_cycle(a, b, None)?))
@@ -431,8 +445,10 @@ impl Cyclifier {
             _ if cycles.is_empty() => {
                 // No complete cycle among the events: the clip is (about) one cycle itself, or
                 // a motion the feet do not mark (a bow, a wave). Take the whole clip, less any
-                // broken frames at its ends, split at its most extreme pose.
+                // broken frames at its ends (at most its first MAX_WHOLE_CLIP_SECS), split at its
+                // most extreme pose.
                 let (a, b, extreme) = self.whole_clip_span();
+                self.long_enough(a, b)?;
                 let cycle = self.span_cycle(a, b, Some(extreme))?;
                 let candidates = choose_cycle(&self.rig, &self.clip, vec![cycle.clone()])?.0;
                 Ok((candidates, Some(0), cycle))
@@ -480,8 +496,22 @@ impl Cyclifier {
     /// jump that the motion around it does not keep up and no body makes, like a T-pose frame
     /// left at the start) or a repeated closing frame, and the time of its
     /// pose farthest from the start.
+    ///
+    /// A take longer than [`MAX_WHOLE_CLIP_SECS`] (standing for an hour, a slow gesture) is
+    /// taken for its first `MAX_WHOLE_CLIP_SECS` only: a loop need not be as long as the take,
+    /// and the cost of what follows grows with the span.
     fn whole_clip_span(&self) -> (f64, f64, f64) {
-        self.whole_clip_span_with(&forward_kinematics(&self.clip))
+        let dt = self.clip.frame_time_secs();
+        // Room for broken frames trimmed at the start.
+        let head = (MAX_WHOLE_CLIP_SECS / dt).round() as usize + 12;
+        if self.clip.frame_count() <= head {
+            return self.whole_clip_span_with(&forward_kinematics(&self.clip));
+        }
+        let mut first = Cyclifier::unmeasured(self.clip.slice(0, head), self.rig.clone(), Vec::new(), self.is_gait);
+        first.data = self.data;
+        let (a, b, far) = first.whole_clip_span_with(&forward_kinematics(&first.clip));
+        let b = b.min(a + MAX_WHOLE_CLIP_SECS);
+        (a, b, far.min(b))
     }
 
     fn whole_clip_span_with(&self, poses: &crate::kinematics::ModelPoses) -> (f64, f64, f64) {
@@ -672,10 +702,7 @@ impl Cyclifier {
         cycle: CycleEvents,
         options: &CyclifyOptions,
     ) -> Result<CyclifyReport, CyclifyError> {
-        let frames = (cycle.end() - cycle.start()) / self.clip.frame_time_secs();
-        if frames < super::MIN_LOOP_FRAMES as f64 - 0.5 {
-            return Err(CyclifyError::CycleTooShort { start_secs: cycle.start(), end_secs: cycle.end(), frames });
-        }
+        self.long_enough(cycle.start(), cycle.end())?;
         let raw = self.run_method(Method::Raw, &cycle, options)?;
         let class = if self.cycle_is_gait(&cycle) { MotionClass::Gait } else { MotionClass::Other };
         let take_start =
@@ -741,9 +768,7 @@ impl Cyclifier {
             .ok_or_else(|| CyclifyError::NoCycle("no method produced a loop".into()))?;
         let (result, after) = match &picked.outcome {
             Ok((p, f)) => (p.clone(), f.clone()),
-            Err(e) => {
-                return Err(CyclifyError::NotApplicable { method: picked.method.name(), needs: e.clone() });
-            }
+            Err(e) => return Err(CyclifyError::MethodFailed(e.clone())),
         };
         Ok(CyclifyReport {
             candidates,
@@ -782,10 +807,20 @@ pub struct BarTally {
 
 impl BarTally {
     pub fn add(&mut self, report: &CyclifyReport) {
+        self.add_figures(&report.after, report.results.iter().map(|r| (r.method, r.figures())));
+    }
+
+    /// [`BarTally::add`] from the figures alone: `auto`'s, and each method's (`None` where it
+    /// produced no loop).
+    pub fn add_figures<'a>(
+        &mut self,
+        after: &SeamFigures,
+        methods: impl IntoIterator<Item = (Method, Option<&'a SeamFigures>)>,
+    ) {
         self.clips += 1;
-        self.auto += report.after.meets_bar() as usize;
-        for r in &report.results {
-            if let (Some(i), Some(f)) = (Method::ALL.iter().position(|m| *m == r.method), r.figures()) {
+        self.auto += after.meets_bar() as usize;
+        for (method, figures) in methods {
+            if let (Some(i), Some(f)) = (Method::ALL.iter().position(|m| *m == method), figures) {
                 self.methods[i] += f.meets_bar() as usize;
             }
         }

@@ -14,8 +14,8 @@ mod root;
 mod techniques;
 
 pub use auto::{
-    BarTally, CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, MethodResult,
-    bar_score, choose, fidelity_score, seam_score,
+    BarTally, CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, MAX_WHOLE_CLIP_SECS,
+    Method, MethodResult, bar_score, choose, fidelity_score, seam_score,
 };
 pub use baselines::{crossfade, inertialize, offset_linear, raw_cut, rest_spread};
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
@@ -57,12 +57,15 @@ pub enum CyclifyError {
     #[error("a loop needs at least {MIN_LOOP_FRAMES} frames; the clip has {frames}")]
     TooShort { frames: usize },
     #[error(
-        "the cycle {start_secs:.3}..{end_secs:.3} s spans {frames:.1} frames; a loop needs at least {MIN_LOOP_FRAMES} \
-         (check the key events)"
+        "the cycle {start_secs:.3}..{end_secs:.3} s is too short: it spans {frames:.1} frames and a loop needs at least \
+         {MIN_LOOP_FRAMES} (check the key events or the span)"
     )]
     CycleTooShort { start_secs: f64, end_secs: f64, frames: f64 },
     #[error("the neighbour fraction is {0}; it must be a number above 0 and at most 0.5 (of the cycle)")]
     BadNeighbourFraction(f64),
+    /// A method's own error, already worded (it names the method).
+    #[error("{0}")]
+    MethodFailed(String),
     #[error(transparent)]
     Body(#[from] crate::kinematics::BodyError),
     #[error(transparent)]

@@ -152,23 +152,58 @@ impl Take {
         frames: std::ops::Range<usize>,
     ) -> Take {
         let joints = rig.body_joints.len();
-        let first = frames.start;
-        let mut features = vec![Vec3::ZERO; frames.len() * joints];
-        features.par_chunks_mut(joints.max(1) * 256).enumerate().for_each(|(c, chunk)| {
-            let mut frame = Vec::with_capacity(joints);
-            for (i, out) in chunk.chunks_mut(joints.max(1)).enumerate() {
-                let f = first + c * 256 + i;
-                frame.clear();
-                rig.features_into(
-                    poses.frame_positions(f),
-                    clip.rotation(f, rig.root),
-                    clip.translation(f, rig.root),
-                    &mut frame,
-                );
-                out.copy_from_slice(&frame);
+        let feature = |f: usize, out: &mut Vec<Vec3>| {
+            rig.features_into(poses.frame_positions(f), clip.rotation(f, rig.root), clip.translation(f, rig.root), out)
+        };
+        // The features of frames `list` (take frames), flat, computed on all cores.
+        let features_of = |list: &[usize]| -> Vec<Vec3> {
+            let mut features = vec![Vec3::ZERO; list.len() * joints];
+            features.par_chunks_mut(joints.max(1) * 256).zip(list.par_chunks(256)).for_each(|(chunk, fs)| {
+                let mut frame = Vec::with_capacity(joints);
+                for (out, &f) in chunk.chunks_mut(joints.max(1)).zip(fs) {
+                    frame.clear();
+                    feature(f, &mut frame);
+                    out.copy_from_slice(&frame);
+                }
+            });
+            features
+        };
+        if frames.len() <= LONG_TAKE {
+            return Take::from_flat(&features_of(&frames.collect::<Vec<_>>()), joints);
+        }
+        // A long take (over nine minutes at 120 fps): its percentiles from `LONG_TAKE / 3`
+        // evenly spread runs of three frames, its index from every `every`-th frame.
+        let n = frames.len();
+        let runs = LONG_TAKE / 3;
+        let triples: Vec<usize> = (0..runs)
+            .flat_map(|k| {
+                let f = frames.start + k * (n - 3) / runs;
+                [f, f + 1, f + 2]
+            })
+            .collect();
+        let sampled = features_of(&triples);
+        let scale = 1.0 / joints.max(1) as f32;
+        let (mut steps, mut seconds) = (Vec::with_capacity(2 * runs), Vec::with_capacity(runs));
+        for t in sampled.chunks(3 * joints.max(1)) {
+            let (z, a, b) = (&t[..joints], &t[joints..2 * joints], &t[2 * joints..]);
+            let (mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0);
+            for k in 0..joints {
+                s1 += (a[k] - z[k]).length_squared();
+                s2 += (b[k] - a[k]).length_squared();
+                s3 += (z[k] - 2.0 * a[k] + b[k]).length_squared();
             }
-        });
-        Take::from_flat(&features, joints)
+            steps.extend([(s1 * scale).sqrt(), (s2 * scale).sqrt()]);
+            seconds.push((s3 * scale).sqrt());
+        }
+        let every = n.div_ceil(INDEXED).max(1);
+        let indexed = features_of(&frames.step_by(every).collect::<Vec<_>>());
+        Take::indexing(
+            &indexed,
+            joints,
+            every,
+            percentile(&steps, 0.99).max(1e-9),
+            percentile(&seconds, 0.99).max(1e-9),
+        )
     }
 
     /// The take of pose features `[frame][joint]` (at least one frame).
@@ -208,10 +243,16 @@ impl Take {
         let accel_p99 = percentile(&seconds, 0.99).max(1e-9);
         // The index holds at most `INDEXED` poses: every `every`-th frame of a longer take (the
         // motion between them stands in for the frames in between).
-        let all = count;
-        let every = all.div_ceil(INDEXED).max(1);
-        let count = all.div_ceil(every);
-        let at = |i: usize| at(i * every);
+        let every = count.div_ceil(INDEXED).max(1);
+        let indexed: Vec<Vec3> = (0..count).step_by(every).flat_map(|f| at(f).iter().copied()).collect();
+        Take::indexing(&indexed, joints, every, step_p99, accel_p99)
+    }
+
+    /// The take of the poses `indexed` (flat, `[pose][joint]`), every `every`-th frame of it,
+    /// with the 99th percentiles of its frame-to-frame changes and second differences.
+    fn indexing(indexed: &[Vec3], joints: usize, every: usize, step_p99: f32, accel_p99: f32) -> Take {
+        let count = if joints == 0 { 0 } else { indexed.len() / joints };
+        let at = |f: usize| &indexed[f * joints..(f + 1) * joints];
         // A sample of the poses, centred.
         let stride = (count / 256).max(1);
         let sample: Vec<&[Vec3]> = (0..count).step_by(stride).map(at).collect();
@@ -482,6 +523,9 @@ pub const POSE_SAMPLES: usize = 64;
 /// The most poses of a take the nearest-pose search indexes (a minute at 60 frames per
 /// second); a longer take is indexed every other frame, or sparser.
 const INDEXED: usize = 4096;
+/// Takes of more frames than this (nine minutes at 120 fps) have their percentiles measured
+/// on a sample of their frames rather than on every one.
+const LONG_TAKE: usize = 65_536;
 
 /// How far (body heights) [`Take::nearest`] may be from the exact nearest distance: a
 /// two-thousandth of body height, under a millimetre on a body of 1.75 m, a sixtieth of the

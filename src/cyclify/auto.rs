@@ -4,7 +4,7 @@ use super::extract::{Candidate, candidate_cycles, choose_cycle};
 use super::fidelity::Take;
 use super::fidelity::{KEPT_RATIO, Limbs, one_sided};
 use super::metrics::{
-    FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
+    FOOT_SKATE_LIMIT, FOOT_SKATE_SLACK, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
     figures_but_pose_deviation, foot_skate_allowed, pose_deviation, seam_figures_against,
 };
 use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
@@ -836,7 +836,7 @@ impl BarTally {
         let mut out = format!(
             "clips meeting the whole bar (pop <= {INTERIOR_POP_LIMIT}, |turn| <= {TURN_ERROR_LIMIT_DEG} deg, \
              laterality kept, pose deviation <= 3% gait / 5% other, step <= 1.3 / 1.6, accel <= 1.5 / 2.0, \
-             skate <= {FOOT_SKATE_LIMIT}x):\n  {:<12} {:>4} of {}",
+             skate <= {FOOT_SKATE_LIMIT}x + {FOOT_SKATE_SLACK}):\n  {:<12} {:>4} of {}",
             "auto", self.auto, self.clips
         );
         for (m, n) in Method::ALL.iter().zip(&self.methods) {

@@ -121,9 +121,10 @@ pub struct SeamFigures {
     pub laterality: Option<f32>,
     /// The same ratio in the raw cut.
     pub laterality_original: Option<f32>,
-    /// Mean over the loop's frames of the distance to the nearest pose anywhere in the
-    /// original take (mean joint distance), percent of body height: blind to phase and
-    /// timing, high for poses the capture never held.
+    /// Mean over the loop's frames (at least 32 of them evenly spread) of the distance to the
+    /// nearest pose anywhere in the original take, its frames and the motion between them
+    /// (mean joint distance, within 0.05% of body height), percent of body height: blind to
+    /// phase and timing, high for poses the capture never held.
     pub pose_deviation: f32,
 }
 

@@ -539,9 +539,9 @@ impl Cyclifier {
         let jump = |k: usize, around: f32| step(k) > 8.0 * median && step(k) > 3.0 * around && step(k) > dt;
         let broken_after = |k: usize| jump(k, typical(k + 1..(k + 11).min(n - 1)));
         let broken_before = |k: usize| jump(k, typical(k.saturating_sub(10)..k));
-        let first = (0..n.saturating_sub(1).min(10)).filter(|&k| broken_after(k)).last().map_or(0, |k| k + 1);
+        let first = (0..n.saturating_sub(1).min(10)).rfind(|&k| broken_after(k)).map_or(0, |k| k + 1);
         let last =
-            (1..n).rev().take(10).filter(|&k| k > first + 4 && broken_before(k - 1)).last().map_or(n - 1, |k| k - 1);
+            (1..n).rev().take(10).filter(|&k| k > first + 4 && broken_before(k - 1)).min().map_or(n - 1, |k| k - 1);
         let start = feature(first);
         let far = (first..=last)
             .step_by(stride)

@@ -26,8 +26,8 @@ fn l1_within(a: &[f32], b: &[f32], limit: f32) -> f32 {
     let mut sum = 0.0;
     for (x, y) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
         let mut acc = [0.0f32; LANES];
-        for l in 0..LANES {
-            acc[l] = (x[l] - y[l]).abs();
+        for ((a, x), y) in acc.iter_mut().zip(x).zip(y) {
+            *a = (x - y).abs();
         }
         sum += acc.iter().sum::<f32>();
         if sum > limit {
@@ -43,10 +43,10 @@ fn distance_within(a: &[f32], b: &[f32], lanes: usize, limit: f32) -> f32 {
     let mut sum = 0.0;
     for start in (0..lanes).step_by(LANES) {
         let mut acc = [0.0f32; LANES];
-        for l in 0..LANES {
+        for (l, d) in acc.iter_mut().enumerate() {
             let i = start + l;
             let (dx, dy, dz) = (a[i] - b[i], a[lanes + i] - b[lanes + i], a[2 * lanes + i] - b[2 * lanes + i]);
-            acc[l] = (dx * dx + dy * dy + dz * dz).sqrt();
+            *d = (dx * dx + dy * dy + dz * dz).sqrt();
         }
         sum += acc.iter().sum::<f32>();
         if sum > limit {
@@ -215,7 +215,7 @@ impl Take {
 
     /// The take of pose features given flat, `[frame][joint]` with `joints` joints a frame.
     pub fn from_flat(features: &[Vec3], joints: usize) -> Take {
-        let count = if joints == 0 { 0 } else { features.len() / joints };
+        let count = features.len().checked_div(joints).unwrap_or(0);
         let at = |f: usize| if f < count { &features[f * joints..(f + 1) * joints] } else { &[][..] };
         // Frame-to-frame changes and second differences, in blocks on all cores.
         let scale = 1.0 / joints.max(1) as f32;
@@ -251,7 +251,7 @@ impl Take {
     /// The take of the poses `indexed` (flat, `[pose][joint]`), every `every`-th frame of it,
     /// with the 99th percentiles of its frame-to-frame changes and second differences.
     fn indexing(indexed: &[Vec3], joints: usize, every: usize, step_p99: f32, accel_p99: f32) -> Take {
-        let count = if joints == 0 { 0 } else { indexed.len() / joints };
+        let count = indexed.len().checked_div(joints).unwrap_or(0);
         let at = |f: usize| &indexed[f * joints..(f + 1) * joints];
         // A sample of the poses, centred.
         let stride = (count / 256).max(1);
@@ -317,7 +317,7 @@ impl Take {
                     next.iter_mut().zip(u).for_each(|(a, b)| *a -= *b * c);
                 }
                 let len = sdot(&next, &next).sqrt();
-                if !(len > 1e-20) {
+                if len.is_nan() || len <= 1e-20 {
                     break;
                 }
                 v = next.into_iter().map(|a| a / len).collect();

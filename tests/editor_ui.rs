@@ -2,10 +2,13 @@
 //! pointer events, with the core computed in place (no worker thread) so every step settles.
 #![cfg(feature = "gui")]
 
-use cyclify::app::{BUNDLED_CLIP, EditorApp};
+use cyclify::app::playback::{Source, Timing, frames};
+use cyclify::app::{BUNDLED_CLIP, EditorApp, Pending, figures};
+use egui::{Key, Modifiers, Pos2};
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
-use std::path::PathBuf;
+use egui_kittest::kittest::{NodeT, Queryable};
+use egui_plot::PlotPoint;
+use std::path::{Path, PathBuf};
 
 /// A copy of the bundled clip in a fresh folder (exports and sidecars land beside it).
 fn bundled_copy(name: &str) -> PathBuf {
@@ -17,13 +20,74 @@ fn bundled_copy(name: &str) -> PathBuf {
     path
 }
 
-fn harness(path: &std::path::Path) -> Harness<'static, EditorApp> {
+fn harness_sized(path: &Path, size: [f32; 2]) -> Harness<'static, EditorApp> {
     let mut app = EditorApp::headless(None);
     app.playback.playing = false;
     app.open(path);
-    let mut h = Harness::builder().with_size([1400.0, 900.0]).build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
+    let mut h = Harness::builder().with_size(size).with_max_steps(32).build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
     h.run();
     h
+}
+
+fn harness(path: &Path) -> Harness<'static, EditorApp> {
+    harness_sized(path, [1400.0, 900.0])
+}
+
+/// A click (press and release without moving) at `pos`.
+fn click_at(h: &mut Harness<'static, EditorApp>, pos: Pos2) {
+    h.hover_at(pos);
+    h.run();
+    h.drag_at(pos);
+    h.run();
+    h.drop_at(pos);
+    h.run();
+}
+
+/// A drag from `from` to `to` in small steps.
+fn drag(h: &mut Harness<'static, EditorApp>, from: Pos2, to: Pos2) {
+    h.hover_at(from);
+    h.run();
+    h.drag_at(from);
+    h.run();
+    for k in 1..=6 {
+        h.hover_at(from + (to - from) * (k as f32 / 6.0));
+        h.run();
+    }
+    h.drop_at(to);
+    h.run();
+}
+
+/// The screen position of take time `t` at the foot distance there.
+fn plot_pos(h: &Harness<'static, EditorApp>, t: f64, value: f64) -> Pos2 {
+    h.state().plot.transform.unwrap().position_from_point(&PlotPoint::new(t, value))
+}
+
+/// The screen position of take time `t`, near the bottom of the plot (empty space).
+fn plot_low(h: &Harness<'static, EditorApp>, t: f64) -> Pos2 {
+    let b = h.state().plot.transform.unwrap().bounds().clone();
+    plot_pos(h, t, b.min()[1] + 0.04 * (b.max()[1] - b.min()[1]))
+}
+
+fn event_pos(h: &Harness<'static, EditorApp>, i: usize) -> Pos2 {
+    let doc = h.state().document.as_ref().unwrap();
+    let e = doc.events[i];
+    let dt = doc.clip.frame_time_secs();
+    let d = doc.distance[(e.t_secs / dt).round() as usize] as f64;
+    plot_pos(h, e.t_secs, d)
+}
+
+/// The event nearest the chosen cycle's start.
+fn event_at_cycle_start(h: &Harness<'static, EditorApp>) -> usize {
+    let doc = h.state().document.as_ref().unwrap();
+    let start = h.state().computed.as_ref().unwrap().report.cycle.start();
+    (0..doc.events.len())
+        .min_by(|a, b| (doc.events[*a].t_secs - start).abs().total_cmp(&(doc.events[*b].t_secs - start).abs()))
+        .unwrap()
+}
+
+fn close_request(h: &mut Harness<'static, EditorApp>) {
+    h.input_mut().viewports.entry(egui::ViewportId::ROOT).or_default().events.push(egui::ViewportEvent::Close);
+    h.run();
 }
 
 #[test]
@@ -47,63 +111,338 @@ fn choosing_another_method_changes_the_result_and_its_figures() {
     let c = h.state().computed.as_ref().unwrap();
     assert_eq!(c.report.method.name(), "offset");
     assert_ne!(c.report.after, before);
+    // The method's description (the command line's) is shown.
+    h.get_by_label_contains("start/end difference spread linearly");
 }
 
 #[test]
 fn dragging_an_event_changes_events_and_figures_and_undo_restores_them() {
     let mut h = harness(&bundled_copy("drag"));
-    let doc = h.state().document.as_ref().unwrap();
-    let cycle = h.state().computed.as_ref().unwrap().report.cycle.clone();
-    // The event at the chosen cycle's start: moving it changes the cycle, so the result.
-    let (index, event) = doc
-        .events
-        .iter()
-        .enumerate()
-        .min_by(|a, b| (a.1.t_secs - cycle.start()).abs().total_cmp(&(b.1.t_secs - cycle.start()).abs()))
-        .map(|(i, e)| (i, *e))
-        .unwrap();
-    let dt = doc.clip.frame_time_secs();
-    let d = doc.distance[(event.t_secs / dt).round() as usize] as f64;
+    let index = event_at_cycle_start(&h);
+    let event = h.state().document.as_ref().unwrap().events[index];
     let figures = h.state().computed.as_ref().unwrap().report.after.clone();
-    let transform = h.state().plot_transform.unwrap();
-    let from = transform.position_from_point(&egui_plot::PlotPoint::new(event.t_secs, d));
-    let to = from + egui::vec2(12.0, 0.0);
-    h.hover_at(from);
-    h.run();
-    h.drag_at(from);
-    h.run();
-    for k in 1..=4 {
-        h.hover_at(from + (to - from) * (k as f32 / 4.0));
-        h.run();
-    }
-    h.drop_at(to);
-    h.run();
-    let moved = h.state().document.as_ref().unwrap().events[index].t_secs;
+    let from = event_pos(&h, index);
+    drag(&mut h, from, from + egui::vec2(14.0, 0.0));
+    let doc = h.state().document.as_ref().unwrap();
+    let moved = doc.events[index].t_secs;
     assert!(moved > event.t_secs + 0.01, "the event stayed at {} (was {})", moved, event.t_secs);
+    // Snapped to a frame.
+    let dt = doc.clip.frame_time_secs();
+    assert!(((moved / dt) - (moved / dt).round()).abs() < 1e-6, "{moved} is not on a frame");
+    assert!(doc.is_dirty());
     let after = h.state().computed.as_ref().unwrap().report.after.clone();
     assert_ne!(after, figures, "the figures did not change");
-    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.run();
-    let restored = h.state().document.as_ref().unwrap().events[index].t_secs;
+    let doc = h.state().document.as_ref().unwrap();
+    let restored = doc.events[index].t_secs;
     assert!((restored - event.t_secs).abs() < 1e-9, "undo left the event at {restored}");
+    assert!(!doc.is_dirty(), "undone back to the saved state, the clip still counts as edited");
     assert_eq!(h.state().computed.as_ref().unwrap().report.after, figures);
 }
 
 #[test]
-fn export_writes_a_file_that_loads_back_with_the_figures_shown() {
+fn an_event_is_grabbed_only_within_the_radius() {
+    let mut h = harness(&bundled_copy("radius"));
+    let index = event_at_cycle_start(&h);
+    let t0 = h.state().document.as_ref().unwrap().events[index].t_secs;
+    // 20 points below the marker: not the event; the drag scrubs instead.
+    let near = event_pos(&h, index) + egui::vec2(0.0, 20.0);
+    drag(&mut h, near, near + egui::vec2(30.0, 0.0));
+    let doc = h.state().document.as_ref().unwrap();
+    assert_eq!(doc.events[index].t_secs, t0, "an event 20 px away was moved");
+    assert!(!doc.is_dirty());
+    // 3 points off: grabbed.
+    let on = event_pos(&h, index) + egui::vec2(0.0, 3.0);
+    drag(&mut h, on, on + egui::vec2(30.0, 0.0));
+    let t1 = h.state().document.as_ref().unwrap().events[index].t_secs;
+    assert!(t1 > t0 + 0.01, "the event 3 px away was not grabbed ({t0} -> {t1})");
+    assert_eq!(h.state().plot.selected, Some(index), "the dragged event is not the selected one");
+}
+
+#[test]
+fn clicking_empty_plot_space_moves_the_playhead_and_the_frame_shown() {
+    let mut h = harness(&bundled_copy("scrub"));
+    let (doc, c) = (h.state().document.as_ref().unwrap(), h.state().computed.as_ref().unwrap());
+    let tm = Timing::of(doc, c);
+    let shown_before = frames(doc, c, &h.state().playback);
+    // Inside the chosen cycle, two thirds in: the loops play there.
+    let inside = tm.cycle.0 + 0.66 * (tm.cycle.1 - tm.cycle.0);
+    let pos = plot_low(&h, inside);
+    click_at(&mut h, pos);
+    let (doc, c) = (h.state().document.as_ref().unwrap(), h.state().computed.as_ref().unwrap());
+    let pb = &h.state().playback;
+    assert_eq!(pb.source, Source::Loops);
+    let at = tm.take_time(pb);
+    let px = 1.0 / h.state().plot.transform.unwrap().dpos_dvalue_x();
+    assert!((at - inside).abs() < 2.0 * px + tm.dt, "playhead at {at}, clicked at {inside}");
+    let shown = frames(doc, c, pb);
+    assert_ne!(shown, shown_before, "the frame shown did not change");
+    // Outside the cycle: the take itself is shown at that frame.
+    let outside = 0.5 * tm.cycle.0;
+    let pos = plot_low(&h, outside);
+    click_at(&mut h, pos);
+    let (doc, c) = (h.state().document.as_ref().unwrap(), h.state().computed.as_ref().unwrap());
+    let pb = &h.state().playback;
+    assert_eq!(pb.source, Source::Take);
+    let shown = frames(doc, c, pb);
+    assert!(shown.take && shown.corrected.is_none());
+    assert!((shown.original as f64 * tm.dt - outside).abs() < 2.0 * px + tm.dt, "take frame {}", shown.original);
+}
+
+#[test]
+fn f_frames_the_chosen_cycle_and_a_shows_the_whole_take() {
+    let mut h = harness(&bundled_copy("frame"));
+    assert_eq!(h.state().plot.view, None);
+    h.key_press(Key::F);
+    h.run();
+    h.run();
+    let cycle = h.state().computed.as_ref().unwrap().report.cycle.clone();
+    let (lo, hi) = h.state().plot.view.expect("F did not zoom the plot");
+    assert!(lo < cycle.start() && hi > cycle.end(), "{lo}..{hi} does not hold the cycle");
+    assert!(hi - lo < 2.0 * (cycle.end() - cycle.start()), "{lo}..{hi} is much wider than the cycle");
+    // The value axis fits the curve in view (not the whole take's range).
+    let doc = h.state().document.as_ref().unwrap();
+    let dt = doc.clip.frame_time_secs();
+    let visible: Vec<f32> = doc.distance[(lo / dt) as usize..(hi / dt) as usize].to_vec();
+    let vmax = visible.iter().copied().fold(0f32, f32::max) as f64;
+    let vmin = visible.iter().copied().fold(f32::INFINITY, f32::min) as f64;
+    let b = h.state().plot.transform.unwrap().bounds().clone();
+    assert!(b.min()[0] <= lo + 1e-6 && b.max()[0] >= hi - 1e-6);
+    assert!(b.max()[1] >= vmax && b.max()[1] < vmax + 0.5 * (vmax - vmin) + 0.02, "y max {} for {vmax}", b.max()[1]);
+    h.key_press(Key::A);
+    h.run();
+    assert_eq!(h.state().plot.view, None);
+}
+
+#[test]
+fn the_wheel_zooms_time_around_the_pointer() {
+    let mut h = harness(&bundled_copy("wheel"));
+    let duration = h.state().document.as_ref().unwrap().clip.duration_secs();
+    let at = 0.7 * duration;
+    let pos = plot_pos(&h, at, 0.3);
+    h.hover_at(pos);
+    h.run();
+    h.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: egui::vec2(0.0, 200.0),
+        phase: egui::TouchPhase::Move,
+        modifiers: Modifiers::NONE,
+        source: egui::MouseWheelSource::Wheel,
+    });
+    h.run();
+    let (lo, hi) = h.state().plot.view.expect("the wheel did not zoom");
+    assert!(hi - lo < 0.9 * duration, "{lo}..{hi}");
+    assert!(lo < at && hi > at, "the time under the pointer left the view: {lo}..{hi} vs {at}");
+    let u = (at - lo) / (hi - lo);
+    assert!((u - 0.7).abs() < 0.1, "zoom not around the pointer: it is at {u:.2} of the view");
+}
+
+#[test]
+fn the_keyboard_selects_and_nudges_events_and_drives_playback_whatever_has_focus() {
+    let mut h = harness(&bundled_copy("keys"));
+    h.key_press(Key::Tab);
+    h.run();
+    let i = h.state().plot.selected.expect("Tab selected no event");
+    let doc = h.state().document.as_ref().unwrap();
+    let dt = doc.clip.frame_time_secs();
+    let t0 = doc.events[i].t_secs;
+    h.key_press_modifiers(Modifiers::ALT, Key::ArrowRight);
+    h.run();
+    let t1 = h.state().document.as_ref().unwrap().events[i].t_secs;
+    assert!(((t1 - t0) - dt).abs() < 0.5 * dt + 1e-9 || t1 > t0, "Alt+Right moved {t0} to {t1}");
+    h.key_press_modifiers(Modifiers::ALT, Key::ArrowLeft);
+    h.key_press_modifiers(Modifiers::ALT, Key::ArrowLeft);
+    h.run();
+    let t2 = h.state().document.as_ref().unwrap().events[i].t_secs;
+    assert!(t2 < t1, "Alt+Left twice did not move it back ({t1} -> {t2})");
+    // `]` moves the playhead to the next event.
+    h.key_press(Key::CloseBracket);
+    h.run();
+    let (doc, c) = (h.state().document.as_ref().unwrap(), h.state().computed.as_ref().unwrap());
+    let tm = Timing::of(doc, c);
+    let sel = h.state().plot.selected.unwrap();
+    assert!((tm.take_time(&h.state().playback) - doc.events[sel].t_secs).abs() <= tm.dt);
+    // Click Play (the button takes focus), then Space still toggles playback, and arrows
+    // still step frames rather than moving focus.
+    h.get_by_label("Play").click();
+    h.run_steps(2);
+    assert!(h.state().playback.playing);
+    h.key_press(Key::Space);
+    h.step();
+    assert!(!h.state().playback.playing, "Space went to the focused button");
+    let t = h.state().playback.t_secs;
+    for _ in 0..3 {
+        h.key_press(Key::ArrowRight);
+    }
+    h.run();
+    let stepped = ((h.state().playback.t_secs - t) / tm.dt).round() as i64;
+    assert_eq!(stepped, 3, "three Right presses stepped {stepped} frames");
+    // S: seam mode; Home and End stay within the seam window, like the strip and the field.
+    h.key_press(Key::S);
+    h.run();
+    assert!(h.state().playback.seam_mode);
+    let (lo, hi) = tm.range(&h.state().playback);
+    h.key_press(Key::Home);
+    h.run();
+    assert!((h.state().playback.t_secs - lo).abs() < 1e-9);
+    h.key_press(Key::ArrowLeft);
+    h.run();
+    let t = h.state().playback.t_secs;
+    assert!(t >= lo - 1e-9 && t <= hi + 1e-9, "Left left the seam window: {t} not in {lo}..{hi}");
+    h.key_press(Key::End);
+    h.run();
+    assert!((h.state().playback.t_secs - hi).abs() < 1e-9);
+    // O: overlay.
+    h.key_press(Key::O);
+    h.run();
+    assert_eq!(h.state().view.layout, cyclify::app::Layout::Overlaid);
+}
+
+#[test]
+fn quitting_with_unsaved_edits_asks_and_so_does_opening() {
+    let path = bundled_copy("quit");
+    let mut h = harness(&path);
+    // No edits: the window closes at once.
+    close_request(&mut h);
+    assert!(h.state().quit_confirmed());
+    let mut h = harness(&path);
+    h.state_mut().document.as_mut().unwrap().delete_event(0);
+    h.run();
+    close_request(&mut h);
+    assert_eq!(h.state().pending, Some(Pending::Quit));
+    assert!(!h.state().quit_confirmed());
+    h.get_by_label("Unsaved edits");
+    h.get_by_label("Cancel").click();
+    h.run();
+    assert_eq!(h.state().pending, None);
+    assert!(!h.state().quit_confirmed() && h.state().document.as_ref().unwrap().is_dirty());
+    // Opening another file asks the same question.
+    let other = path.with_file_name("other.bvh");
+    std::fs::copy(&path, &other).unwrap();
+    h.state_mut().open(&other);
+    h.run();
+    assert_eq!(h.state().pending, Some(Pending::Open(other.clone())));
+    h.get_by_label("Cancel").click();
+    h.run();
+    // Ctrl+Q, then Save: the edits are saved beside the clip, and the window may close.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Q);
+    h.run();
+    assert_eq!(h.state().pending, Some(Pending::Quit));
+    h.get_by_label("Save").click();
+    h.run();
+    assert!(h.state().quit_confirmed());
+    assert!(cyclify::app::state::sidecar_path(&path).exists());
+    // Reopening says the saved edits were restored, and Reset brings back the detected ones.
+    let mut h = harness(&path);
+    let doc = h.state().document.as_ref().unwrap();
+    assert!(doc.restored.is_some() && !doc.is_dirty() && doc.events_edited());
+    h.get_by_label_contains("Restored the events and settings");
+    h.get_by_label("Edit").click();
+    h.run();
+    h.get_by_label("Reset Events to Detected").click();
+    h.run();
+    let doc = h.state().document.as_ref().unwrap();
+    assert!(!doc.events_edited() && doc.is_dirty());
+    // Discard on quit: the window may close, nothing is written.
+    let written = std::fs::read_to_string(cyclify::app::state::sidecar_path(&path)).unwrap();
+    close_request(&mut h);
+    h.get_by_label("Discard").click();
+    h.run();
+    assert!(h.state().quit_confirmed());
+    assert_eq!(std::fs::read_to_string(cyclify::app::state::sidecar_path(&path)).unwrap(), written);
+}
+
+#[test]
+fn export_as_writes_the_chosen_format_to_the_chosen_place_and_asks_before_replacing() {
     let path = bundled_copy("export");
     let mut h = harness(&path);
-    h.get_by_label("File").click();
+    let out_dir = path.parent().unwrap().join("out");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let out = out_dir.join("walk stream.bvh");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::E);
     h.run();
-    h.get_by_label_contains("Export Loop").click();
+    h.get_by_label("Export As");
+    // Where: typed in the path field. What: a stream of 2 loops, in place, frames 10..99.
+    {
+        let s = &mut h.state_mut().export;
+        s.path.clear();
+    }
+    h.get_by_label("Save to").focus();
+    h.get_by_label("Save to").type_text(&out.display().to_string());
     h.run();
-    let out = path.with_file_name("walk.loop.bvh");
+    h.get_by_label("A stream of").click();
+    h.run();
+    h.state_mut().export.loops = 2;
+    h.get_by_label("In place (travel removed)").click();
+    h.run();
+    h.get_by_label("All").click();
+    h.run();
+    h.state_mut().export.range = Some((10, 99));
+    h.run();
+    h.get_by_label("Export").click();
+    h.run();
     assert!(out.exists(), "no export at {}", out.display());
+    let c = h.state().computed.as_ref().unwrap();
+    let exported = cyclify::io::read_clip(&out).unwrap().clip;
+    assert_eq!(exported.frame_count(), 90);
+    let full = cyclify::cyclify::stream(&c.rig, &c.report.result, 2, cyclify::cyclify::RootMode::InPlace).unwrap();
+    let expected = full.slice(10, 100);
+    let err = exported
+        .rotations()
+        .iter()
+        .zip(expected.rotations())
+        .map(|(a, b)| a.angle_between(*b))
+        .fold(0f32, f32::max);
+    assert!(err < 3e-3, "the exported frames are not the stream's frames 10..99 ({err} rad)");
+    assert!(h.state().toast.as_ref().is_some_and(|t| t.text.contains("walk stream.bvh") && t.text.contains("out")));
+    // A second export to the same place asks first; Cancel keeps the file.
+    let first = std::fs::read(&out).unwrap();
+    h.state_mut().export.open = true;
+    h.state_mut().export.range = None;
+    h.run();
+    h.get_by_label("Export").click();
+    h.run();
+    h.get_by_label("Replace the file?");
+    h.get_by_label("Cancel").click();
+    h.run();
+    assert_eq!(std::fs::read(&out).unwrap(), first);
+    h.state_mut().export.open = true;
+    h.run();
+    h.get_by_label("Export").click();
+    h.run();
+    h.get_by_label("Replace").click();
+    h.run();
+    assert_ne!(std::fs::read(&out).unwrap(), first);
+    // Never over the open clip.
+    let before = std::fs::read(&path).unwrap();
+    h.state_mut().export.path = path.display().to_string();
+    h.state_mut().export.open = true;
+    h.run();
+    h.get_by_label("Export").click();
+    h.run();
+    if h.query_by_label("Replace").is_some() {
+        h.get_by_label("Replace").click();
+        h.run();
+    }
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    assert!(h.state().export.problem.as_ref().is_some_and(|p| p.contains("refusing")));
+}
+
+#[test]
+fn the_exported_loop_loads_back_with_the_figures_shown() {
+    let path = bundled_copy("roundtrip");
+    let mut h = harness(&path);
+    let out = path.with_file_name("walk.loop.bvh");
+    h.state_mut().export.path = out.display().to_string();
+    h.state_mut().export.open = true;
+    h.run();
+    h.get_by_label("Export").click();
+    h.run();
     let c = h.state().computed.as_ref().unwrap();
     let shown = c.report.after.clone();
     let exported = cyclify::io::read_clip(&out).unwrap().clip;
     assert_eq!(exported.frame_count(), c.report.result.clip.frame_count());
-    // The exported loop measured against the same raw cut gives the figures the window showed.
     let piece = cyclify::cyclify::Piece { clip: exported, next_root: c.report.result.next_root };
     let f = cyclify::cyclify::seam_figures(&c.rig, &piece, &c.report.raw);
     assert!((f.step_ratio - shown.step_ratio).abs() < 0.02, "{} vs {}", f.step_ratio, shown.step_ratio);
@@ -111,15 +450,62 @@ fn export_writes_a_file_that_loads_back_with_the_figures_shown() {
 }
 
 #[test]
-fn an_unreadable_file_shows_its_error_and_keeps_the_clip() {
+fn figures_are_coloured_against_before() {
+    let skate = figures::ROWS.iter().find(|r| r.name == "foot skate").unwrap();
+    // Foot skate up from 0.215 to 0.249: worse, whatever a fixed threshold says.
+    assert_eq!(figures::after_color(skate, 0.215, 0.249), figures::WORSE);
+    assert_eq!(figures::after_color(skate, 0.249, 0.215), figures::BETTER);
+    assert_eq!(figures::after_color(skate, 0.215, 0.2151), figures::SAME);
+    let range = figures::ROWS.iter().find(|r| r.name == "joint range kept").unwrap();
+    assert_eq!(figures::after_color(range, 100.0, 90.0), figures::WORSE);
+    // On the bundled walk, the loop's seam step is far better than the raw cut's, and the
+    // table shows it with its unit and bar.
+    let h = harness(&bundled_copy("figures"));
+    let r = &h.state().computed.as_ref().unwrap().report;
+    let step = &figures::ROWS[0];
+    assert_eq!(figures::after_color(step, (step.value)(&r.before), (step.value)(&r.after)), figures::BETTER);
+    h.get_by_label("seam step");
+    assert_eq!(h.query_all_by_label("× median step").count(), 2);
+    assert!(h.query_all_by_label_contains("ok 1.30").next().is_some() || h.query_all_by_label_contains("over 1.30").next().is_some());
+}
+
+#[test]
+fn with_a_broken_file_transport_and_export_are_disabled_with_a_reason() {
+    let dir = std::env::temp_dir().join(format!("cyclify-ui-broken-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("broken.bvh");
+    std::fs::write(&bad, "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n").unwrap();
+    let mut h = harness(&bad);
+    assert!(h.state().document.is_none());
+    h.get_by_label_contains("line 4");
+    assert!(h.state().unavailable().is_some());
+    assert!(h.query_by_label("Play").is_none_or(|n| n.accesskit_node().is_disabled()));
+    h.key_press(Key::Space);
+    h.run();
+    assert!(!h.state().playback.playing);
+    h.get_by_label("File").click();
+    h.run();
+    assert!(h.get_by_label_contains("Export As").accesskit_node().is_disabled());
+}
+
+#[test]
+fn after_an_unreadable_file_the_layout_is_as_before() {
     let path = bundled_copy("bad");
-    let mut h = harness(&path);
+    let mut h = harness_sized(&path, [900.0, 600.0]);
+    let frame_before = *h.state().plot.transform.unwrap().frame();
     let bad = path.with_file_name("broken.bvh");
     std::fs::write(&bad, "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n").unwrap();
     h.state_mut().open(&bad);
     h.run();
     h.get_by_label_contains("line 4");
     assert_eq!(h.state().document.as_ref().unwrap().path, path);
+    let other = path.with_file_name("again.bvh");
+    std::fs::copy(&path, &other).unwrap();
+    h.state_mut().open(&other);
+    h.run();
+    let frame_after = *h.state().plot.transform.unwrap().frame();
+    assert!((frame_after.height() - frame_before.height()).abs() < 2.0, "{frame_before:?} then {frame_after:?}");
+    assert!(frame_after.height() > 80.0, "the plot is {} tall at 900x600", frame_after.height());
 }
 
 #[test]
@@ -135,19 +521,6 @@ fn settings_and_events_survive_a_reopen() {
 }
 
 #[test]
-fn window_snapshot() {
-    let path = PathBuf::from(BUNDLED_CLIP);
-    let mut app = EditorApp::headless(None);
-    app.playback.playing = false;
-    app.open(&path);
-    app.status.clear();
-    let mut h =
-        Harness::builder().with_size([1400.0, 900.0]).wgpu().build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
-    h.run();
-    h.snapshot("editor_window");
-}
-
-#[test]
 fn unsaved_edits_survive_a_crash() {
     let path = bundled_copy("crash");
     let mut h = harness(&path);
@@ -158,7 +531,45 @@ fn unsaved_edits_survive_a_crash() {
     let h2 = harness(&path);
     let doc = h2.state().document.as_ref().unwrap();
     assert_eq!(doc.events.len(), n);
-    assert!(doc.dirty && doc.warnings.iter().any(|w| w.contains("restored unsaved edits")));
+    assert!(doc.is_dirty() && doc.warnings.iter().any(|w| w.contains("restored unsaved edits")));
+}
+
+#[test]
+fn the_in_window_browser_opens_a_clip_where_no_system_dialog_runs() {
+    let path = bundled_copy("browser");
+    let other = path.with_file_name("second.bvh");
+    std::fs::copy(&path, &other).unwrap();
+    let mut h = harness(&path);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::O);
+    h.run();
+    h.get_by_label("Open a Clip");
+    h.get_by_label_contains("second.bvh").click();
+    h.run();
+    h.get_by_label("Open").click();
+    h.run();
+    assert_eq!(h.state().document.as_ref().unwrap().path, other);
+}
+
+#[test]
+fn the_layout_holds_at_900_by_600() {
+    let h = harness_sized(&bundled_copy("small"), [900.0, 600.0]);
+    let frame = *h.state().plot.transform.unwrap().frame();
+    // The plot keeps most of the window's width, the side panel does not crowd it.
+    assert!(frame.width() > 450.0, "the plot is {} wide", frame.width());
+    assert!(frame.height() > 80.0, "the plot is {} tall", frame.height());
+}
+
+#[test]
+fn window_snapshot() {
+    let path = PathBuf::from(BUNDLED_CLIP);
+    let mut app = EditorApp::headless(None);
+    app.playback.playing = false;
+    app.open(&path);
+    app.status.clear();
+    let mut h =
+        Harness::builder().with_size([1400.0, 900.0]).wgpu().build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
+    h.run();
+    h.snapshot("editor_window");
 }
 
 /// The whole window with the 3-D view drawn by the wgpu renderer (own depth and MSAA target) on
@@ -178,24 +589,43 @@ fn window_snapshot_with_the_wgpu_view() {
     h.snapshot("editor_window_wgpu");
 }
 
-/// The 3-D view alone, drawn by the wgpu renderer on the CPU Vulkan adapter, half a second into
-/// the bundled clip's loops (so the avatars are mid-stride).
-#[test]
-fn viewport_snapshot() {
-    struct ViewOnly(EditorApp);
-    impl eframe::App for ViewOnly {
-        fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-            egui::CentralPanel::default().show(ui, |ui| self.0.viewport_ui(ui));
-        }
+struct ViewOnly(EditorApp);
+impl eframe::App for ViewOnly {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        egui::CentralPanel::default().show(ui, |ui| self.0.viewport_ui(ui));
     }
-    let mut h = Harness::builder().with_size([800.0, 500.0]).wgpu().build_eframe(|cc| {
+}
+
+fn view_harness(setup: impl FnOnce(&mut EditorApp) + 'static) -> Harness<'static, ViewOnly> {
+    Harness::builder().with_size([800.0, 500.0]).wgpu().build_eframe(move |cc| {
         let mut app = EditorApp::headless(None);
         app.renderer = cc.wgpu_render_state.as_ref().map(cyclify::app::render::SkeletonRenderer::new);
         app.playback.playing = false;
         app.open(std::path::Path::new(BUNDLED_CLIP));
         app.playback.t_secs = 0.5;
+        setup(&mut app);
         ViewOnly(app)
+    })
+}
+
+/// The 3-D view alone, drawn by the wgpu renderer on the CPU Vulkan adapter, half a second into
+/// the bundled clip's loops (so the avatars are mid-stride): the box mesh skinned on the GPU.
+#[test]
+fn viewport_snapshot() {
+    let mut h = view_harness(|_| {});
+    h.run();
+    assert_eq!(h.state().0.renderer.as_ref().unwrap().mesh_count(), 1, "the box mesh was not uploaded");
+    h.snapshot("viewport");
+}
+
+/// Overlaid: the corrected avatar translucent over the original, bones drawn on top.
+#[test]
+fn viewport_snapshot_overlaid_with_bones() {
+    let mut h = view_harness(|app| {
+        app.view.layout = cyclify::app::Layout::Overlaid;
+        app.view.bones = true;
+        app.camera.frame_all = true;
     });
     h.run();
-    h.snapshot("viewport");
+    h.snapshot("viewport_overlaid");
 }

@@ -1,14 +1,30 @@
 //! The editor (eframe + egui, wgpu renderer): a thin shell over [`state`] and [`worker`].
+//!
+//! One file a panel: [`menu`] (menu bar), [`settings`] (the side panel's settings),
+//! [`figures`] (the seam figures table), [`plot`] (the foot-distance plot), [`curves`] (the
+//! joint-curve panel), [`timeline`] (transport and time), [`view`] and [`render`] (the 3-D
+//! view), [`export`] (Export As), [`browser`] (the in-window file browser), [`dialogs`]
+//! (questions, help, notices), [`keys`] (shortcuts), [`playback`] (time and its mapping to
+//! the take).
 
+pub mod browser;
+pub mod curves;
+pub mod dialogs;
+pub mod export;
+pub mod figures;
+pub mod keys;
+pub mod menu;
+pub mod playback;
+pub mod plot;
 pub mod render;
+pub mod settings;
 pub mod state;
+pub mod timeline;
 pub mod view;
 pub mod worker;
 
-use crate::cyclify::{FootLock, Method, RootMode, WeightCurve, stream, with_closing_frame};
-use crate::events::{EventKind, Side};
-use crate::io::{same_file, write_clip};
 use anyhow::Result;
+use playback::Playback;
 use state::{CycleSetting, Document, Recent};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -21,19 +37,35 @@ pub const BUNDLED_CLIP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/131_
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Layout {
     SideBySide,
+    /// In the same place: the original solid, the corrected one translucent over it.
     Overlaid,
 }
 
-/// Playback state.
+/// What the 3-D view shows.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Playback {
-    pub playing: bool,
-    pub speed: f32,
-    /// Seconds into the played stream.
-    pub t_secs: f64,
-    pub repeats: usize,
-    /// Play and scrub only the half second either side of the first wrap.
-    pub seam_mode: bool,
+pub struct ViewSettings {
+    pub layout: Layout,
+    pub contacts: bool,
+    pub follow: bool,
+    /// Draw the skinned meshes (the file's, or boxes around the bones).
+    pub mesh: bool,
+    /// Draw the bones (on top of the mesh when both are on).
+    pub bones: bool,
+}
+
+/// What waits for the answer to "save the unsaved edits?".
+#[derive(Clone, Debug, PartialEq)]
+pub enum Pending {
+    Open(PathBuf),
+    Quit,
+}
+
+/// A short message that says what happened, shown for a few seconds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Toast {
+    pub text: String,
+    /// `egui` time (seconds) at which it goes; `None` until first shown.
+    pub until: Option<f64>,
 }
 
 /// Everything the window holds.
@@ -47,33 +79,39 @@ pub struct EditorApp {
     requested: Option<u64>,
     pub error: Option<String>,
     pub status: String,
+    pub toast: Option<Toast>,
     pub recent: Recent,
     recent_path: Option<PathBuf>,
     pub playback: Playback,
-    pub layout: Layout,
-    pub show_contacts: bool,
-    pub follow_camera: bool,
+    pub view: ViewSettings,
     pub camera: view::Camera,
     pub show_shortcuts: bool,
     pub show_about: bool,
-    /// A file waiting for the "discard unsaved edits?" answer.
-    pending_open: Option<PathBuf>,
-    /// Index of the event being dragged in the plot.
-    dragging: Option<usize>,
-    pub export_repeats: usize,
-    pub export_closing_frame: bool,
+    pub show_curves: bool,
+    /// An action waiting for the "unsaved edits" answer.
+    pub pending: Option<Pending>,
+    /// Set once the user agreed to quit (the next close request goes through).
+    quit_confirmed: bool,
+    pub plot: plot::PlotState,
+    pub export: export::ExportState,
+    pub browser: Option<browser::FileBrowser>,
     /// The span typed in for a cycle by hand (seconds).
     pub hand_span: (f64, f64),
     /// The joint whose rotation curves are plotted, original against corrected.
     pub picked_joint: Option<usize>,
-    /// Where the plot was last drawn (value-to-screen map), for tests that drag events.
-    pub plot_transform: Option<egui_plot::PlotTransform>,
     /// The wgpu view renderer (none without a wgpu device: the view is then drawn with egui's
     /// painter).
     pub renderer: Option<render::SkeletonRenderer>,
     worker: Option<Worker>,
-    file_dialog: Option<std::sync::mpsc::Receiver<Option<PathBuf>>>,
+    /// Use the system file dialog (a desktop portal) when it answers; the in-window browser
+    /// otherwise, and always when false.
+    pub system_dialogs: bool,
+    file_dialog: Option<(std::sync::mpsc::Receiver<Option<PathBuf>>, std::time::Instant)>,
     pub last_export: Option<PathBuf>,
+    /// The cycle shown before the last result, and whether the last change was an event edit
+    /// (so a cycle that moves because of it is told).
+    shown_cycle: Option<(f64, f64)>,
+    edited_events: bool,
 }
 
 impl EditorApp {
@@ -84,6 +122,7 @@ impl EditorApp {
         let mut app = EditorApp::headless(Some(Worker::start(move || wake.request_repaint())));
         app.renderer = render_state.map(render::SkeletonRenderer::new);
         app.recent_path = Recent::default_path();
+        app.system_dialogs = true;
         if let Some(p) = &app.recent_path {
             app.recent = Recent::load(p);
         }
@@ -102,36 +141,44 @@ impl EditorApp {
             requested: None,
             error: None,
             status: String::new(),
+            toast: None,
             recent: Recent::default(),
             recent_path: None,
-            playback: Playback { playing: true, speed: 1.0, t_secs: 0.0, repeats: 3, seam_mode: false },
-            layout: Layout::SideBySide,
-            show_contacts: true,
-            follow_camera: true,
+            playback: Playback::default(),
+            view: ViewSettings { layout: Layout::SideBySide, contacts: true, follow: true, mesh: true, bones: false },
             camera: view::Camera::default(),
             show_shortcuts: false,
             show_about: false,
-            pending_open: None,
-            dragging: None,
-            export_repeats: 4,
-            export_closing_frame: false,
+            show_curves: false,
+            pending: None,
+            quit_confirmed: false,
+            plot: plot::PlotState::default(),
+            export: export::ExportState::default(),
+            browser: None,
             hand_span: (0.0, 1.0),
             picked_joint: None,
-            plot_transform: None,
             renderer: None,
             worker,
+            system_dialogs: false,
             file_dialog: None,
             last_export: None,
+            shown_cycle: None,
+            edited_events: false,
         }
     }
 
-    /// Opens a file; on failure the error is shown and the current clip stays.
+    /// Opens a file; on failure the error is shown and the current clip stays. With unsaved
+    /// edits it first asks (Save / Discard / Cancel).
     pub fn open(&mut self, path: &Path) {
-        if self.document.as_ref().is_some_and(|d| d.dirty) && self.pending_open.is_none() {
-            self.pending_open = Some(path.to_owned());
+        if self.document.as_ref().is_some_and(|d| d.is_dirty()) {
+            self.pending = Some(Pending::Open(path.to_owned()));
             return;
         }
-        self.pending_open = None;
+        self.open_now(path);
+    }
+
+    fn open_now(&mut self, path: &Path) {
+        self.pending = None;
         match Document::open(path) {
             Ok(doc) => {
                 self.error = None;
@@ -139,14 +186,21 @@ impl EditorApp {
                 if !doc.warnings.is_empty() {
                     self.status = format!("{} ({})", self.status, doc.warnings.join("; "));
                 }
+                if let Some(r) = &doc.restored {
+                    self.toast = Some(Toast { text: r.clone(), until: None });
+                }
                 self.shared_clip = Some(Arc::new(doc.clip.clone()));
                 self.document = Some(doc);
                 self.computed = None;
-                self.playback.t_secs = 0.0;
+                self.compute_error = None;
+                self.shown_cycle = None;
+                self.playback.reset();
+                self.plot = plot::PlotState::default();
                 self.recent.add(path);
                 if let Some(p) = &self.recent_path {
                     let _ = self.recent.save(p);
                 }
+                self.export = export::ExportState::for_document(self.document.as_ref());
                 self.request();
             }
             Err(e) => self.error = Some(format!("{e:#}")),
@@ -161,10 +215,11 @@ impl EditorApp {
             clip: clip.clone(),
             // Unedited events: let the core detect them itself (it may take a one-cycle clip as
             // a loop); edited ones drive it as they are.
-            events: (doc.events != doc.detected).then(|| doc.events.clone()),
+            events: doc.events_edited().then(|| doc.events.clone()),
             options: doc.settings.options(),
             root_mode: doc.settings.root_mode,
             repeats: self.playback.repeats,
+            hint: self.computed.as_ref().map(|c| c.report.method),
         };
         self.requested = Some(doc.revision);
         match &self.worker {
@@ -182,10 +237,29 @@ impl EditorApp {
         }
         match outcome.result {
             Ok(c) => {
+                let span = (c.report.cycle.start(), c.report.cycle.end());
+                let hand = self.document.as_ref().is_some_and(|d| !matches!(d.settings.cycle, CycleSetting::Auto));
+                if let Some((a, b)) = self.shown_cycle
+                    && self.edited_events
+                    && !hand
+                    && ((a - span.0).abs() > 1e-3 || (b - span.1).abs() > 1e-3)
+                {
+                    self.status = format!(
+                        "The edit moved the chosen cycle: {a:.2}..{b:.2} s is now {:.2}..{:.2} s",
+                        span.0, span.1
+                    );
+                }
+                if c.complete {
+                    self.edited_events = false;
+                }
+                self.shown_cycle = Some(span);
                 self.computed = Some(c);
                 self.compute_error = None;
             }
-            Err(e) => self.compute_error = Some(e),
+            Err(e) => {
+                self.compute_error = Some(e);
+                self.computed = None;
+            }
         }
     }
 
@@ -209,12 +283,33 @@ impl EditorApp {
         }
     }
 
-    fn after_edit(&mut self) {
+    /// Why playback and export are unavailable, or `None` when they are.
+    pub fn unavailable(&self) -> Option<String> {
+        if self.document.is_none() {
+            return Some("no clip is open".into());
+        }
+        if let Some(e) = &self.compute_error {
+            return Some(format!("no loop could be made: {e}"));
+        }
+        if self.computed.is_none() {
+            return Some("computing…".into());
+        }
+        None
+    }
+
+    /// Sends a new request after an edit, if the document changed.
+    pub fn after_edit(&mut self) {
         if let Some(d) = &self.document
             && Some(d.revision) != self.requested
         {
             self.request();
         }
+    }
+
+    /// After an edit of the events (a drag, an added or deleted event).
+    pub fn after_event_edit(&mut self) {
+        self.edited_events = true;
+        self.after_edit();
     }
 
     pub fn undo(&mut self) {
@@ -229,252 +324,7 @@ impl EditorApp {
         }
     }
 
-    /// Exports the corrected loop (`repeats` = 1) or a stream; never over the input file.
-    pub fn export(&mut self, path: &Path, repeats: usize) -> Result<()> {
-        let (Some(doc), Some(c)) = (&self.document, &self.computed) else { anyhow::bail!("nothing to export yet") };
-        if same_file(path, &doc.path) {
-            anyhow::bail!("{}: refusing to overwrite the clip that is open", path.display());
-        }
-        let mode = doc.settings.root_mode;
-        let clip = if repeats <= 1 && self.export_closing_frame {
-            with_closing_frame(&c.rig, &c.report.result, mode)?
-        } else {
-            stream(&c.rig, &c.report.result, repeats.max(1), mode)?
-        };
-        write_clip(path, &clip)?;
-        self.last_export = Some(path.to_owned());
-        self.status = format!("exported {} ({} frames)", path.display(), clip.frame_count());
-        Ok(())
-    }
-
-    fn default_export_path(&self, stream: bool) -> Option<PathBuf> {
-        let doc = self.document.as_ref()?;
-        let stem = doc.path.file_stem()?.to_string_lossy().into_owned();
-        let suffix = if stream { "stream" } else { "loop" };
-        Some(doc.path.with_file_name(format!("{stem}.{suffix}.bvh")))
-    }
-
-    fn export_ui_action(&mut self, stream: bool) {
-        let Some(path) = self.default_export_path(stream) else { return };
-        let repeats = if stream { self.export_repeats } else { 1 };
-        if let Err(e) = self.export(&path, repeats) {
-            self.error = Some(format!("{e:#}"));
-        }
-    }
-
-    fn open_dialog(&mut self) {
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            let picked = pollster_block(rfd::AsyncFileDialog::new().add_filter("BVH", &["bvh"]).pick_file());
-            let _ = tx.send(picked.map(|f| f.path().to_owned()));
-        });
-        self.file_dialog = Some(rx);
-    }
-
-    /// The whole window.
-    pub fn ui(&mut self, ui: &mut egui::Ui) {
-        self.poll();
-        let ctx = ui.ctx().clone();
-        if let Some(rx) = &self.file_dialog
-            && let Ok(picked) = rx.try_recv()
-        {
-            self.file_dialog = None;
-            match picked {
-                Some(p) => self.open(&p),
-                None => {
-                    self.status = "no file chosen (or no file dialog is available: pass a path or drop a file)".into()
-                }
-            }
-        }
-        let dropped: Vec<PathBuf> = ctx.input(|i| {
-            i.raw.dropped_files.iter().map(|f| f.path().to_owned()).filter(|p| !p.as_os_str().is_empty()).collect()
-        });
-        if let Some(p) = dropped.first() {
-            self.open(p);
-        }
-        self.shortcuts(&ctx);
-        egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui));
-        egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_ui(ui));
-        egui::Panel::left("settings").default_size(300.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.settings_ui(ui));
-        });
-        egui::Panel::bottom("plot").default_size(220.0).resizable(true).show(ui, |ui| self.plot_ui(ui));
-        egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
-        self.dialogs_ui(&ctx);
-        if self.playback.playing {
-            let dt = ctx.input(|i| i.stable_dt).min(0.1) as f64;
-            self.advance(dt * self.playback.speed as f64);
-            ctx.request_repaint();
-        }
-    }
-
-    /// Duration of the played stream and the loop.
-    pub fn loop_secs(&self) -> Option<(f64, f64)> {
-        let c = self.computed.as_ref()?;
-        let dt = c.corrected_stream.frame_time_secs();
-        Some((c.report.result.clip.frame_count() as f64 * dt, c.corrected_stream.frame_count() as f64 * dt))
-    }
-
-    fn advance(&mut self, dt: f64) {
-        let Some((loop_secs, total)) = self.loop_secs() else { return };
-        let (lo, hi) = if self.playback.seam_mode {
-            ((loop_secs - 0.5).max(0.0), (loop_secs + 0.5).min(total))
-        } else {
-            (0.0, total)
-        };
-        let mut t = self.playback.t_secs + dt;
-        if t >= hi || t < lo {
-            t = lo + (t - lo).rem_euclid((hi - lo).max(1e-6));
-        }
-        self.playback.t_secs = t;
-    }
-
-    fn step_frames(&mut self, n: i64) {
-        let Some(c) = &self.computed else { return };
-        let dt = c.corrected_stream.frame_time_secs();
-        self.playback.playing = false;
-        let total = c.corrected_stream.frame_count() as f64 * dt;
-        self.playback.t_secs = ((self.playback.t_secs / dt).round() + n as f64).rem_euclid(total / dt) * dt;
-    }
-
-    fn shortcuts(&mut self, ctx: &egui::Context) {
-        use egui::{Key, KeyboardShortcut, Modifiers};
-        if ctx.egui_wants_keyboard_input() {
-            return;
-        }
-        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
-        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
-        let open = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
-        let export = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
-        let (r, u, o, e) = ctx.input_mut(|i| {
-            (
-                i.consume_shortcut(&redo),
-                i.consume_shortcut(&undo),
-                i.consume_shortcut(&open),
-                i.consume_shortcut(&export),
-            )
-        });
-        if r {
-            self.redo();
-        } else if u {
-            self.undo();
-        }
-        if o {
-            self.open_dialog();
-        }
-        if e {
-            self.export_ui_action(false);
-        }
-        let keys = ctx.input(|i| {
-            (
-                i.key_pressed(Key::Space),
-                i.key_pressed(Key::ArrowLeft),
-                i.key_pressed(Key::ArrowRight),
-                i.key_pressed(Key::Home),
-                i.key_pressed(Key::End),
-                i.key_pressed(Key::Delete),
-            )
-        });
-        if keys.0 {
-            self.playback.playing = !self.playback.playing;
-        }
-        if keys.1 {
-            self.step_frames(-1);
-        }
-        if keys.2 {
-            self.step_frames(1);
-        }
-        if keys.3 {
-            self.playback.t_secs = 0.0;
-        }
-        if keys.4
-            && let Some((_, total)) = self.loop_secs()
-        {
-            self.playback.t_secs = total - 1e-3;
-        }
-        if keys.5
-            && let Some(i) = self.dragging.take()
-        {
-            if let Some(d) = self.document.as_mut() {
-                d.delete_event(i);
-            }
-            self.after_edit();
-        }
-    }
-
-    fn menu_ui(&mut self, ui: &mut egui::Ui) {
-        egui::MenuBar::new().ui(ui, |ui| {
-            ui.menu_button("File", |ui| {
-                if ui.button("Open…  (Ctrl+O)").clicked() {
-                    self.open_dialog();
-                    ui.close();
-                }
-                ui.menu_button("Open Recent", |ui| {
-                    let files = self.recent.files.clone();
-                    if files.is_empty() {
-                        ui.label("(none)");
-                    }
-                    for f in files {
-                        if ui.button(f.display().to_string()).clicked() {
-                            self.open(&f);
-                            ui.close();
-                        }
-                    }
-                });
-                if ui.button("Export Loop  (Ctrl+E)").clicked() {
-                    self.export_ui_action(false);
-                    ui.close();
-                }
-                if ui.button(format!("Export Stream ({} loops)", self.export_repeats)).clicked() {
-                    self.export_ui_action(true);
-                    ui.close();
-                }
-                if ui.button("Save Events and Settings").clicked() {
-                    self.save_sidecar();
-                    ui.close();
-                }
-                ui.separator();
-                if ui.button("Quit").clicked() {
-                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
-                }
-            });
-            ui.menu_button("Edit", |ui| {
-                let (can_undo, can_redo) =
-                    self.document.as_ref().map_or((false, false), |d| (!d.undo.is_empty(), !d.redo.is_empty()));
-                if ui.add_enabled(can_undo, egui::Button::new("Undo  (Ctrl+Z)")).clicked() {
-                    self.undo();
-                    ui.close();
-                }
-                if ui.add_enabled(can_redo, egui::Button::new("Redo  (Ctrl+Shift+Z)")).clicked() {
-                    self.redo();
-                    ui.close();
-                }
-            });
-            ui.menu_button("View", |ui| {
-                ui.radio_value(&mut self.layout, Layout::SideBySide, "Side by side");
-                ui.radio_value(&mut self.layout, Layout::Overlaid, "Overlaid");
-                ui.checkbox(&mut self.show_contacts, "Contacts");
-                ui.checkbox(&mut self.follow_camera, "Follow camera");
-            });
-            ui.menu_button("Help", |ui| {
-                if ui.button("Shortcuts").clicked() {
-                    self.show_shortcuts = true;
-                    ui.close();
-                }
-                if ui.button("About").clicked() {
-                    self.show_about = true;
-                    ui.close();
-                }
-            });
-            ui.separator();
-            if let Some(d) = &self.document {
-                let name = d.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-                ui.label(format!("{name}{}", if d.dirty { " •" } else { "" }));
-            }
-        });
-    }
-
-    fn save_sidecar(&mut self) {
+    pub fn save_sidecar(&mut self) {
         if let Some(d) = self.document.as_mut() {
             match d.save_sidecar() {
                 Ok(p) => self.status = format!("saved {}", p.display()),
@@ -483,447 +333,162 @@ impl EditorApp {
         }
     }
 
-    fn settings_ui(&mut self, ui: &mut egui::Ui) {
-        if let Some(e) = &self.error {
-            ui.colored_label(egui::Color32::LIGHT_RED, format!("Error: {e}"));
-            if ui.small_button("Dismiss").clicked() {
-                self.error = None;
-            }
-            ui.separator();
-        }
-        let Some(doc) = self.document.as_mut() else {
-            ui.label("Open a BVH file (File > Open, drop one on the window, or pass its path).");
-            return;
-        };
-        ui.label(format!(
-            "{} frames at {:.0} fps, {} key events",
-            doc.clip.frame_count(),
-            1.0 / doc.clip.frame_time_secs(),
-            doc.events.len()
-        ));
-        let mut s = doc.settings.clone();
-        ui.heading("Cyclification");
-        egui::ComboBox::from_label("Method").selected_text(s.method.name()).show_ui(ui, |ui| {
-            for m in [Method::Auto, Method::Guided, Method::Mirror, Method::Reverse].into_iter().chain([
-                Method::Crossfade,
-                Method::Offset,
-                Method::Inertialize,
-                Method::Raw,
-            ]) {
-                ui.selectable_value(&mut s.method, m, m.name());
-            }
-        });
-        egui::ComboBox::from_label("Blend curve").selected_text(format!("{:?}", s.blend)).show_ui(ui, |ui| {
-            for b in [WeightCurve::Smoothstep, WeightCurve::Linear, WeightCurve::Cosine] {
-                ui.selectable_value(&mut s.blend, b, format!("{b:?}"));
-            }
-        });
-        ui.add(egui::Slider::new(&mut s.neighbour_fraction, 0.05..=0.5).text("Blend / neighbour length (cycle)"));
-        ui.horizontal(|ui| {
-            ui.label("Output");
-            ui.radio_value(&mut s.root_mode, RootMode::Travel, "Root travel");
-            ui.radio_value(&mut s.root_mode, RootMode::InPlace, "In place");
-        });
-        ui.checkbox(&mut s.root_follows, "Reverse: root follows the original (jump-turn)");
-        egui::ComboBox::from_label("Foot lock").selected_text(format!("{:?}", s.foot_lock)).show_ui(ui, |ui| {
-            for f in [FootLock::Auto, FootLock::On, FootLock::Off] {
-                ui.selectable_value(&mut s.foot_lock, f, format!("{f:?}"));
-            }
-        });
-        let candidates = self.computed.as_ref().map_or(0, |c| c.report.candidates.len());
-        let cycle_text = match &s.cycle {
-            CycleSetting::Auto => "automatic".to_string(),
-            CycleSetting::Candidate(i) => format!("candidate {i}"),
-            CycleSetting::Span { start_secs, end_secs } => format!("{start_secs:.2}..{end_secs:.2} s"),
-        };
-        egui::ComboBox::from_label("Cycle").selected_text(cycle_text).show_ui(ui, |ui| {
-            ui.selectable_value(&mut s.cycle, CycleSetting::Auto, "automatic");
-            if let Some(c) = &self.computed {
-                for (i, cand) in c.report.candidates.iter().enumerate() {
-                    let label =
-                        format!("{i}: {:.2}..{:.2} s (score {:.2})", cand.start_secs, cand.end_secs, cand.score);
-                    ui.selectable_value(&mut s.cycle, CycleSetting::Candidate(i), label);
-                }
-            }
-            let _ = candidates;
-        });
-        ui.horizontal(|ui| {
-            let from = ui.label("By hand");
-            ui.add(egui::DragValue::new(&mut self.hand_span.0).speed(0.01).suffix(" s").range(0.0..=1e4))
-                .labelled_by(from.id);
-            let to = ui.label("to");
-            ui.add(egui::DragValue::new(&mut self.hand_span.1).speed(0.01).suffix(" s").range(0.0..=1e4))
-                .labelled_by(to.id);
-            if ui.button("Use span").clicked() && self.hand_span.1 > self.hand_span.0 {
-                s.cycle = CycleSetting::Span { start_secs: self.hand_span.0, end_secs: self.hand_span.1 };
-            }
-        });
-        if s != doc.settings {
-            doc.edit_settings(|x| *x = s);
-        }
-        ui.horizontal(|ui| {
-            let label = ui.label("Stream loops");
-            ui.add(egui::DragValue::new(&mut self.export_repeats).range(1..=1000)).labelled_by(label.id);
-            ui.checkbox(&mut self.export_closing_frame, "Closing frame");
-        });
-        ui.separator();
-        self.figures_ui(ui);
-        self.after_edit();
-    }
-
-    fn figures_ui(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Seam figures");
-        if let Some(e) = &self.compute_error {
-            ui.colored_label(egui::Color32::LIGHT_RED, e);
-        }
-        let Some(c) = &self.computed else {
-            ui.label("computing…");
-            return;
-        };
-        let r = &c.report;
-        ui.label(format!(
-            "cycle {:.3}..{:.3} s, method {}{}",
-            r.cycle.start(),
-            r.cycle.end(),
-            r.method.name(),
-            if c.wrapped { " (clip played as a loop)" } else { "" }
-        ));
-        ui.label(format!("category: mirror {:.3}, reverse {:.3}", r.category.mirror, r.category.reverse));
-        let good = egui::Color32::from_rgb(90, 200, 120);
-        let bad = egui::Color32::from_rgb(230, 90, 80);
-        egui::Grid::new("figures").striped(true).show(ui, |ui| {
-            ui.label("");
-            ui.label("before");
-            ui.label("after");
-            ui.end_row();
-            let rows: [(&str, f32, f32, f32); 4] = [
-                ("step ratio", r.before.step_ratio, r.after.step_ratio, 1.3),
-                ("accel ratio", r.before.accel_ratio, r.after.accel_ratio, 1.5),
-                ("max joint step", r.before.max_joint_step_ratio, r.after.max_joint_step_ratio, 2.0),
-                ("deviation %", r.before.deviation, r.after.deviation, 3.0),
-            ];
-            for (name, b, a, limit) in rows {
-                ui.label(name);
-                ui.colored_label(if b <= limit { good } else { bad }, format!("{b:.2}"));
-                ui.colored_label(if a <= limit { good } else { bad }, format!("{a:.2}"));
-                ui.end_row();
-            }
-            ui.label("foot skate");
-            ui.label(format!("{:.3}", r.before.foot_skate));
-            let ok = r.after.foot_skate <= 1.25 * r.after.foot_skate_original + 0.02;
-            ui.colored_label(if ok { good } else { bad }, format!("{:.3}", r.after.foot_skate));
-            ui.end_row();
-            ui.label("joint range ok");
-            ui.label(format!("{:.0}%", 100.0 * r.before.joint_range_ok));
-            ui.label(format!("{:.0}%", 100.0 * r.after.joint_range_ok));
-            ui.end_row();
-            ui.label("loop delta");
-            ui.label(format!("{:.2} h, {:.1}°", r.before.loop_delta_distance, r.before.loop_delta_yaw_deg));
-            ui.label(format!("{:.2} h, {:.1}°", r.after.loop_delta_distance, r.after.loop_delta_yaw_deg));
-            ui.end_row();
-        });
-        ui.collapsing("Every method", |ui| {
-            egui::Grid::new("methods").striped(true).show(ui, |ui| {
-                for h in ["method", "step", "accel", "dev %"] {
-                    ui.label(h);
-                }
-                ui.end_row();
-                for m in &r.results {
-                    ui.label(m.method.name());
-                    match &m.outcome {
-                        Ok((_, f)) => {
-                            ui.label(format!("{:.2}", f.step_ratio));
-                            ui.label(format!("{:.2}", f.accel_ratio));
-                            ui.label(format!("{:.2}", f.deviation));
-                        }
-                        Err(e) => {
-                            ui.label("n/a").on_hover_text(e);
-                            ui.label("");
-                            ui.label("");
-                        }
-                    }
-                    ui.end_row();
-                }
+    /// Opens a file chooser for a clip: the system dialog where a desktop portal answers,
+    /// the in-window browser otherwise.
+    pub fn open_dialog(&mut self) {
+        if self.system_dialogs {
+            let (tx, rx) = std::sync::mpsc::channel();
+            std::thread::spawn(move || {
+                let picked = pollster_block(rfd::AsyncFileDialog::new().add_filter("BVH", &["bvh"]).pick_file());
+                let _ = tx.send(picked.map(|f| f.path().to_owned()));
             });
-        });
-        ui.small("timing").on_hover_text(format!("computed in {:.1} ms", 1000.0 * c.seconds));
-        ui.separator();
-        self.joint_curves_ui(ui);
+            self.file_dialog = Some((rx, std::time::Instant::now()));
+        } else {
+            self.browser = Some(browser::FileBrowser::open_file(self.start_dir()));
+        }
     }
 
-    /// The picked joint's rotation (scaled-angle-axis components, degrees) over two repetitions
-    /// across the seam: original (raw cut) dashed, corrected solid.
-    fn joint_curves_ui(&mut self, ui: &mut egui::Ui) {
-        use egui_plot::{Line, LineStyle, Plot, PlotPoints, VLine};
-        let Some(c) = &self.computed else { return };
-        let sk = c.corrected_stream.skeleton();
-        let name = |j: usize| sk.joints()[j].name.clone();
-        let current = self.picked_joint.map(name).unwrap_or_else(|| "(pick a joint)".into());
-        egui::ComboBox::from_label("Joint curves").selected_text(current).show_ui(ui, |ui| {
-            for j in &c.rig.body_joints {
-                ui.selectable_value(&mut self.picked_joint, Some(j.0), name(j.0));
-            }
-        });
-        let Some(j) = self.picked_joint else { return };
-        let id = crate::model::JointId(j);
-        let dt = c.corrected_stream.frame_time_secs();
-        let curves = |clip: &crate::model::Clip, frames: usize| -> [Vec<[f64; 2]>; 3] {
-            let n = frames.min(clip.frame_count());
-            let reference = clip.rotation(0, id);
-            let v: Vec<glam::Vec3> =
-                (0..n).map(|f| crate::math::to_scaled_axis(reference.inverse() * clip.rotation(f, id))).collect();
-            [0, 1, 2].map(|k| v.iter().enumerate().map(|(f, x)| [f as f64 * dt, x[k].to_degrees() as f64]).collect())
-        };
-        let loop_o = c.report.raw.clip.frame_count();
-        let loop_c = c.report.result.clip.frame_count();
-        let (o, r) = (curves(&c.original_stream, 2 * loop_o), curves(&c.corrected_stream, 2 * loop_c));
-        let colors = [
-            egui::Color32::from_rgb(230, 90, 80),
-            egui::Color32::from_rgb(90, 200, 120),
-            egui::Color32::from_rgb(90, 150, 240),
-        ];
-        Plot::new("joint curves").height(160.0).legend(egui_plot::Legend::default()).show(ui, |plot| {
-            for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-                plot.line(
-                    Line::new(format!("original {axis}"), PlotPoints::new(o[k].clone()))
-                        .color(colors[k])
-                        .style(LineStyle::dashed_loose()),
-                );
-                plot.line(Line::new(format!("corrected {axis}"), PlotPoints::new(r[k].clone())).color(colors[k]));
-            }
-            plot.vline(VLine::new("seam", loop_c as f64 * dt).color(egui::Color32::GRAY));
-        });
+    /// The folder a file chooser starts in: the open clip's.
+    pub fn start_dir(&self) -> PathBuf {
+        self.document
+            .as_ref()
+            .and_then(|d| d.path.parent().map(Path::to_owned))
+            .filter(|p| !p.as_os_str().is_empty())
+            .or_else(|| std::env::current_dir().ok())
+            .unwrap_or_else(|| PathBuf::from("."))
     }
 
-    fn plot_ui(&mut self, ui: &mut egui::Ui) {
-        use egui_plot::{Line, Plot, PlotPoints, Points, Polygon, VLine};
-        let Some(doc) = &self.document else { return };
-        let dt = doc.clip.frame_time_secs();
-        let curve: Vec<[f64; 2]> = doc.distance.iter().enumerate().map(|(i, v)| [i as f64 * dt, *v as f64]).collect();
-        let max_d = doc.distance.iter().copied().fold(0.0f32, f32::max) as f64 * 1.1 + 0.01;
-        let events = doc.events.clone();
-        let cycle =
-            self.computed.as_ref().filter(|c| !c.wrapped).map(|c| (c.report.cycle.start(), c.report.cycle.end()));
-        let corrected: Option<Vec<[f64; 2]>> = self.computed.as_ref().filter(|c| !c.wrapped).map(|c| {
-            let l = c.rig.body.feet.left;
-            let r = c.rig.body.feet.right;
-            let n = c.report.result.clip.frame_count();
-            let start = c.report.cycle.start();
-            (0..n)
-                .map(|k| {
-                    let d = c.corrected_poses.position(k, l).distance(c.corrected_poses.position(k, r));
-                    [start + k as f64 * dt, (d / c.rig.body.height) as f64]
-                })
-                .collect()
+    fn poll_file_dialog(&mut self) {
+        let Some((rx, since)) = &self.file_dialog else { return };
+        let Ok(picked) = rx.try_recv() else { return };
+        let quick = since.elapsed().as_secs_f64() < 0.5;
+        self.file_dialog = None;
+        match picked {
+            Some(p) => self.open(&p),
+            // An answer within half a second with no file: no portal runs. Use the browser
+            // from now on.
+            None if quick => {
+                self.system_dialogs = false;
+                self.browser = Some(browser::FileBrowser::open_file(self.start_dir()));
+            }
+            None => self.status = "no file chosen".into(),
+        }
+    }
+
+    /// Asks to quit: at once without unsaved edits, else after Save / Discard.
+    pub fn request_quit(&mut self, ctx: &egui::Context) {
+        if self.document.as_ref().is_some_and(|d| d.is_dirty()) {
+            self.pending = Some(Pending::Quit);
+        } else {
+            self.quit_confirmed = true;
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+
+    /// Carries out what waited for the unsaved-edits answer.
+    pub fn resolve_pending(&mut self, ctx: &egui::Context, answer: dialogs::Answer) {
+        let Some(pending) = self.pending.take() else { return };
+        match answer {
+            dialogs::Answer::Cancel => return,
+            dialogs::Answer::Save => {
+                self.save_sidecar();
+                if self.document.as_ref().is_some_and(|d| d.is_dirty()) {
+                    return; // the save failed: the error is shown, nothing is lost
+                }
+            }
+            dialogs::Answer::Discard => {
+                if let Some(d) = self.document.as_mut() {
+                    d.discard_edits();
+                }
+                self.after_edit();
+            }
+        }
+        match pending {
+            Pending::Open(p) => self.open_now(&p),
+            Pending::Quit => {
+                self.quit_confirmed = true;
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+        }
+    }
+
+    /// Whether the window may close now (what the tests check after a close request).
+    pub fn quit_confirmed(&self) -> bool {
+        self.quit_confirmed
+    }
+
+    /// The whole window.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        self.poll();
+        let ctx = ui.ctx().clone();
+        self.poll_file_dialog();
+        if ctx.input(|i| i.viewport().close_requested()) && !self.quit_confirmed {
+            if self.document.as_ref().is_some_and(|d| d.is_dirty()) {
+                ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+                self.pending = Some(Pending::Quit);
+            } else {
+                self.quit_confirmed = true;
+            }
+        }
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw.dropped_files.iter().map(|f| f.path().to_owned()).filter(|p| !p.as_os_str().is_empty()).collect()
         });
-        let response = Plot::new("foot distance")
-            .allow_drag(false)
-            .allow_double_click_reset(false)
-            .include_y(0.0)
-            .include_y(max_d)
-            .legend(egui_plot::Legend::default())
-            .show(ui, |plot| {
-                if let Some((a, b)) = cycle {
-                    plot.polygon(
-                        Polygon::new("chosen cycle", PlotPoints::new(vec![[a, 0.0], [b, 0.0], [b, max_d], [a, max_d]]))
-                            .fill_color(egui::Color32::from_rgba_unmultiplied(120, 120, 200, 30)),
-                    );
-                }
-                plot.line(Line::new("foot distance", PlotPoints::new(curve)));
-                if let Some(c) = corrected {
-                    plot.line(Line::new("corrected", PlotPoints::new(c)).color(egui::Color32::from_rgb(230, 80, 70)));
-                }
-                for (side, color, name) in [
-                    (Some(Side::Left), egui::Color32::from_rgb(80, 160, 255), "left"),
-                    (Some(Side::Right), egui::Color32::from_rgb(255, 160, 60), "right"),
-                    (None, egui::Color32::GRAY, "extremum"),
-                ] {
-                    for (max, shape, what) in [
-                        (true, egui_plot::MarkerShape::Circle, "strikes"),
-                        (false, egui_plot::MarkerShape::Diamond, "mid-swings"),
-                    ] {
-                        let pts: Vec<[f64; 2]> = events
-                            .iter()
-                            .filter(|e| e.side == side && e.is_max == max)
-                            .map(|e| {
-                                let f = ((e.t_secs / dt).round() as usize).min(doc.distance.len() - 1);
-                                [e.t_secs, doc.distance[f] as f64]
-                            })
-                            .collect();
-                        let label = match side {
-                            Some(_) => format!("{name} {what}"),
-                            None => format!("{name} {}", if max { "maxima" } else { "minima" }),
-                        };
-                        plot.points(Points::new(label, PlotPoints::new(pts)).color(color).radius(5.0).shape(shape));
-                    }
-                }
-                for e in &events {
-                    if e.kind == EventKind::Strike {
-                        plot.vline(VLine::new("", e.t_secs).color(egui::Color32::from_gray(90)));
-                    }
-                }
-                let pointer = plot.pointer_coordinate();
-                let resp = plot.response().clone();
-                (pointer, resp, *plot.transform())
+        if let Some(p) = dropped.first() {
+            self.open(p);
+        }
+        keys::handle(self, &ctx);
+        let size = ctx.content_rect().size();
+        egui::Panel::top("menu").show(ui, |ui| menu::menu_ui(self, ui));
+        egui::Panel::bottom("timeline").show(ui, |ui| timeline::timeline_ui(self, ui));
+        let side = (0.26 * size.x).clamp(220.0, 420.0);
+        egui::Panel::left("settings")
+            .default_size(side)
+            .size_range(180.0..=(0.5 * size.x).max(200.0))
+            .resizable(true)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    settings::settings_ui(self, ui);
+                    ui.separator();
+                    figures::figures_ui(self, ui);
+                });
             });
-        let (pointer, resp, transform) = response.inner;
-        self.plot_transform = Some(transform);
-        let px_per_sec = transform.dpos_dvalue_x();
-        let Some(p) = pointer else { return };
-        let nearest = events
-            .iter()
-            .enumerate()
-            .map(|(i, e)| (i, ((e.t_secs - p.x) * px_per_sec).abs()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .filter(|(_, d)| *d < 10.0)
-            .map(|(i, _)| i);
-        if resp.drag_started() {
-            self.dragging = nearest;
-            if let Some(doc) = self.document.as_mut() {
-                doc.begin_gesture();
-            }
+        if self.show_curves {
+            egui::Panel::right("joint curves")
+                .default_size((0.25 * size.x).clamp(240.0, 520.0))
+                .size_range(180.0..=(0.5 * size.x).max(200.0))
+                .resizable(true)
+                .show(ui, |ui| curves::joint_curves_ui(self, ui));
         }
-        if resp.drag_stopped()
-            && let Some(doc) = self.document.as_mut()
-        {
-            doc.end_gesture();
+        egui::Panel::bottom("plot")
+            .default_size((0.3 * size.y).clamp(150.0, 360.0))
+            .size_range(110.0..=(0.7 * size.y).max(120.0))
+            .resizable(true)
+            .show(ui, |ui| plot::plot_ui(self, ui));
+        egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
+        dialogs::dialogs_ui(self, &ctx);
+        export::export_ui(self, &ctx);
+        browser::browser_ui(self, &ctx);
+        dialogs::notices_ui(self, &ctx);
+        keys::release_focus(&ctx);
+        if self.playback.playing && self.unavailable().is_none() {
+            let dt = ctx.input(|i| i.stable_dt).min(0.1) as f64;
+            playback::advance(self, dt * self.playback.speed as f64);
+            ctx.request_repaint();
         }
-        if resp.dragged()
-            && let Some(i) = self.dragging
-            && let Some(doc) = self.document.as_mut()
-        {
-            doc.move_event(i, p.x);
-            self.after_edit();
-        }
-        if resp.double_clicked() {
-            if let Some(doc) = self.document.as_mut() {
-                doc.add_event(p.x);
-            }
-            self.after_edit();
-        } else if resp.secondary_clicked()
-            && let Some(i) = nearest
-        {
-            if let Some(doc) = self.document.as_mut() {
-                doc.delete_event(i);
-            }
-            self.after_edit();
-        } else if resp.clicked() {
-            self.dragging = nearest;
-        }
-    }
-
-    fn timeline_ui(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
-            if ui.button(if self.playback.playing { "Pause" } else { "Play" }).clicked() {
-                self.playback.playing = !self.playback.playing;
-            }
-            if ui.button("|<").on_hover_text("Home").clicked() {
-                self.playback.t_secs = 0.0;
-            }
-            if ui.button("<").on_hover_text("One frame back (Left)").clicked() {
-                self.step_frames(-1);
-            }
-            if ui.button(">").on_hover_text("One frame on (Right)").clicked() {
-                self.step_frames(1);
-            }
-            egui::ComboBox::from_label("Speed").selected_text(format!("{}x", self.playback.speed)).show_ui(ui, |ui| {
-                for s in [0.1, 0.25, 0.5, 1.0, 2.0] {
-                    ui.selectable_value(&mut self.playback.speed, s, format!("{s}x"));
-                }
-            });
-            ui.checkbox(&mut self.playback.seam_mode, "Seam").on_hover_text("Play the second either side of the wrap");
-            let before = self.playback.repeats;
-            let label = ui.label("Loops");
-            ui.add(egui::DragValue::new(&mut self.playback.repeats).range(1..=20)).labelled_by(label.id);
-            if before != self.playback.repeats {
-                self.request();
-            }
-            if let Some((loop_secs, total)) = self.loop_secs() {
-                let (lo, hi) = if self.playback.seam_mode {
-                    ((loop_secs - 0.5).max(0.0), (loop_secs + 0.5).min(total))
-                } else {
-                    (0.0, total)
-                };
-                let mut t = self.playback.t_secs.clamp(lo, hi);
-                let slider = ui.add(egui::Slider::new(&mut t, lo..=hi).suffix(" s").text("time"));
-                if slider.changed() {
-                    self.playback.t_secs = t;
-                    self.playback.playing = false;
-                }
-                ui.label(format!("loop {:.3} s", loop_secs));
-            }
-            if !self.status.is_empty() {
-                ui.separator();
-                ui.small(&self.status);
-            }
-        });
     }
 
     /// The 3-D view alone (what the viewport snapshot test shows).
     pub fn viewport_ui(&mut self, ui: &mut egui::Ui) {
-        let Some(c) = &self.computed else {
-            ui.centered_and_justified(|ui| ui.label(if self.document.is_some() { "computing…" } else { "" }));
+        let (Some(c), Some(doc)) = (&self.computed, &self.document) else {
+            let text = match self.unavailable() {
+                Some(why) if self.document.is_some() => why,
+                _ => "Open a clip: File > Open, drop a file on the window, or pass its path.".into(),
+            };
+            ui.centered_and_justified(|ui| ui.label(text));
             return;
         };
-        let opts = view::ViewOptions { layout: self.layout, contacts: self.show_contacts, follow: self.follow_camera };
-        view::skeleton_view_ui(ui, c, &mut self.camera, &self.playback, &opts, self.renderer.as_mut());
-    }
-
-    fn dialogs_ui(&mut self, ctx: &egui::Context) {
-        if let Some(p) = self.pending_open.clone() {
-            egui::Window::new("Unsaved edits").collapsible(false).show(ctx, |ui| {
-                ui.label("The open clip has edits that are not saved. Save them before opening another?");
-                ui.horizontal(|ui| {
-                    if ui.button("Save and open").clicked() {
-                        self.save_sidecar();
-                        if let Some(d) = self.document.as_mut() {
-                            d.dirty = false;
-                        }
-                        self.open(&p);
-                    }
-                    if ui.button("Discard and open").clicked() {
-                        if let Some(d) = self.document.as_mut() {
-                            d.discard_edits();
-                        }
-                        self.open(&p);
-                    }
-                    if ui.button("Cancel").clicked() {
-                        self.pending_open = None;
-                    }
-                });
-            });
-        }
-        if self.show_shortcuts {
-            egui::Window::new("Shortcuts").open(&mut self.show_shortcuts).show(ctx, |ui| {
-                for (k, v) in [
-                    ("Space", "play / pause"),
-                    ("Left / Right", "one frame back / on"),
-                    ("Home / End", "first / last frame"),
-                    ("Ctrl+O", "open"),
-                    ("Ctrl+E", "export the loop"),
-                    ("Ctrl+Z / Ctrl+Shift+Z", "undo / redo"),
-                    ("Drag an event", "move it"),
-                    ("Double-click the plot", "add an event"),
-                    ("Right-click an event, or Delete", "delete it"),
-                    ("Drag / Shift-drag / wheel in the view", "orbit / pan / zoom"),
-                ] {
-                    ui.horizontal(|ui| {
-                        ui.strong(k);
-                        ui.label(v);
-                    });
-                }
-            });
-        }
-        if self.show_about {
-            egui::Window::new("About cyclify").open(&mut self.show_about).show(ctx, |ui| {
-                ui.label(format!("cyclify {}", env!("CARGO_PKG_VERSION")));
-                ui.label("Makes motion-capture cycles loop seamlessly (after Ahmed, Mokhtarian & Hilton, 2003).");
-                ui.label(
-                    "The bundled clip is from the CMU Graphics Lab Motion Capture Database, mocap.cs.cmu.edu, \
-                     created with funding from NSF EIA-0196217.",
-                );
-            });
-        }
+        let frames = playback::frames(doc, c, &self.playback);
+        view::skeleton_view_ui(ui, doc, c, &mut self.camera, &frames, &self.view, self.renderer.as_mut());
     }
 }
 
@@ -952,12 +517,8 @@ impl eframe::App for EditorApp {
         EditorApp::ui(self, ui);
     }
 
-    fn on_exit(&mut self) {
-        // Edits survive: a session that ends with unsaved edits writes them to the sidecar.
-        if self.document.as_ref().is_some_and(|d| d.dirty) {
-            self.save_sidecar();
-        }
-    }
+    // Unsaved edits are never written without asking: quitting asks first, and a session
+    // that ends otherwise (a crash, a kill) leaves them in the recovery file.
 }
 
 /// Starts the editor on a file, or on the bundled clip.
@@ -967,6 +528,7 @@ pub fn run(file: Option<PathBuf>) -> Result<()> {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1400.0, 900.0])
+            .with_min_inner_size([640.0, 420.0])
             .with_title("cyclify")
             .with_drag_and_drop(true),
         ..Default::default()

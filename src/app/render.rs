@@ -1,8 +1,10 @@
-//! The 3-D skeleton renderer (wgpu): bones as tapered boxes, drawn instanced, and grid lines,
-//! into a texture of its own with its own depth buffer and 4x MSAA, resolved and shown as an
-//! egui image. Pipelines are built once; per frame only the uniforms and the instance and line
-//! buffers are written.
+//! The 3-D renderer (wgpu): skinned meshes (linear blend skinning in the vertex shader,
+//! `shaders/mesh.wgsl`), bones as tapered boxes drawn instanced, and grid lines, into a
+//! texture of its own with its own depth buffer and 4x MSAA, resolved and shown as an egui
+//! image. Pipelines are built once; a mesh's vertices are uploaded once per document; per
+//! frame only the uniforms, the joint matrices and the instance and line buffers are written.
 
+use crate::model::SkinnedMesh;
 use glam::{Mat4, Vec3};
 use std::sync::Arc;
 
@@ -48,21 +50,82 @@ struct CubeVertex {
     normal: [f32; 3],
 }
 
+/// One vertex of a skinned mesh as the shader reads it.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct MeshVertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    joints: [u16; 4],
+    weights: [f32; 4],
+}
+
+/// One avatar's draw: per mesh, the skinning matrices of every joint
+/// (`model_from_joint * inverse_bind`), and its tint (alpha below 1: drawn translucent,
+/// after the opaque ones).
+pub struct MeshDraw {
+    pub skinning: Vec<Vec<Mat4>>,
+    pub tint: [f32; 4],
+}
+
+/// What a frame draws.
+pub struct Frame<'a> {
+    pub size: [u32; 2],
+    pub view_proj: Mat4,
+    pub light: Vec3,
+    pub background: [f64; 3],
+    pub bones: &'a [BoneInstance],
+    /// Bones over everything (through the mesh) rather than depth-tested.
+    pub bones_on_top: bool,
+    pub lines: &'a [LineVertex],
+    pub meshes: &'a [MeshDraw],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct AvatarUniform {
+    tint: [f32; 4],
+    first_joint: [u32; 4],
+}
+
+/// At most this many avatars are drawn in one frame.
+const MAX_AVATARS: usize = 4;
+/// At most this many (mesh, avatar) draws in one frame: the size of the shader's table.
+const MAX_DRAWS: usize = 64;
+
+struct GpuMesh {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    joints: usize,
+}
+
 struct Target {
     size: [u32; 2],
     msaa: wgpu::TextureView,
     depth: wgpu::TextureView,
     resolve: wgpu::TextureView,
-    texture_id: egui::TextureId,
+    texture_id: Option<egui::TextureId>,
 }
 
 /// The renderer; one per window.
 pub struct SkeletonRenderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+    /// egui's renderer, to show the view texture; none for drawing off screen (benchmarks).
+    egui_renderer: Option<Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>>,
     bones: wgpu::RenderPipeline,
+    bones_on_top: wgpu::RenderPipeline,
     lines: wgpu::RenderPipeline,
+    mesh_opaque: wgpu::RenderPipeline,
+    mesh_translucent: wgpu::RenderPipeline,
+    mesh_layout: wgpu::BindGroupLayout,
+    mesh_bind_group: Option<wgpu::BindGroup>,
+    joint_buffer: Option<wgpu::Buffer>,
+    avatar_buffer: wgpu::Buffer,
+    meshes: Vec<GpuMesh>,
+    /// Which set of meshes is uploaded (see [`SkeletonRenderer::set_meshes`]).
+    mesh_key: Option<u64>,
     globals: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     cube: wgpu::Buffer,
@@ -99,9 +162,16 @@ fn cube() -> Vec<CubeVertex> {
 }
 
 impl SkeletonRenderer {
+    /// A renderer drawing for egui's wgpu renderer (the window's, or the test harness's).
     pub fn new(rs: &egui_wgpu::RenderState) -> SkeletonRenderer {
+        let mut r = SkeletonRenderer::offscreen(rs.device.clone(), rs.queue.clone());
+        r.egui_renderer = Some(rs.renderer.clone());
+        r
+    }
+
+    /// A renderer that draws into its own texture only (benchmarks; [`SkeletonRenderer::draw`]).
+    pub fn offscreen(device: wgpu::Device, queue: wgpu::Queue) -> SkeletonRenderer {
         use wgpu::util::DeviceExt;
-        let device = rs.device.clone();
         let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("cyclify globals"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -131,25 +201,62 @@ impl SkeletonRenderer {
             bind_group_layouts: &[Some(&bind_layout)],
             immediate_size: 0,
         });
-        let pipeline = |label: &str, source: &str, buffers: &[Option<wgpu::VertexBufferLayout>], topology| {
+        let mesh_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("cyclify skinning"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: true },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::VERTEX,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let skinned_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("cyclify skinned"),
+            bind_group_layouts: &[Some(&bind_layout), Some(&mesh_layout)],
+            immediate_size: 0,
+        });
+        let pipeline = |label: &str,
+                        source: &str,
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        topology,
+                        layout: &wgpu::PipelineLayout,
+                        depth_write: bool,
+                        depth_compare: wgpu::CompareFunction,
+                        cull: Option<wgpu::Face>| {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(label),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
             });
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
-                layout: Some(&layout),
+                layout: Some(layout),
                 vertex: wgpu::VertexState {
                     module: &module,
                     entry_point: Some("vs_main"),
                     compilation_options: Default::default(),
                     buffers,
                 },
-                primitive: wgpu::PrimitiveState { topology, ..Default::default() },
+                primitive: wgpu::PrimitiveState { topology, cull_mode: cull, ..Default::default() },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    depth_write_enabled: Some(depth_write),
+                    depth_compare: Some(depth_compare),
                     stencil: Default::default(),
                     bias: Default::default(),
                 }),
@@ -183,18 +290,42 @@ impl SkeletonRenderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4],
         };
-        let bones = pipeline(
-            "cyclify bones",
-            include_str!("../../shaders/bones.wgsl"),
-            &[Some(cube_layout), Some(instance_layout)],
-            wgpu::PrimitiveTopology::TriangleList,
-        );
+        let mesh_vertex_layout = wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<MeshVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint16x4, 3 => Float32x4],
+        };
+        use wgpu::CompareFunction::{Always, Less, LessEqual};
+        let tri = wgpu::PrimitiveTopology::TriangleList;
+        let bones_src = include_str!("../../shaders/bones.wgsl");
+        let bone_buffers = [Some(cube_layout), Some(instance_layout)];
+        let bones = pipeline("cyclify bones", bones_src, &bone_buffers, tri, &layout, true, Less, None);
+        let bones_on_top =
+            pipeline("cyclify bones on top", bones_src, &bone_buffers, tri, &layout, false, Always, None);
         let lines = pipeline(
             "cyclify lines",
             include_str!("../../shaders/lines.wgsl"),
             &[Some(line_layout)],
             wgpu::PrimitiveTopology::LineList,
+            &layout,
+            true,
+            Less,
+            None,
         );
+        let mesh_src = include_str!("../../shaders/mesh.wgsl");
+        let mesh_buffers = [Some(mesh_vertex_layout)];
+        let mesh_opaque = pipeline("cyclify mesh", mesh_src, &mesh_buffers, tri, &skinned_layout, true, Less, None);
+        // A ghost: its front faces only, showing where it is level with or in front of the
+        // opaque avatar.
+        let back = Some(wgpu::Face::Back);
+        let mesh_translucent =
+            pipeline("cyclify mesh ghost", mesh_src, &mesh_buffers, tri, &skinned_layout, false, LessEqual, back);
+        let avatar_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cyclify avatars"),
+            size: (MAX_DRAWS * std::mem::size_of::<AvatarUniform>()) as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let cube_data = cube();
         let cube = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("cyclify cube"),
@@ -213,10 +344,19 @@ impl SkeletonRenderer {
         let instances = buffer("cyclify bones", (instance_capacity * std::mem::size_of::<BoneInstance>()) as u64);
         let line_buffer = buffer("cyclify lines", (line_capacity * std::mem::size_of::<LineVertex>()) as u64);
         SkeletonRenderer {
-            queue: rs.queue.clone(),
-            egui_renderer: rs.renderer.clone(),
+            queue,
+            egui_renderer: None,
             bones,
+            bones_on_top,
             lines,
+            mesh_opaque,
+            mesh_translucent,
+            mesh_layout,
+            mesh_bind_group: None,
+            joint_buffer: None,
+            avatar_buffer,
+            meshes: Vec::new(),
+            mesh_key: None,
             globals,
             bind_group,
             cube,
@@ -251,46 +391,153 @@ impl SkeletonRenderer {
             let msaa = texture("cyclify msaa", COLOR_FORMAT, SAMPLES, attachment);
             let depth = texture("cyclify depth", DEPTH_FORMAT, SAMPLES, attachment);
             let resolve = texture("cyclify view", COLOR_FORMAT, 1, attachment | wgpu::TextureUsages::TEXTURE_BINDING);
-            let mut egui_renderer = self.egui_renderer.write();
-            let texture_id = match &self.target {
-                Some(old) => {
-                    egui_renderer.update_egui_texture_from_wgpu_texture(
-                        &self.device,
-                        &resolve,
-                        wgpu::FilterMode::Linear,
-                        old.texture_id,
-                    );
-                    old.texture_id
+            let texture_id = self.egui_renderer.as_ref().map(|r| {
+                let mut egui_renderer = r.write();
+                match self.target.as_ref().and_then(|t| t.texture_id) {
+                    Some(old) => {
+                        egui_renderer.update_egui_texture_from_wgpu_texture(
+                            &self.device,
+                            &resolve,
+                            wgpu::FilterMode::Linear,
+                            old,
+                        );
+                        old
+                    }
+                    None => egui_renderer.register_native_texture(&self.device, &resolve, wgpu::FilterMode::Linear),
                 }
-                None => egui_renderer.register_native_texture(&self.device, &resolve, wgpu::FilterMode::Linear),
-            };
-            drop(egui_renderer);
+            });
             self.target = Some(Target { size, msaa, depth, resolve, texture_id });
         }
         self.target.as_ref().expect("target just made")
     }
 
-    /// Draws the bones and lines into the view texture of `size` pixels and returns its id.
-    pub fn render(
-        &mut self,
-        size: [u32; 2],
-        view_proj: Mat4,
-        light: Vec3,
-        background: [f64; 3],
-        bones: &[BoneInstance],
-        lines: &[LineVertex],
-    ) -> egui::TextureId {
-        let bones = &bones[..bones.len().min(self.instance_capacity)];
-        let lines = &lines[..lines.len().min(self.line_capacity)];
-        let globals =
-            Globals { view_proj: view_proj.to_cols_array_2d(), light: light.normalize().extend(0.0).to_array() };
+    /// Uploads the meshes drawn from now on; `key` names the set, so that the same set is
+    /// uploaded once.
+    pub fn set_meshes(&mut self, key: u64, meshes: &[SkinnedMesh]) {
+        use wgpu::util::DeviceExt;
+        if self.mesh_key == Some(key) {
+            return;
+        }
+        self.mesh_key = Some(key);
+        self.meshes = meshes
+            .iter()
+            .filter(|m| m.triangle_count() > 0)
+            .map(|m| {
+                let vertices: Vec<MeshVertex> = (0..m.positions().len())
+                    .map(|v| MeshVertex {
+                        position: m.positions()[v].to_array(),
+                        normal: m.normals()[v].to_array(),
+                        joints: m.joints()[v],
+                        weights: m.weights()[v],
+                    })
+                    .collect();
+                GpuMesh {
+                    vertices: self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(&m.name),
+                        contents: bytemuck::cast_slice(&vertices),
+                        usage: wgpu::BufferUsages::VERTEX,
+                    }),
+                    indices: self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(&m.name),
+                        contents: bytemuck::cast_slice(m.indices()),
+                        usage: wgpu::BufferUsages::INDEX,
+                    }),
+                    index_count: m.indices().len() as u32,
+                    joints: m.inverse_bind().len(),
+                }
+            })
+            .collect();
+    }
+
+    /// How many meshes are uploaded.
+    pub fn mesh_count(&self) -> usize {
+        self.meshes.len()
+    }
+
+    /// Writes the joint matrices of every avatar and mesh; returns, per avatar and mesh, the
+    /// index of its first matrix.
+    fn write_skinning(&mut self, draws: &[MeshDraw]) -> Vec<Vec<u32>> {
+        let mut all: Vec<[[f32; 4]; 4]> = Vec::new();
+        let mut firsts = Vec::new();
+        for d in draws {
+            let mut per_mesh = Vec::new();
+            for (k, mesh) in self.meshes.iter().enumerate() {
+                per_mesh.push(all.len() as u32);
+                let m = d.skinning.get(k);
+                for j in 0..mesh.joints {
+                    let matrix = m.and_then(|m| m.get(j)).copied().unwrap_or(Mat4::IDENTITY);
+                    all.push(matrix.to_cols_array_2d());
+                }
+            }
+            firsts.push(per_mesh);
+        }
+        if all.is_empty() {
+            all.push(Mat4::IDENTITY.to_cols_array_2d());
+        }
+        let bytes = (all.len() * 64) as u64;
+        if self.joint_buffer.as_ref().is_none_or(|b| b.size() < bytes) {
+            let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cyclify joints"),
+                size: bytes.next_power_of_two().max(4096),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.mesh_bind_group = Some(self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("cyclify skinning"),
+                layout: &self.mesh_layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: buffer.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: self.avatar_buffer.as_entire_binding() },
+                ],
+            }));
+            self.joint_buffer = Some(buffer);
+        }
+        if let Some(b) = &self.joint_buffer {
+            self.queue.write_buffer(b, 0, bytemuck::cast_slice(&all));
+        }
+        firsts
+    }
+
+    /// Draws a frame into the view texture and returns its egui id (none off screen).
+    pub fn render(&mut self, frame: &Frame) -> Option<egui::TextureId> {
+        self.draw(frame);
+        self.target.as_ref().and_then(|t| t.texture_id)
+    }
+
+    /// Draws a frame into the view texture and submits the work.
+    pub fn draw(&mut self, frame: &Frame) {
+        let bones = &frame.bones[..frame.bones.len().min(self.instance_capacity)];
+        let lines = &frame.lines[..frame.lines.len().min(self.line_capacity)];
+        let draws = &frame.meshes[..frame.meshes.len().min(MAX_AVATARS)];
+        let globals = Globals {
+            view_proj: frame.view_proj.to_cols_array_2d(),
+            light: frame.light.normalize().extend(0.0).to_array(),
+        };
         self.queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
         self.queue.write_buffer(&self.instances, 0, bytemuck::cast_slice(bones));
         self.queue.write_buffer(&self.line_buffer, 0, bytemuck::cast_slice(lines));
-        self.ensure_target(size);
+        // One entry of the avatar table per mesh and avatar: its tint and first matrix; the
+        // instance index of a draw picks the entry.
+        let firsts = if draws.is_empty() || self.meshes.is_empty() { Vec::new() } else { self.write_skinning(draws) };
+        let mut table = vec![AvatarUniform { tint: [0.0; 4], first_joint: [0; 4] }; MAX_DRAWS];
+        let mut entries = Vec::new();
+        for k in 0..self.meshes.len() {
+            for (a, d) in draws.iter().enumerate() {
+                let slot = entries.len();
+                if slot < MAX_DRAWS && !firsts.is_empty() {
+                    table[slot] = AvatarUniform { tint: d.tint, first_joint: [firsts[a][k], 0, 0, 0] };
+                    entries.push((k, slot as u32, d.tint[3] < 0.999));
+                }
+            }
+        }
+        if !entries.is_empty() {
+            self.queue.write_buffer(&self.avatar_buffer, 0, bytemuck::cast_slice(&table));
+        }
+        self.ensure_target(frame.size);
         let target = self.target.as_ref().expect("target");
         let mut encoder =
             self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cyclify view") });
+        let bg = frame.background;
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("cyclify view"),
@@ -299,12 +546,7 @@ impl SkeletonRenderer {
                     depth_slice: None,
                     resolve_target: Some(&target.resolve),
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: background[0],
-                            g: background[1],
-                            b: background[2],
-                            a: 1.0,
-                        }),
+                        load: wgpu::LoadOp::Clear(wgpu::Color { r: bg[0], g: bg[1], b: bg[2], a: 1.0 }),
                         store: wgpu::StoreOp::Discard,
                     },
                 })],
@@ -321,12 +563,36 @@ impl SkeletonRenderer {
             pass.set_pipeline(&self.lines);
             pass.set_vertex_buffer(0, self.line_buffer.slice(..));
             pass.draw(0..lines.len() as u32, 0..1);
-            pass.set_pipeline(&self.bones);
-            pass.set_vertex_buffer(0, self.cube.slice(..));
-            pass.set_vertex_buffer(1, self.instances.slice(..));
-            pass.draw(0..self.cube_vertices, 0..bones.len() as u32);
+            if let Some(group) = &self.mesh_bind_group
+                && !entries.is_empty()
+            {
+                pass.set_bind_group(1, group, &[]);
+                // Opaque avatars first, translucent ones over them.
+                for translucent in [false, true] {
+                    pass.set_pipeline(if translucent { &self.mesh_translucent } else { &self.mesh_opaque });
+                    for &(k, slot, is_translucent) in &entries {
+                        if is_translucent != translucent {
+                            continue;
+                        }
+                        let mesh = &self.meshes[k];
+                        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                        pass.draw_indexed(0..mesh.index_count, 0, slot..slot + 1);
+                    }
+                }
+            }
+            if !bones.is_empty() {
+                pass.set_pipeline(if frame.bones_on_top { &self.bones_on_top } else { &self.bones });
+                pass.set_vertex_buffer(0, self.cube.slice(..));
+                pass.set_vertex_buffer(1, self.instances.slice(..));
+                pass.draw(0..self.cube_vertices, 0..bones.len() as u32);
+            }
         }
         self.queue.submit([encoder.finish()]);
-        target.texture_id
+    }
+
+    /// Waits until the GPU has finished the work submitted (benchmarks).
+    pub fn wait(&self) {
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
     }
 }

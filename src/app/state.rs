@@ -4,8 +4,9 @@
 use crate::cyclify::{CycleChoice, CyclifyOptions, FootLock, Method, RootBlend, RootMode, WeightCurve};
 use crate::events::{EventKind, EventOptions, EventsDocument, KeyEvent, Side, analyse};
 use crate::io::{read_clip, write_atomic};
-use crate::kinematics::forward_kinematics;
-use crate::model::Clip;
+use crate::events::Contacts;
+use crate::kinematics::{ModelPoses, bone_mesh, forward_kinematics};
+use crate::model::{Clip, SkinnedMesh};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
@@ -97,10 +98,24 @@ pub struct Document {
     pub settings: Settings,
     /// Foot distance per frame (body heights), for the plot.
     pub distance: Vec<f32>,
+    /// Forward kinematics of the whole take, and its foot contacts (the view shows the take
+    /// when the playhead is outside the chosen cycle).
+    pub poses: ModelPoses,
+    pub contacts: Contacts,
+    /// Body height in the clip's units.
+    pub body_height: f32,
+    /// The meshes drawn for the avatars: the file's skinned meshes, or boxes rigidly bound to
+    /// the bones for a file without any (BVH).
+    pub meshes: Vec<SkinnedMesh>,
+    /// Different for every document opened (the renderer uploads a document's meshes once).
+    pub generation: u64,
     pub undo: Vec<Snapshot>,
     pub redo: Vec<Snapshot>,
-    /// Edits not yet saved to the sidecar.
-    pub dirty: bool,
+    /// The state last saved to the sidecar (or as opened when there is none): the document is
+    /// dirty exactly when it differs, so undoing back to it clears the unsaved mark.
+    saved: Snapshot,
+    /// Said once after opening: edits were restored from the sidecar or the recovery file.
+    pub restored: Option<String>,
     /// Bumped on every change of events or settings: the result shown is for this revision.
     pub revision: u64,
     /// Warnings from reading the file.
@@ -108,6 +123,8 @@ pub struct Document {
     /// The state before a drag began: a whole drag is one undo step.
     gesture: Option<Snapshot>,
 }
+
+static NEXT_GENERATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 /// `clip.bvh` -> `clip.bvh.cyclify.json`.
 pub fn sidecar_path(path: &Path) -> PathBuf {
@@ -133,36 +150,84 @@ impl Document {
         let analysis = analyse(&clip, &poses, &EventOptions::default()).with_context(|| path.display().to_string())?;
         let h = analysis.body.height;
         let distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
+        let meshes = match bone_mesh(&clip, 0, h) {
+            Ok(m) => vec![m],
+            Err(_) => Vec::new(),
+        };
         let mut doc = Document {
             path: path.to_owned(),
             detected: analysis.events.clone(),
-            events: analysis.events,
+            events: analysis.events.clone(),
             settings: Settings::default(),
             distance,
+            poses,
+            contacts: analysis.contacts,
+            body_height: h,
+            meshes,
+            generation: NEXT_GENERATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             undo: Vec::new(),
             redo: Vec::new(),
-            dirty: false,
+            saved: Snapshot { events: analysis.events, settings: Settings::default() },
+            restored: None,
             revision: 0,
             warnings: file.warnings.iter().map(|w| w.to_string()).collect(),
             gesture: None,
             clip,
         };
-        let recovery = recovery_path(path);
-        let side = if recovery.exists() {
-            doc.warnings.push(format!("restored unsaved edits from {}", recovery.display()));
-            doc.dirty = true;
-            recovery
-        } else {
-            sidecar_path(path)
-        };
-        if side.exists() {
-            let text = std::fs::read_to_string(&side).with_context(|| side.display().to_string())?;
+        let read = |side: &Path, doc: &Document| -> Result<Snapshot> {
+            let text = std::fs::read_to_string(side).with_context(|| side.display().to_string())?;
             let sidecar: Sidecar = serde_json::from_str(&text).with_context(|| side.display().to_string())?;
-            doc.events =
+            let events =
                 sidecar.events.to_events(doc.clip.duration_secs()).with_context(|| side.display().to_string())?;
-            doc.settings = sidecar.settings;
+            Ok(Snapshot { events, settings: sidecar.settings })
+        };
+        let side = sidecar_path(path);
+        if side.exists() {
+            doc.saved = read(&side, &doc)?;
+            doc.restore_snapshot(doc.saved.clone());
+            doc.restored = Some(format!(
+                "Restored the events and settings saved in {} (Edit > Reset events to detected, Reset settings).",
+                side.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()
+            ));
+        }
+        let recovery = recovery_path(path);
+        if recovery.exists() {
+            let s = read(&recovery, &doc)?;
+            doc.restore_snapshot(s);
+            doc.warnings.push(format!("restored unsaved edits from {}", recovery.display()));
+            doc.restored = Some(format!(
+                "Restored unsaved edits from {} (the last session ended without saving them).",
+                recovery.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()
+            ));
         }
         Ok(doc)
+    }
+
+    fn restore_snapshot(&mut self, s: Snapshot) {
+        self.events = s.events;
+        self.settings = s.settings;
+    }
+
+    /// Edits not yet saved to the sidecar: the events or settings differ from the saved ones.
+    pub fn is_dirty(&self) -> bool {
+        self.events != self.saved.events || self.settings != self.saved.settings
+    }
+
+    /// Events back to the detected ones, as one undo step.
+    pub fn reset_events(&mut self) {
+        let before = self.snapshot();
+        self.events = self.detected.clone();
+        self.changed(before);
+    }
+
+    /// Settings back to the defaults, as one undo step.
+    pub fn reset_settings(&mut self) {
+        self.edit_settings(|s| *s = Settings::default());
+    }
+
+    /// Whether the events differ from the detected ones.
+    pub fn events_edited(&self) -> bool {
+        self.events != self.detected
     }
 
     fn snapshot(&self) -> Snapshot {
@@ -187,7 +252,6 @@ impl Document {
         if before == self.snapshot() {
             return;
         }
-        self.dirty = true;
         self.revision += 1;
         self.write_recovery();
         if self.gesture.is_some() {
@@ -256,6 +320,7 @@ impl Document {
         true
     }
 
+    /// Redoes the last undone edit.
     pub fn redo(&mut self) -> bool {
         let (from, to) = (&mut self.redo, &mut self.undo);
         let Some(s) = step_history(from, to, Snapshot { events: self.events.clone(), settings: self.settings.clone() })
@@ -267,9 +332,7 @@ impl Document {
     }
 
     fn restore(&mut self, s: Snapshot) {
-        self.events = s.events;
-        self.settings = s.settings;
-        self.dirty = true;
+        self.restore_snapshot(s);
         self.revision += 1;
         self.write_recovery();
     }
@@ -282,9 +345,12 @@ impl Document {
         Ok(serde_json::to_string_pretty(&sidecar)?)
     }
 
-    /// Best effort: a failure to write the recovery file must not stop an edit.
+    /// Best effort: a failure to write the recovery file must not stop an edit. Back at the
+    /// saved state there is nothing to recover, and the file goes.
     fn write_recovery(&self) {
-        if let Ok(text) = self.sidecar_text() {
+        if !self.is_dirty() {
+            let _ = std::fs::remove_file(recovery_path(&self.path));
+        } else if let Ok(text) = self.sidecar_text() {
             let _ = write_atomic(&recovery_path(&self.path), text.as_bytes());
         }
     }
@@ -293,14 +359,16 @@ impl Document {
     pub fn save_sidecar(&mut self) -> Result<PathBuf> {
         let path = sidecar_path(&self.path);
         write_atomic(&path, self.sidecar_text()?.as_bytes())?;
-        self.dirty = false;
+        self.saved = self.snapshot();
         let _ = std::fs::remove_file(recovery_path(&self.path));
         Ok(path)
     }
 
-    /// Forgets unsaved edits (the recovery file goes; the sidecar stays as it was).
+    /// Forgets unsaved edits: back to the saved state (the recovery file goes; the sidecar
+    /// stays as it was).
     pub fn discard_edits(&mut self) {
-        self.dirty = false;
+        self.restore_snapshot(self.saved.clone());
+        self.revision += 1;
         let _ = std::fs::remove_file(recovery_path(&self.path));
     }
 }

@@ -1,25 +1,32 @@
 //! Runs the cyclification core off the UI thread. Requests carry a revision; the worker always
 //! takes the newest request waiting and drops the older ones, and the UI shows a result only
 //! for the revision it asked for last, replacing the previous result whole.
+//!
+//! Each request is answered in two steps: first the method the user sees (the one chosen, or
+//! the one `auto` picked last time), so an edit shows at once; then, unless a newer request
+//! came in meanwhile, every method, for the comparison table and `auto`'s own choice. The
+//! clip's rig and detected events are kept between requests for the same clip.
 
-use crate::cyclify::{Cyclifier, CyclifyReport, Rig, RootMode, stream};
-use crate::events::{Contacts, detect_contacts};
-use crate::events::{EventOptions, KeyEvent};
+use crate::cyclify::{Cyclifier, CyclifyOptions, CyclifyReport, Method, Rig, RootMode, stream};
+use crate::events::{Contacts, EventOptions, KeyEvent, detect_contacts};
 use crate::kinematics::{ModelPoses, forward_kinematics};
 use crate::model::Clip;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
 
 /// One request: the clip (shared), its events and the options.
+#[derive(Clone)]
 pub struct Job {
     pub revision: u64,
     pub clip: Arc<Clip>,
     /// `None`: detect them.
     pub events: Option<Vec<KeyEvent>>,
-    pub options: crate::cyclify::CyclifyOptions,
+    pub options: CyclifyOptions,
     pub root_mode: RootMode,
     /// How many loops to play in a row.
     pub repeats: usize,
+    /// With `auto`: the method it picked last time, run first so the result shows at once.
+    pub hint: Option<Method>,
 }
 
 /// What the UI shows for one revision.
@@ -41,6 +48,10 @@ pub struct Computed {
     pub corrected_contacts: Contacts,
     /// The times of the clip the loop was cut from (the doubled clip when it was wrapped).
     pub wrapped: bool,
+    /// False while only the shown method has been run (the comparison methods follow).
+    pub complete: bool,
+    /// The root mode the streams were made with.
+    pub root_mode: RootMode,
     pub seconds: f64,
 }
 
@@ -57,13 +68,35 @@ impl Worker {
         std::thread::Builder::new()
             .name("cyclify-core".into())
             .spawn(move || {
-                while let Ok(mut job) = jobs.recv() {
+                let mut cache = Cache::default();
+                let mut next: Option<Job> = None;
+                loop {
+                    let mut job = match next.take() {
+                        Some(j) => j,
+                        None => match jobs.recv() {
+                            Ok(j) => j,
+                            Err(_) => break,
+                        },
+                    };
                     // Latest wins: skip everything but the newest waiting request.
                     while let Ok(newer) = jobs.try_recv() {
                         job = newer;
                     }
-                    let outcome = Outcome { revision: job.revision, result: compute(&job) };
-                    if done.send(outcome).is_err() {
+                    let first = compute_shown(&mut cache, &job);
+                    let finished = first.as_ref().is_ok_and(|c| c.complete) || first.is_err();
+                    if done.send(Outcome { revision: job.revision, result: first }).is_err() {
+                        break;
+                    }
+                    wake();
+                    if finished {
+                        continue;
+                    }
+                    if let Ok(newer) = jobs.try_recv() {
+                        next = Some(newer);
+                        continue;
+                    }
+                    let all = compute_all(&mut cache, &job);
+                    if done.send(Outcome { revision: job.revision, result: all }).is_err() {
                         break;
                     }
                     wake();
@@ -79,11 +112,92 @@ impl Worker {
     }
 }
 
-/// The computation itself (also used directly by tests).
-pub fn compute(job: &Job) -> Result<Computed, String> {
+/// The rig and detected events of the last clip, kept while requests are for the same clip.
+#[derive(Default)]
+pub struct Cache {
+    clip: Option<Arc<Clip>>,
+    detected: Option<Cyclifier>,
+    detected_events: Vec<KeyEvent>,
+    detected_gait: bool,
+    /// For edited events of a clip taken as a loop (they refer to the clip itself, not to
+    /// the doubled one).
+    edited: Option<Cyclifier>,
+}
+
+impl Cache {
+    /// The cyclifier for the job's clip and events.
+    fn cyclifier(&mut self, job: &Job) -> Result<&Cyclifier, String> {
+        if !self.clip.as_ref().is_some_and(|c| Arc::ptr_eq(c, &job.clip)) || self.detected.is_none() {
+            let c = Cyclifier::new(&job.clip, &EventOptions::default(), None).map_err(|e| e.to_string())?;
+            self.detected_events = c.events.clone();
+            self.detected_gait = c.is_gait;
+            self.detected = Some(c);
+            self.clip = Some(job.clip.clone());
+        }
+        let c = self.detected.as_mut().expect("just made");
+        match &job.events {
+            None => {
+                c.events.clone_from(&self.detected_events);
+                c.is_gait = self.detected_gait;
+            }
+            Some(events) if c.wrapped => {
+                // Edited events of a clip taken as a loop: they refer to the clip itself.
+                let fresh = Cyclifier::new(&job.clip, &EventOptions::default(), Some(events.clone()))
+                    .map_err(|e| e.to_string())?;
+                return Ok(self.edited.insert(fresh));
+            }
+            Some(events) => {
+                c.events.clone_from(events);
+                c.is_gait = events.iter().any(|e| e.kind == crate::events::EventKind::Strike);
+            }
+        }
+        Ok(c)
+    }
+}
+
+/// The method to run first: the one chosen, or `auto`'s last pick.
+fn shown_method(job: &Job) -> Option<Method> {
+    match job.options.method {
+        Method::Auto => job.hint,
+        m => Some(m),
+    }
+}
+
+/// The shown method only (complete at once when that is all there is to run: `auto` without a
+/// hint runs everything here).
+pub fn compute_shown(cache: &mut Cache, job: &Job) -> Result<Computed, String> {
+    match shown_method(job) {
+        Some(m) => {
+            let options = CyclifyOptions { method: m, ..job.options.clone() };
+            finish(cache, job, &options, false)
+        }
+        None => compute_all(cache, job),
+    }
+}
+
+/// Every method; the result is the chosen one (or `auto`'s pick).
+pub fn compute_all(cache: &mut Cache, job: &Job) -> Result<Computed, String> {
+    let options = CyclifyOptions { method: Method::Auto, ..job.options.clone() };
+    finish(cache, job, &options, true)
+}
+
+fn finish(cache: &mut Cache, job: &Job, options: &CyclifyOptions, all: bool) -> Result<Computed, String> {
     let start = std::time::Instant::now();
-    let c = Cyclifier::new(&job.clip, &EventOptions::default(), job.events.clone()).map_err(|e| e.to_string())?;
-    let report = c.run(&job.options).map_err(|e| e.to_string())?;
+    let c = cache.cyclifier(job)?;
+    let mut report = c.run(options).map_err(|e| e.to_string())?;
+    if all && job.options.method != Method::Auto {
+        // Every method ran for the table; the result stays the one the user chose.
+        let chosen = report.results.iter().find(|r| r.method == job.options.method);
+        match chosen.map(|r| &r.outcome) {
+            Some(Ok((piece, figures))) => {
+                report.method = job.options.method;
+                report.result = piece.clone();
+                report.after = figures.clone();
+            }
+            Some(Err(e)) => return Err(format!("the {} method: {e}", job.options.method.name())),
+            None => return Err(format!("the {} method did not run", job.options.method.name())),
+        }
+    }
     let original_stream = stream(&c.rig, &report.raw, job.repeats, job.root_mode).map_err(|e| e.to_string())?;
     let corrected_stream = stream(&c.rig, &report.result, job.repeats, job.root_mode).map_err(|e| e.to_string())?;
     let original_poses = forward_kinematics(&original_stream);
@@ -95,12 +209,19 @@ pub fn compute(job: &Job) -> Result<Computed, String> {
         original_contacts,
         corrected_contacts,
         report,
-        rig: c.rig,
+        rig: c.rig.clone(),
         original_stream,
         corrected_stream,
         original_poses,
         corrected_poses,
         wrapped: c.wrapped,
+        complete: all || job.options.method == Method::Auto && job.hint.is_none(),
+        root_mode: job.root_mode,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// Both steps at once, in place (what the UI tests and benchmarks use).
+pub fn compute(job: &Job) -> Result<Computed, String> {
+    compute_all(&mut Cache::default(), job)
 }

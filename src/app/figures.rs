@@ -1,0 +1,260 @@
+//! The seam figures: one table of rows (name, unit, meaning, which way is better, the bar),
+//! so a new figure is one line. The loop's figures are coloured by whether they are better
+//! or worse than the raw cut's (before), and marked against the bar where there is one;
+//! flags say what the numbers mean for the loop (a turn per loop, a target missed).
+
+use super::EditorApp;
+use super::settings::method_description;
+use crate::cyclify::{RootMode, SeamFigures};
+use egui::Color32;
+
+/// Which way a figure is better.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Better {
+    Lower,
+    Higher,
+    /// Not compared with before (the raw cut is its own reference, or the figure is a fact).
+    Neither,
+}
+
+/// One row of the table.
+pub struct FigureRow {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub tip: &'static str,
+    pub value: fn(&SeamFigures) -> f32,
+    pub better: Better,
+    /// The target the loop should meet (at most it, for `Lower`), from the figures.
+    pub bar: Option<fn(&SeamFigures) -> f32>,
+    pub decimals: usize,
+    /// Removed from an in-place output (travel and turn).
+    pub travel: bool,
+}
+
+pub const ROWS: &[FigureRow] = &[
+    FigureRow {
+        name: "seam step",
+        unit: "× median step",
+        tip: "Pose change across the seam (last frame to first) over the median pose change between frames inside the loop. About 1 for a perfect loop.",
+        value: |f| f.step_ratio,
+        better: Better::Lower,
+        bar: Some(|_| 1.3),
+        decimals: 2,
+        travel: false,
+    },
+    FigureRow {
+        name: "seam acceleration",
+        unit: "× 95th pct.",
+        tip: "The larger second difference of the pose across the seam over the 95th percentile inside the loop. At most about 1 for a loop without a pop.",
+        value: |f| f.accel_ratio,
+        better: Better::Lower,
+        bar: Some(|_| 1.5),
+        decimals: 2,
+        travel: false,
+    },
+    FigureRow {
+        name: "worst joint step",
+        unit: "× median step",
+        tip: "The seam step of the single worst joint (joints that barely move are measured against a tenth of the whole pose's median step).",
+        value: |f| f.max_joint_step_ratio,
+        better: Better::Lower,
+        bar: None,
+        decimals: 2,
+        travel: false,
+    },
+    FigureRow {
+        name: "deviation",
+        unit: "% of height",
+        tip: "Mean distance of the loop from the original cycle at the same phase, in percent of body height. The raw cut is the original, so it has none; the bar is 3%.",
+        value: |f| f.deviation,
+        better: Better::Neither,
+        bar: Some(|_| 3.0),
+        decimals: 2,
+        travel: false,
+    },
+    FigureRow {
+        name: "foot skate",
+        unit: "heights/s",
+        tip: "Mean horizontal speed of planted feet, in body heights per second, over the loop played twice (so the seam is inside). The bar: 1.25 times the original cycle's, plus 0.02.",
+        value: |f| f.foot_skate,
+        better: Better::Lower,
+        bar: Some(|f| 1.25 * f.foot_skate_original + 0.02),
+        decimals: 3,
+        travel: false,
+    },
+    FigureRow {
+        name: "joint range kept",
+        unit: "% channels",
+        tip: "Share of rotation channels whose range over the loop stays within the original cycle's range widened by 5 degrees.",
+        value: |f| 100.0 * f.joint_range_ok,
+        better: Better::Higher,
+        bar: None,
+        decimals: 0,
+        travel: false,
+    },
+    FigureRow {
+        name: "travel per loop",
+        unit: "body heights",
+        tip: "How far the root moves in one loop (in the loop's start heading). In place: removed from the output.",
+        value: |f| f.loop_delta_distance,
+        better: Better::Neither,
+        bar: None,
+        decimals: 2,
+        travel: true,
+    },
+    FigureRow {
+        name: "turn per loop",
+        unit: "degrees",
+        tip: "How far the heading turns in one loop. Played in a row, a loop that turns walks in a circle. In place: removed from the output.",
+        value: |f| f.loop_delta_yaw_deg,
+        better: Better::Neither,
+        bar: None,
+        decimals: 1,
+        travel: true,
+    },
+];
+
+pub const BETTER: Color32 = Color32::from_rgb(90, 200, 120);
+pub const WORSE: Color32 = Color32::from_rgb(235, 95, 85);
+pub const SAME: Color32 = Color32::from_gray(200);
+
+/// How the loop's value compares with the raw cut's: better, worse, or about the same (within
+/// 2%, or 0.005 absolute).
+pub fn compare(row: &FigureRow, before: f32, after: f32) -> Option<bool> {
+    let close = (after - before).abs() <= 0.02 * before.abs().max(after.abs()) + 0.005;
+    match row.better {
+        _ if close => None,
+        Better::Lower => Some(after < before),
+        Better::Higher => Some(after > before),
+        Better::Neither => None,
+    }
+}
+
+/// The colour of the loop's value.
+pub fn after_color(row: &FigureRow, before: f32, after: f32) -> Color32 {
+    match compare(row, before, after) {
+        Some(true) => BETTER,
+        Some(false) => WORSE,
+        None => SAME,
+    }
+}
+
+/// A turn per loop above this is flagged.
+pub const TURN_FLAG_DEG: f32 = 30.0;
+
+pub fn figures_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
+    ui.heading("Seam figures");
+    if let Some(e) = &app.compute_error {
+        ui.colored_label(WORSE, format!("No loop: {e}"));
+    }
+    let Some(c) = &app.computed else {
+        if app.compute_error.is_none() && app.document.is_some() {
+            ui.label("computing…");
+        }
+        return;
+    };
+    let r = &c.report;
+    ui.label(format!(
+        "cycle {:.2}..{:.2} s ({} frames), {}{}",
+        r.cycle.start(),
+        r.cycle.end(),
+        r.result.clip.frame_count(),
+        r.method.name(),
+        if c.wrapped { " (the clip played as a loop)" } else { "" }
+    ))
+    .on_hover_text(method_description(r.method));
+    ui.label(format!("category: mirror {:.3}, reverse {:.3}", r.category.mirror, r.category.reverse)).on_hover_text(
+        "Mean pose distance (body heights) of the cycle's second half from its mirrored first half and from its reversed first half: the smaller suits the motion (mirror: walks, runs; reverse: kicks, waves)",
+    );
+    let in_place = c.root_mode == RootMode::InPlace;
+    egui::Grid::new("figures").striped(true).num_columns(5).show(ui, |ui| {
+        ui.strong("").on_hover_text("hover a figure for its meaning");
+        ui.strong("before").on_hover_text("the raw cut of the cycle");
+        ui.strong("after").on_hover_text("the loop: green better than before, red worse, grey about the same");
+        ui.strong("bar").on_hover_text("the target the loop should meet");
+        ui.strong("unit");
+        ui.end_row();
+        for row in ROWS {
+            let (b, a) = ((row.value)(&r.before), (row.value)(&r.after));
+            let d = row.decimals;
+            ui.label(row.name).on_hover_text(row.tip);
+            if row.travel && in_place {
+                ui.label("0").on_hover_text("in place: travel and turn are removed from the output");
+                ui.label("0").on_hover_text("in place: travel and turn are removed from the output");
+                ui.label("");
+            } else {
+                ui.label(format!("{b:.d$}"));
+                ui.colored_label(after_color(row, b, a), format!("{a:.d$}")).on_hover_text(match compare(row, b, a) {
+                    Some(true) => "better than before",
+                    Some(false) => "worse than before",
+                    None => "about the same as before (or not compared)",
+                });
+                match row.bar {
+                    Some(bar) => {
+                        let limit = bar(&r.after);
+                        let ok = match row.better {
+                            Better::Higher => a >= limit,
+                            _ => a <= limit,
+                        };
+                        ui.colored_label(if ok { BETTER } else { WORSE }, format!("{} {limit:.d$}", if ok { "ok" } else { "over" }))
+                            .on_hover_text(if ok { "meets the bar" } else { "misses the bar" });
+                    }
+                    None => {
+                        ui.label("");
+                    }
+                }
+            }
+            ui.small(row.unit);
+            ui.end_row();
+        }
+    });
+    let turn = r.after.loop_delta_yaw_deg;
+    if !in_place && turn.abs() > TURN_FLAG_DEG {
+        ui.colored_label(
+            WORSE,
+            format!("Warning: the loop turns {turn:.0}° per loop: played in a row it goes round in a circle."),
+        )
+        .on_hover_text("A kick or a turn on the spot: Output \"In place\" removes the turn; for a jump-turn, Reverse with \"root follows\".");
+    }
+    if !r.after.meets_gait_bar() {
+        ui.small("The loop misses the gait bar (seam step <= 1.3, acceleration <= 1.5, deviation <= 3%, skate <= 1.25 x the original's).");
+    }
+    ui.collapsing("Every method", |ui| {
+        if !c.complete {
+            ui.small("comparing the other methods…");
+        }
+        egui::Grid::new("methods").striped(true).show(ui, |ui| {
+            for (h, tip) in [
+                ("method", "hover a method for what it does"),
+                ("step", "seam step, × median step"),
+                ("accel", "seam acceleration, × 95th percentile"),
+                ("dev %", "deviation, % of body height"),
+                ("score", "the largest of each figure over its bar: at most 1 meets every bar"),
+            ] {
+                ui.strong(h).on_hover_text(tip);
+            }
+            ui.end_row();
+            for m in &r.results {
+                let name = if m.method == r.method { format!("> {}", m.method.name()) } else { m.method.name().to_string() };
+                ui.label(name).on_hover_text(method_description(m.method));
+                match &m.outcome {
+                    Ok((_, f)) => {
+                        ui.label(format!("{:.2}", f.step_ratio));
+                        ui.label(format!("{:.2}", f.accel_ratio));
+                        ui.label(format!("{:.2}", f.deviation));
+                        ui.label(format!("{:.2}", m.score()));
+                    }
+                    Err(e) => {
+                        ui.label("n/a").on_hover_text(e);
+                        ui.label("");
+                        ui.label("");
+                        ui.label("");
+                    }
+                }
+                ui.end_row();
+            }
+        });
+    });
+    ui.small(format!("computed in {:.0} ms", 1000.0 * c.seconds))
+        .on_hover_text("time the core took for this result, on the background thread");
+}

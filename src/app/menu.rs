@@ -1,0 +1,137 @@
+//! The menu bar: File, Edit, View, Help, and the open file's name (with `•` while it has
+//! unsaved edits).
+
+use super::{EditorApp, Layout, plot};
+
+pub fn menu_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
+    egui::MenuBar::new().ui(ui, |ui| {
+        ui.menu_button("File", |ui| file_menu(app, ui));
+        ui.menu_button("Edit", |ui| edit_menu(app, ui));
+        ui.menu_button("View", |ui| view_menu(app, ui));
+        ui.menu_button("Help", |ui| {
+            if ui.button("Shortcuts  (F1)").clicked() {
+                app.show_shortcuts = true;
+                ui.close();
+            }
+            if ui.button("About").clicked() {
+                app.show_about = true;
+                ui.close();
+            }
+        });
+        ui.separator();
+        if let Some(d) = &app.document {
+            let name = d.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let dirty = d.is_dirty();
+            let label = ui.label(format!("{name}{}", if dirty { " •" } else { "" }));
+            label.on_hover_text(if dirty {
+                format!("{}\nunsaved edits (File > Save Events and Settings)", d.path.display())
+            } else {
+                d.path.display().to_string()
+            });
+        }
+    });
+}
+
+fn file_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
+    if ui.button("Open…  (Ctrl+O)").clicked() {
+        app.open_dialog();
+        ui.close();
+    }
+    ui.menu_button("Open Recent", |ui| {
+        let files = app.recent.files.clone();
+        if files.is_empty() {
+            ui.label("(none)");
+        }
+        for f in files {
+            if ui.button(f.display().to_string()).clicked() {
+                app.open(&f);
+                ui.close();
+            }
+        }
+    });
+    ui.separator();
+    let has_doc = app.document.is_some();
+    let save = ui
+        .add_enabled(has_doc, egui::Button::new("Save Events and Settings  (Ctrl+S)"))
+        .on_hover_text("Writes the key events and settings beside the clip (NAME.bvh.cyclify.json); reopening the clip restores them")
+        .on_disabled_hover_text("no clip is open");
+    if save.clicked() {
+        app.save_sidecar();
+        ui.close();
+    }
+    let why = app.unavailable();
+    let export = ui
+        .add_enabled(why.is_none(), egui::Button::new("Export As…  (Ctrl+E)"))
+        .on_disabled_hover_text(format!("Nothing to export: {}", why.clone().unwrap_or_default()));
+    if export.clicked() {
+        app.export.open = true;
+        ui.close();
+    }
+    ui.separator();
+    if ui.button("Quit  (Ctrl+Q)").clicked() {
+        app.request_quit(ui.ctx());
+        ui.close();
+    }
+}
+
+fn edit_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
+    let (can_undo, can_redo) = app.document.as_ref().map_or((false, false), |d| (!d.undo.is_empty(), !d.redo.is_empty()));
+    if ui.add_enabled(can_undo, egui::Button::new("Undo  (Ctrl+Z)")).clicked() {
+        app.undo();
+        ui.close();
+    }
+    if ui.add_enabled(can_redo, egui::Button::new("Redo  (Ctrl+Shift+Z)")).clicked() {
+        app.redo();
+        ui.close();
+    }
+    ui.separator();
+    let edited = app.document.as_ref().is_some_and(|d| d.events_edited());
+    if ui
+        .add_enabled(edited, egui::Button::new("Reset Events to Detected"))
+        .on_hover_text("Puts back the key events as detected in the clip (one undo step)")
+        .clicked()
+    {
+        if let Some(d) = app.document.as_mut() {
+            d.reset_events();
+        }
+        app.plot.selected = None;
+        app.after_event_edit();
+        ui.close();
+    }
+    let custom = app.document.as_ref().is_some_and(|d| d.settings != super::state::Settings::default());
+    if ui
+        .add_enabled(custom, egui::Button::new("Reset Settings"))
+        .on_hover_text("Method, blend, root, foot lock and cycle back to their defaults (one undo step)")
+        .clicked()
+    {
+        if let Some(d) = app.document.as_mut() {
+            d.reset_settings();
+        }
+        app.after_edit();
+        ui.close();
+    }
+}
+
+fn view_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
+    ui.radio_value(&mut app.view.layout, Layout::SideBySide, "Side by side  (O)");
+    ui.radio_value(&mut app.view.layout, Layout::Overlaid, "Overlaid, corrected translucent  (O)");
+    ui.separator();
+    ui.checkbox(&mut app.view.mesh, "Mesh").on_hover_text("The skinned mesh (boxes around the bones for a BVH file)");
+    ui.checkbox(&mut app.view.bones, "Bones").on_hover_text("The bones, on top of the mesh");
+    ui.checkbox(&mut app.view.contacts, "Contacts").on_hover_text("Planted feet marked in yellow");
+    ui.checkbox(&mut app.view.follow, "Follow camera").on_hover_text("The camera follows the avatars as they travel");
+    if ui.button("Frame Both Avatars  (F over the view)").clicked() {
+        app.camera.frame_all = true;
+        ui.close();
+    }
+    ui.separator();
+    if ui.button("Frame Chosen Cycle in the Plot  (F)").clicked() {
+        plot::frame_cycle(app);
+        ui.close();
+    }
+    if ui.button("Whole Take in the Plot  (A)").clicked() {
+        app.plot.view = None;
+        ui.close();
+    }
+    ui.checkbox(&mut app.show_curves, "Joint Curves Panel  (J)");
+}

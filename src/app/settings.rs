@@ -1,0 +1,140 @@
+//! The side panel's settings: the clip's summary, the method (with the descriptions the
+//! command line gives), blend, root output, foot lock and the cycle. Every setting says what
+//! it does when hovered. Each change is one undo step and reruns the core.
+
+use super::EditorApp;
+use super::state::CycleSetting;
+use crate::cyclify::{FootLock, Method, RootMode, WeightCurve};
+
+/// The description `cyclify loop --help` gives a method.
+pub fn method_description(m: Method) -> String {
+    use clap::ValueEnum;
+    let help = m.to_possible_value().and_then(|v| v.get_help().map(|h| h.to_string())).unwrap_or_default();
+    // The doc comment's pointer into the code means nothing in the window.
+    match help.find(" (see `") {
+        Some(i) => help[..i].to_string(),
+        None => help,
+    }
+}
+
+fn blend_description(b: WeightCurve) -> &'static str {
+    match b {
+        WeightCurve::Linear => "weight 1 - u, the paper's: a constant rate of change",
+        WeightCurve::Smoothstep => "weight 1 - (3u² - 2u³): eases in and out, no kink where the blend starts or ends",
+        WeightCurve::Cosine => "weight (1 + cos πu) / 2: eases in and out, a little softer than smoothstep",
+    }
+}
+
+fn foot_lock_description(f: FootLock) -> &'static str {
+    match f {
+        FootLock::Auto => "pin planted feet with leg IK where it lowers foot skate without hurting the seam",
+        FootLock::On => "always pin planted feet with leg IK",
+        FootLock::Off => "never pin the feet",
+    }
+}
+
+pub fn settings_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
+    let Some(doc) = app.document.as_mut() else {
+        ui.label("Open a BVH file: File > Open, drop one on the window, or pass its path.");
+        return;
+    };
+    ui.label(format!(
+        "{} frames at {:.0} fps ({:.1} s), {} key events",
+        doc.clip.frame_count(),
+        1.0 / doc.clip.frame_time_secs(),
+        doc.clip.duration_secs(),
+        doc.events.len()
+    ));
+    let mut s = doc.settings.clone();
+    ui.heading("Cyclification");
+    let picked = app.computed.as_ref().map(|c| c.report.method);
+    let method_text = match (s.method, picked) {
+        (Method::Auto, Some(m)) => format!("auto: {}", m.name()),
+        (m, _) => m.name().to_string(),
+    };
+    let combo = egui::ComboBox::from_label("Method").selected_text(method_text).show_ui(ui, |ui| {
+        for m in [Method::Auto, Method::Guided, Method::Mirror, Method::Reverse].into_iter().chain([
+            Method::Crossfade,
+            Method::Offset,
+            Method::Inertialize,
+            Method::Raw,
+        ]) {
+            ui.selectable_value(&mut s.method, m, m.name()).on_hover_text(method_description(m));
+        }
+    });
+    combo.response.on_hover_text("How the loop is closed. Hover a method in the list for what it does.");
+    ui.small(method_description(s.method)).on_hover_text("what the chosen method does");
+    egui::ComboBox::from_label("Blend curve")
+        .selected_text(format!("{:?}", s.blend).to_lowercase())
+        .show_ui(ui, |ui| {
+            for b in [WeightCurve::Smoothstep, WeightCurve::Linear, WeightCurve::Cosine] {
+                ui.selectable_value(&mut s.blend, b, format!("{b:?}").to_lowercase()).on_hover_text(blend_description(b));
+            }
+        })
+        .response
+        .on_hover_text(format!("The weight of the blend over its length: {}", blend_description(s.blend)));
+    ui.add(
+        egui::Slider::new(&mut s.neighbour_fraction, 0.05..=0.5)
+            .text("Blend length")
+            .custom_formatter(|v, _| format!("{:.0}% of the cycle", 100.0 * v))
+            .custom_parser(|t| t.trim().trim_end_matches(|c: char| !c.is_ascii_digit() && c != '.').parse::<f64>().ok().map(|v| v / 100.0)),
+    )
+    .on_hover_text("Length of the neighbour data blended in (guided) and of the crossfade, as a share of the cycle's duration (the paper: a fifth is enough)");
+    ui.horizontal(|ui| {
+        ui.label("Output").on_hover_text("What the exported loop does with the root");
+        ui.radio_value(&mut s.root_mode, RootMode::Travel, "Root travel")
+            .on_hover_text("The root moves and turns as captured; each repetition carries on from the last");
+        ui.radio_value(&mut s.root_mode, RootMode::InPlace, "In place")
+            .on_hover_text("Horizontal travel and heading drift removed, for engines that drive the root");
+    });
+    ui.checkbox(&mut s.root_follows, "Reverse: root follows the original")
+        .on_hover_text("For jump-turns: the reversed half-cycle's root follows the original instead of coming back to where it started (kicks)");
+    egui::ComboBox::from_label("Foot lock")
+        .selected_text(format!("{:?}", s.foot_lock).to_lowercase())
+        .show_ui(ui, |ui| {
+            for f in [FootLock::Auto, FootLock::On, FootLock::Off] {
+                ui.selectable_value(&mut s.foot_lock, f, format!("{f:?}").to_lowercase())
+                    .on_hover_text(foot_lock_description(f));
+            }
+        })
+        .response
+        .on_hover_text(foot_lock_description(s.foot_lock));
+    let cycle_text = match &s.cycle {
+        CycleSetting::Auto => "automatic".to_string(),
+        CycleSetting::Candidate(i) => format!("candidate {i}"),
+        CycleSetting::Span { start_secs, end_secs } => format!("{start_secs:.2}..{end_secs:.2} s"),
+    };
+    egui::ComboBox::from_label("Cycle")
+        .selected_text(cycle_text)
+        .show_ui(ui, |ui| {
+            ui.selectable_value(&mut s.cycle, CycleSetting::Auto, "automatic")
+                .on_hover_text("The most typical cycle of the take (period, speed, turn, seam mismatch, neighbour data)");
+            if let Some(c) = &app.computed {
+                for (i, cand) in c.report.candidates.iter().enumerate() {
+                    let label =
+                        format!("{i}: {:.2}..{:.2} s (score {:.2})", cand.start_secs, cand.end_secs, cand.score);
+                    ui.selectable_value(&mut s.cycle, CycleSetting::Candidate(i), label)
+                        .on_hover_text("score: how untypical the cycle is, lower is better");
+                }
+            }
+        })
+        .response
+        .on_hover_text("Which cycle of the take is looped");
+    ui.horizontal(|ui| {
+        let from = ui.label("By hand").on_hover_text("A span of the take to loop, in seconds");
+        ui.add(egui::DragValue::new(&mut app.hand_span.0).speed(0.01).suffix(" s").range(0.0..=1e4))
+            .labelled_by(from.id)
+            .on_hover_text("start of the span (take seconds)");
+        let to = ui.label("to");
+        ui.add(egui::DragValue::new(&mut app.hand_span.1).speed(0.01).suffix(" s").range(0.0..=1e4))
+            .labelled_by(to.id)
+            .on_hover_text("end of the span (take seconds)");
+        if ui.button("Use span").on_hover_text("Loop this span of the take").clicked() && app.hand_span.1 > app.hand_span.0 {
+            s.cycle = CycleSetting::Span { start_secs: app.hand_span.0, end_secs: app.hand_span.1 };
+        }
+    });
+    if s != doc.settings {
+        doc.edit_settings(|x| *x = s);
+    }
+    app.after_edit();
+}

@@ -8,7 +8,10 @@ use crate::model::SkinnedMesh;
 use glam::{Mat4, Vec3};
 use std::sync::Arc;
 
-const SAMPLES: u32 = 4;
+/// Multisampling on a GPU; on a CPU adapter (lavapipe, llvmpipe) 4x costs about seven
+/// times the frame, so it draws single-sampled there.
+const GPU_SAMPLES: u32 = 4;
+const CPU_SAMPLES: u32 = 1;
 /// egui takes native textures in this format.
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -48,6 +51,11 @@ struct Globals {
 struct CubeVertex {
     position: [f32; 3],
     normal: [f32; 3],
+}
+
+/// Samples per pixel for an adapter: 4x on a GPU, 1x on a CPU adapter.
+pub fn samples_for(info: &wgpu::AdapterInfo) -> u32 {
+    if info.device_type == wgpu::DeviceType::Cpu { CPU_SAMPLES } else { GPU_SAMPLES }
 }
 
 /// One vertex of a skinned mesh as the shader reads it.
@@ -102,7 +110,8 @@ struct GpuMesh {
 
 struct Target {
     size: [u32; 2],
-    msaa: wgpu::TextureView,
+    /// The multisampled colour target (none single-sampled: drawn into `resolve` itself).
+    msaa: Option<wgpu::TextureView>,
     depth: wgpu::TextureView,
     resolve: wgpu::TextureView,
     texture_id: Option<egui::TextureId>,
@@ -135,6 +144,7 @@ pub struct SkeletonRenderer {
     line_buffer: wgpu::Buffer,
     line_capacity: usize,
     target: Option<Target>,
+    samples: u32,
 }
 
 /// A box with x, y in [-1, 1] and z in [0, 1]: 6 faces of 2 triangles, with face normals.
@@ -164,13 +174,15 @@ fn cube() -> Vec<CubeVertex> {
 impl SkeletonRenderer {
     /// A renderer drawing for egui's wgpu renderer (the window's, or the test harness's).
     pub fn new(rs: &egui_wgpu::RenderState) -> SkeletonRenderer {
-        let mut r = SkeletonRenderer::offscreen(rs.device.clone(), rs.queue.clone());
+        let samples = samples_for(&rs.adapter.get_info());
+        let mut r = SkeletonRenderer::offscreen(rs.device.clone(), rs.queue.clone(), samples);
         r.egui_renderer = Some(rs.renderer.clone());
         r
     }
 
-    /// A renderer that draws into its own texture only (benchmarks; [`SkeletonRenderer::draw`]).
-    pub fn offscreen(device: wgpu::Device, queue: wgpu::Queue) -> SkeletonRenderer {
+    /// A renderer that draws into its own texture only (benchmarks; [`SkeletonRenderer::draw`]),
+    /// with `samples` per pixel (1 or 4; see [`samples_for`]).
+    pub fn offscreen(device: wgpu::Device, queue: wgpu::Queue, samples: u32) -> SkeletonRenderer {
         use wgpu::util::DeviceExt;
         let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("cyclify globals"),
@@ -260,7 +272,7 @@ impl SkeletonRenderer {
                     stencil: Default::default(),
                     bias: Default::default(),
                 }),
-                multisample: wgpu::MultisampleState { count: SAMPLES, ..Default::default() },
+                multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
                 fragment: Some(wgpu::FragmentState {
                     module: &module,
                     entry_point: Some("fs_main"),
@@ -314,10 +326,11 @@ impl SkeletonRenderer {
         );
         let mesh_src = include_str!("../../shaders/mesh.wgsl");
         let mesh_buffers = [Some(mesh_vertex_layout)];
-        let mesh_opaque = pipeline("cyclify mesh", mesh_src, &mesh_buffers, tri, &skinned_layout, true, Less, None);
+        // Characters are closed surfaces: their back faces are never seen.
+        let back = Some(wgpu::Face::Back);
+        let mesh_opaque = pipeline("cyclify mesh", mesh_src, &mesh_buffers, tri, &skinned_layout, true, Less, back);
         // A ghost: its front faces only, showing where it is level with or in front of the
         // opaque avatar.
-        let back = Some(wgpu::Face::Back);
         let mesh_translucent =
             pipeline("cyclify mesh ghost", mesh_src, &mesh_buffers, tri, &skinned_layout, false, LessEqual, back);
         let avatar_buffer = device.create_buffer(&wgpu::BufferDescriptor {
@@ -366,6 +379,7 @@ impl SkeletonRenderer {
             line_buffer,
             line_capacity,
             target: None,
+            samples,
             device,
         }
     }
@@ -388,8 +402,8 @@ impl SkeletonRenderer {
                     .create_view(&Default::default())
             };
             let attachment = wgpu::TextureUsages::RENDER_ATTACHMENT;
-            let msaa = texture("cyclify msaa", COLOR_FORMAT, SAMPLES, attachment);
-            let depth = texture("cyclify depth", DEPTH_FORMAT, SAMPLES, attachment);
+            let msaa = (self.samples > 1).then(|| texture("cyclify msaa", COLOR_FORMAT, self.samples, attachment));
+            let depth = texture("cyclify depth", DEPTH_FORMAT, self.samples, attachment);
             let resolve = texture("cyclify view", COLOR_FORMAT, 1, attachment | wgpu::TextureUsages::TEXTURE_BINDING);
             let texture_id = self.egui_renderer.as_ref().map(|r| {
                 let mut egui_renderer = r.write();
@@ -542,12 +556,13 @@ impl SkeletonRenderer {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("cyclify view"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.msaa,
+                    view: target.msaa.as_ref().unwrap_or(&target.resolve),
                     depth_slice: None,
-                    resolve_target: Some(&target.resolve),
+                    resolve_target: target.msaa.as_ref().map(|_| &target.resolve),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color { r: bg[0], g: bg[1], b: bg[2], a: 1.0 }),
-                        store: wgpu::StoreOp::Discard,
+                        // Multisampled: only the resolved texture is kept.
+                        store: if target.msaa.is_some() { wgpu::StoreOp::Discard } else { wgpu::StoreOp::Store },
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
@@ -589,6 +604,11 @@ impl SkeletonRenderer {
             }
         }
         self.queue.submit([encoder.finish()]);
+    }
+
+    /// Samples per pixel of the view texture.
+    pub fn samples(&self) -> u32 {
+        self.samples
     }
 
     /// Waits until the GPU has finished the work submitted (benchmarks).

@@ -456,7 +456,7 @@ fn figures_are_coloured_against_before() {
     assert_eq!(figures::after_color(skate, 0.215, 0.249), figures::WORSE);
     assert_eq!(figures::after_color(skate, 0.249, 0.215), figures::BETTER);
     assert_eq!(figures::after_color(skate, 0.215, 0.2151), figures::SAME);
-    let range = figures::ROWS.iter().find(|r| r.name == "joint range kept").unwrap();
+    let range = figures::ROWS.iter().find(|r| r.name == "range kept").unwrap();
     assert_eq!(figures::after_color(range, 100.0, 90.0), figures::WORSE);
     // On the bundled walk, the loop's seam step is far better than the raw cut's, and the
     // table shows it with its unit and bar.
@@ -465,7 +465,7 @@ fn figures_are_coloured_against_before() {
     let step = &figures::ROWS[0];
     assert_eq!(figures::after_color(step, (step.value)(&r.before), (step.value)(&r.after)), figures::BETTER);
     h.get_by_label("seam step");
-    assert_eq!(h.query_all_by_label("× median step").count(), 2);
+    assert_eq!(h.query_all_by_label("× med").count(), 2);
     assert!(h.query_all_by_label_contains("ok 1.30").next().is_some() || h.query_all_by_label_contains("over 1.30").next().is_some());
 }
 

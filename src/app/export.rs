@@ -227,7 +227,13 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
         output_clip(app, &s).map(|c| c.frame_count()).unwrap_or(1)
     };
     let s = &mut app.export;
-    egui::Window::new("Export As").open(&mut open).collapsible(false).resizable(false).show(ctx, |ui| {
+    egui::Window::new("Export As")
+        .open(&mut open)
+        .collapsible(false)
+        .resizable(false)
+        .pivot(egui::Align2::CENTER_CENTER)
+        .default_pos(ctx.content_rect().center())
+        .show(ctx, |ui| {
         egui::Grid::new("export").num_columns(2).spacing([8.0, 6.0]).show(ui, |ui| {
             let label = ui.label("Save to");
             ui.horizontal(|ui| {

@@ -20,6 +20,8 @@ pub enum Better {
 /// One row of the table.
 pub struct FigureRow {
     pub name: &'static str,
+    /// Short: "× med" (times the median step), "% ht" (percent of body height), "ht/s" (body
+    /// heights per second); the tooltip says it in full.
     pub unit: &'static str,
     pub tip: &'static str,
     pub value: fn(&SeamFigures) -> f32,
@@ -34,7 +36,7 @@ pub struct FigureRow {
 pub const ROWS: &[FigureRow] = &[
     FigureRow {
         name: "seam step",
-        unit: "× median step",
+        unit: "× med",
         tip: "Pose change across the seam (last frame to first) over the median pose change between frames inside the loop. About 1 for a perfect loop.",
         value: |f| f.step_ratio,
         better: Better::Lower,
@@ -43,8 +45,8 @@ pub const ROWS: &[FigureRow] = &[
         travel: false,
     },
     FigureRow {
-        name: "seam acceleration",
-        unit: "× 95th pct.",
+        name: "seam accel",
+        unit: "× p95",
         tip: "The larger second difference of the pose across the seam over the 95th percentile inside the loop. At most about 1 for a loop without a pop.",
         value: |f| f.accel_ratio,
         better: Better::Lower,
@@ -53,8 +55,8 @@ pub const ROWS: &[FigureRow] = &[
         travel: false,
     },
     FigureRow {
-        name: "worst joint step",
-        unit: "× median step",
+        name: "worst joint",
+        unit: "× med",
         tip: "The seam step of the single worst joint (joints that barely move are measured against a tenth of the whole pose's median step).",
         value: |f| f.max_joint_step_ratio,
         better: Better::Lower,
@@ -64,7 +66,7 @@ pub const ROWS: &[FigureRow] = &[
     },
     FigureRow {
         name: "deviation",
-        unit: "% of height",
+        unit: "% ht",
         tip: "Mean distance of the loop from the original cycle at the same phase, in percent of body height. The raw cut is the original, so it has none; the bar is 3%.",
         value: |f| f.deviation,
         better: Better::Neither,
@@ -74,7 +76,7 @@ pub const ROWS: &[FigureRow] = &[
     },
     FigureRow {
         name: "foot skate",
-        unit: "heights/s",
+        unit: "ht/s",
         tip: "Mean horizontal speed of planted feet, in body heights per second, over the loop played twice (so the seam is inside). The bar: 1.25 times the original cycle's, plus 0.02.",
         value: |f| f.foot_skate,
         better: Better::Lower,
@@ -83,8 +85,8 @@ pub const ROWS: &[FigureRow] = &[
         travel: false,
     },
     FigureRow {
-        name: "joint range kept",
-        unit: "% channels",
+        name: "range kept",
+        unit: "%",
         tip: "Share of rotation channels whose range over the loop stays within the original cycle's range widened by 5 degrees.",
         value: |f| 100.0 * f.joint_range_ok,
         better: Better::Higher,
@@ -93,8 +95,8 @@ pub const ROWS: &[FigureRow] = &[
         travel: false,
     },
     FigureRow {
-        name: "travel per loop",
-        unit: "body heights",
+        name: "travel/loop",
+        unit: "ht",
         tip: "How far the root moves in one loop (in the loop's start heading). In place: removed from the output.",
         value: |f| f.loop_delta_distance,
         better: Better::Neither,
@@ -103,8 +105,8 @@ pub const ROWS: &[FigureRow] = &[
         travel: true,
     },
     FigureRow {
-        name: "turn per loop",
-        unit: "degrees",
+        name: "turn/loop",
+        unit: "°",
         tip: "How far the heading turns in one loop. Played in a row, a loop that turns walks in a circle. In place: removed from the output.",
         value: |f| f.loop_delta_yaw_deg,
         better: Better::Neither,
@@ -172,12 +174,12 @@ pub fn figures_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         ui.strong("before").on_hover_text("the raw cut of the cycle");
         ui.strong("after").on_hover_text("the loop: green better than before, red worse, grey about the same");
         ui.strong("bar").on_hover_text("the target the loop should meet");
-        ui.strong("unit");
+        ui.strong("unit").on_hover_text("× med: times the median step between frames; × p95: times the 95th percentile; % ht: percent of body height; ht/s: body heights per second; ht: body heights");
         ui.end_row();
         for row in ROWS {
             let (b, a) = ((row.value)(&r.before), (row.value)(&r.after));
             let d = row.decimals;
-            ui.label(row.name).on_hover_text(row.tip);
+            ui.label(row.name).on_hover_text(format!("{}\n\nUnit: {}", row.tip, row.unit));
             if row.travel && in_place {
                 ui.label("0").on_hover_text("in place: travel and turn are removed from the output");
                 ui.label("0").on_hover_text("in place: travel and turn are removed from the output");

@@ -108,10 +108,10 @@ pub struct EditorApp {
     pub system_dialogs: bool,
     file_dialog: Option<(std::sync::mpsc::Receiver<Option<PathBuf>>, std::time::Instant)>,
     pub last_export: Option<PathBuf>,
-    /// The cycle shown before the last result, and whether the last change was an event edit
-    /// (so a cycle that moves because of it is told).
+    /// The cycle shown by the last result, and the one shown before an edit of the events
+    /// began (a cycle that moves because of the edit is told).
     shown_cycle: Option<(f64, f64)>,
-    edited_events: bool,
+    edit_origin: Option<(f64, f64)>,
 }
 
 impl EditorApp {
@@ -163,7 +163,7 @@ impl EditorApp {
             file_dialog: None,
             last_export: None,
             shown_cycle: None,
-            edited_events: false,
+            edit_origin: None,
         }
     }
 
@@ -194,6 +194,7 @@ impl EditorApp {
                 self.computed = None;
                 self.compute_error = None;
                 self.shown_cycle = None;
+                self.edit_origin = None;
                 self.playback.reset();
                 self.plot = plot::PlotState::default();
                 self.recent.add(path);
@@ -239,8 +240,7 @@ impl EditorApp {
             Ok(c) => {
                 let span = (c.report.cycle.start(), c.report.cycle.end());
                 let hand = self.document.as_ref().is_some_and(|d| !matches!(d.settings.cycle, CycleSetting::Auto));
-                if let Some((a, b)) = self.shown_cycle
-                    && self.edited_events
+                if let Some((a, b)) = self.edit_origin
                     && !hand
                     && ((a - span.0).abs() > 1e-3 || (b - span.1).abs() > 1e-3)
                 {
@@ -249,8 +249,8 @@ impl EditorApp {
                         span.0, span.1
                     );
                 }
-                if c.complete {
-                    self.edited_events = false;
+                if c.complete && !self.document.as_ref().is_some_and(|d| d.in_gesture()) {
+                    self.edit_origin = None;
                 }
                 self.shown_cycle = Some(span);
                 self.computed = Some(c);
@@ -308,7 +308,9 @@ impl EditorApp {
 
     /// After an edit of the events (a drag, an added or deleted event).
     pub fn after_event_edit(&mut self) {
-        self.edited_events = true;
+        if self.edit_origin.is_none() {
+            self.edit_origin = self.shown_cycle;
+        }
         self.after_edit();
     }
 
@@ -440,7 +442,7 @@ impl EditorApp {
         let size = ctx.content_rect().size();
         egui::Panel::top("menu").show(ui, |ui| menu::menu_ui(self, ui));
         egui::Panel::bottom("timeline").show(ui, |ui| timeline::timeline_ui(self, ui));
-        let side = (0.26 * size.x).clamp(220.0, 420.0);
+        let side = (0.24 * size.x).clamp(210.0, 420.0);
         egui::Panel::left("settings")
             .default_size(side)
             .size_range(180.0..=(0.5 * size.x).max(200.0))
@@ -465,9 +467,14 @@ impl EditorApp {
             .resizable(true)
             .show(ui, |ui| plot::plot_ui(self, ui));
         egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
+        // Answers to the windows below act after they are drawn: show their effect at once.
+        let before = self.window_state();
         dialogs::dialogs_ui(self, &ctx);
         export::export_ui(self, &ctx);
         browser::browser_ui(self, &ctx);
+        if self.window_state() != before {
+            ctx.request_repaint();
+        }
         dialogs::notices_ui(self, &ctx);
         keys::release_focus(&ctx);
         if self.playback.playing && self.unavailable().is_none() {
@@ -475,6 +482,18 @@ impl EditorApp {
             playback::advance(self, dt * self.playback.speed as f64);
             ctx.request_repaint();
         }
+    }
+
+    /// What the windows show, to tell when an answer changed it.
+    fn window_state(&self) -> (bool, bool, bool, bool, bool, Option<u64>) {
+        (
+            self.export.open,
+            self.export.confirm.is_some(),
+            self.pending.is_some(),
+            self.browser.is_some(),
+            self.toast.is_some(),
+            self.document.as_ref().map(|d| d.generation),
+        )
     }
 
     /// The 3-D view alone (what the viewport snapshot test shows).

@@ -225,7 +225,7 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         .allow_double_click_reset(false)
         .show_crosshair(false)
         .x_axis_label("take time (s)")
-        .y_axis_label("feet apart (body heights)")
+        .y_axis_label("feet apart (ht)")
         .y_axis_min_width(28.0)
         .label_formatter(|_| None)
         .show(ui, |plot| {
@@ -285,7 +285,12 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         });
     let (resp, transform) = response.inner;
     app.plot.transform = Some(transform);
+    let before = (app.document.as_ref().map(|d| d.revision), app.playback.t_secs, app.plot.selected, app.plot.view);
     interact(app, ui, &resp, &transform, &events);
+    // The plot was drawn before the pointer acted on it: draw the change at once.
+    if (app.document.as_ref().map(|d| d.revision), app.playback.t_secs, app.plot.selected, app.plot.view) != before {
+        ui.ctx().request_repaint();
+    }
 }
 
 /// The smoothed foot distance at `t` (nearest frame).

@@ -75,19 +75,19 @@ pub fn settings_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         .on_hover_text(format!("The weight of the blend over its length: {}", blend_description(s.blend)));
     ui.add(
         egui::Slider::new(&mut s.neighbour_fraction, 0.05..=0.5)
-            .text("Blend length")
-            .custom_formatter(|v, _| format!("{:.0}% of the cycle", 100.0 * v))
+            .text("Blend")
+            .custom_formatter(|v, _| format!("{:.0}% cycle", 100.0 * v))
             .custom_parser(|t| t.trim().trim_end_matches(|c: char| !c.is_ascii_digit() && c != '.').parse::<f64>().ok().map(|v| v / 100.0)),
     )
     .on_hover_text("Length of the neighbour data blended in (guided) and of the crossfade, as a share of the cycle's duration (the paper: a fifth is enough)");
     ui.horizontal(|ui| {
         ui.label("Output").on_hover_text("What the exported loop does with the root");
-        ui.radio_value(&mut s.root_mode, RootMode::Travel, "Root travel")
+        ui.radio_value(&mut s.root_mode, RootMode::Travel, "Travel")
             .on_hover_text("The root moves and turns as captured; each repetition carries on from the last");
         ui.radio_value(&mut s.root_mode, RootMode::InPlace, "In place")
             .on_hover_text("Horizontal travel and heading drift removed, for engines that drive the root");
     });
-    ui.checkbox(&mut s.root_follows, "Reverse: root follows the original")
+    ui.checkbox(&mut s.root_follows, "Reverse: root follows")
         .on_hover_text("For jump-turns: the reversed half-cycle's root follows the original instead of coming back to where it started (kicks)");
     egui::ComboBox::from_label("Foot lock")
         .selected_text(format!("{:?}", s.foot_lock).to_lowercase())
@@ -120,7 +120,7 @@ pub fn settings_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         })
         .response
         .on_hover_text("Which cycle of the take is looped");
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         let from = ui.label("By hand").on_hover_text("A span of the take to loop, in seconds");
         ui.add(egui::DragValue::new(&mut app.hand_span.0).speed(0.01).suffix(" s").range(0.0..=1e4))
             .labelled_by(from.id)

@@ -239,6 +239,11 @@ impl Document {
         self.gesture = Some(self.snapshot());
     }
 
+    /// Whether a drag is going on.
+    pub fn in_gesture(&self) -> bool {
+        self.gesture.is_some()
+    }
+
     pub fn end_gesture(&mut self) {
         if let Some(before) = self.gesture.take()
             && before != self.snapshot()

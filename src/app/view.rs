@@ -291,9 +291,11 @@ fn scene(doc: &Document, c: &Computed, camera: &Camera, frames: &Frames, opts: &
             col,
         ));
     }
-    let what = if frames.take { "take" } else { "original (raw cut)" };
-    let corrected = if fc.is_some() { format!("corrected ({})", c.report.method.name()) } else { "—".into() };
-    let label = format!("{what}  vs  {corrected}      {}", frames.label);
+    let label = match (frames.take, fc.is_some()) {
+        (false, _) => format!("original (raw cut)  vs  corrected ({})\n{}", c.report.method.name(), frames.label),
+        (true, true) => format!("take  vs  corrected ({})\n{}", c.report.method.name(), frames.label),
+        (true, false) => format!("take (the corrected loop plays only inside the chosen cycle)\n{}", frames.label),
+    };
     Scene {
         bones,
         joints,

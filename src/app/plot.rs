@@ -186,19 +186,22 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let events = doc.events.clone();
     let shown = app.computed.as_ref().filter(|c| !c.wrapped);
     let cycle = shown.map(|c| (c.report.cycle.start(), c.report.cycle.end()));
-    let corrected_curve: Option<(f64, Vec<f32>)> = shown.map(|c| {
+    // The corrected loop over the cycle it replaces, stretched to its span (a technique may
+    // make the loop a few frames longer or shorter than the cycle), as the playhead maps it.
+    let corrected_curve: Option<(f64, f64, Vec<f32>)> = shown.map(|c| {
         let (l, r) = (c.rig.body.feet.left, c.rig.body.feet.right);
         let n = c.report.result.clip.frame_count();
         let v = (0..n)
             .map(|k| c.corrected_poses.position(k, l).distance(c.corrected_poses.position(k, r)) / c.rig.body.height)
             .collect();
-        (c.report.cycle.start(), v)
+        let step = (c.report.cycle.end() - c.report.cycle.start()) / n.max(1) as f64;
+        (c.report.cycle.start(), step, v)
     });
     let (lo, hi) = app.plot.view.unwrap_or((0.0, duration));
     let columns = ui.available_width().max(100.0) as usize;
     let (curve, mut ymin, mut ymax) = decimated(&doc.distance, 0.0, dt, lo, hi, columns);
-    let corrected = corrected_curve.map(|(start, v)| {
-        let (pts, a, b) = decimated(&v, start, dt, lo, hi, columns);
+    let corrected = corrected_curve.map(|(start, step, v)| {
+        let (pts, a, b) = decimated(&v, start, step, lo, hi, columns);
         if a.is_finite() && !pts.is_empty() {
             ymin = ymin.min(a);
             ymax = ymax.max(b);
@@ -260,11 +263,15 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
                 ("maximum", Box::new(|e| e.kind == EventKind::Extremum && e.is_max)),
                 ("minimum", Box::new(|e| e.kind == EventKind::Extremum && !e.is_max)),
             ];
+            // Markers shrink where events crowd (a long take seen whole), so the curve shows.
+            let shown = events.iter().filter(|e| e.t_secs >= lo && e.t_secs <= hi).count().max(1);
+            let spacing = plot.transform().frame().width() / shown as f32;
+            let radius = (0.35 * spacing).clamp(1.5, 4.5);
             for (name, filter) in groups {
                 let pts = points_of(&*filter);
                 let Some(first) = events.iter().find(|e| filter(e)) else { continue };
                 let (color, shape, _) = style(first);
-                plot.points(Points::new(name, PlotPoints::new(pts)).color(color).radius(4.5).shape(shape).filled(true));
+                plot.points(Points::new(name, PlotPoints::new(pts)).color(color).radius(radius).shape(shape).filled(true));
             }
             if let Some(i) = selected {
                 let e = &events[i];

@@ -6,7 +6,7 @@ use crate::events::{EventKind, EventOptions, EventsDocument, KeyEvent, Side, ana
 use crate::io::{read_clip, write_atomic};
 use crate::events::Contacts;
 use crate::kinematics::{ModelPoses, bone_mesh, forward_kinematics};
-use crate::model::{Clip, SkinnedMesh};
+use crate::model::{Clip, JointId, Skeleton, SkinnedMesh};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
@@ -124,6 +124,29 @@ pub struct Document {
     gesture: Option<Snapshot>,
 }
 
+/// The mesh without the triangles moved by joints `keep` refuses (none when nothing is left).
+fn only_joints(mesh: &SkinnedMesh, sk: &Skeleton, keep: impl Fn(usize) -> bool) -> Option<SkinnedMesh> {
+    let kept = |v: u32| {
+        let v = v as usize;
+        mesh.joints()[v].iter().zip(mesh.weights()[v]).all(|(j, w)| w == 0.0 || keep(usize::from(*j)))
+    };
+    let indices: Vec<u32> = mesh.indices().chunks(3).filter(|t| t.iter().all(|v| kept(*v))).flatten().copied().collect();
+    if indices.is_empty() {
+        return None;
+    }
+    SkinnedMesh::new(
+        mesh.name.clone(),
+        sk,
+        mesh.positions().to_vec(),
+        mesh.normals().to_vec(),
+        mesh.joints().to_vec(),
+        mesh.weights().to_vec(),
+        indices,
+        mesh.inverse_bind().to_vec(),
+    )
+    .ok()
+}
+
 static NEXT_GENERATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 /// `clip.bvh` -> `clip.bvh.cyclify.json`.
@@ -150,10 +173,12 @@ impl Document {
         let analysis = analyse(&clip, &poses, &EventOptions::default()).with_context(|| path.display().to_string())?;
         let h = analysis.body.height;
         let distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
-        let meshes = match bone_mesh(&clip, 0, h) {
-            Ok(m) => vec![m],
-            Err(_) => Vec::new(),
-        };
+        // The box body, less boxes on joints above the body's root (a reference joint at the
+        // origin whose "bone" would reach to the hips wherever they are).
+        let sk = clip.skeleton();
+        let root = sk.ancestors(analysis.body.pelvis).find(|j| sk.translation_slot(*j).is_some()).unwrap_or(JointId(0));
+        let in_body = |j: usize| sk.ancestors(JointId(j)).any(|a| a == root);
+        let meshes = bone_mesh(&clip, 0, h).ok().and_then(|m| only_joints(&m, sk, in_body)).into_iter().collect();
         let mut doc = Document {
             path: path.to_owned(),
             detected: analysis.events.clone(),

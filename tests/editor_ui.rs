@@ -566,6 +566,7 @@ fn window_snapshot() {
     app.playback.playing = false;
     app.open(&path);
     app.status.clear();
+    app.show_timing = false;
     let mut h =
         Harness::builder().with_size([1400.0, 900.0]).wgpu().build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
     h.run();
@@ -583,6 +584,7 @@ fn window_snapshot_with_the_wgpu_view() {
         app.playback.playing = false;
         app.open(std::path::Path::new(BUNDLED_CLIP));
         app.status.clear();
+        app.show_timing = false;
         app
     });
     h.run();

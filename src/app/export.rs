@@ -6,7 +6,7 @@
 use super::state::Document;
 use super::{EditorApp, Toast};
 use crate::cyclify::{RootMode, stream, with_closing_frame};
-use crate::io::{same_file, write_clip};
+use crate::io::{check_outputs, write_clip};
 use anyhow::{Result, bail};
 use std::path::{Path, PathBuf};
 
@@ -137,9 +137,8 @@ pub fn output_clip(app: &EditorApp, s: &ExportState) -> Result<crate::model::Cli
 /// nothing: the dialog asks before replacing a file.
 pub fn export_to(app: &mut EditorApp, path: &Path, s: &ExportState) -> Result<usize> {
     let Some(doc) = &app.document else { bail!("no clip is open") };
-    if same_file(path, &doc.path) {
-        bail!("{}: refusing to overwrite the clip that is open", path.display());
-    }
+    // Never over the open clip (or through a link to it), nor a folder or a device.
+    check_outputs(&[&doc.path], &[path])?;
     if let Err(why) = s.format.available() {
         bail!("{}: {why}", s.format.name());
     }

@@ -257,6 +257,8 @@ pub fn figures_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
             }
         });
     });
-    ui.small(format!("computed in {:.0} ms", 1000.0 * c.seconds))
-        .on_hover_text("time the core took for this result, on the background thread");
+    if app.show_timing {
+        ui.small(format!("computed in {:.0} ms", 1000.0 * c.seconds))
+            .on_hover_text("time the core took for this result, on the background thread");
+    }
 }

@@ -88,6 +88,8 @@ pub struct EditorApp {
     pub show_shortcuts: bool,
     pub show_about: bool,
     pub show_curves: bool,
+    /// Show how long the core took (off for snapshots, where it would differ run to run).
+    pub show_timing: bool,
     /// An action waiting for the "unsaved edits" answer.
     pub pending: Option<Pending>,
     /// Set once the user agreed to quit (the next close request goes through).
@@ -150,6 +152,7 @@ impl EditorApp {
             show_shortcuts: false,
             show_about: false,
             show_curves: false,
+            show_timing: true,
             pending: None,
             quit_confirmed: false,
             plot: plot::PlotState::default(),

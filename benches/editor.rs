@@ -91,8 +91,7 @@ fn ui_frame(c: &mut Criterion) {
 fn tube_mesh(clip: &Clip, triangles: usize) -> SkinnedMesh {
     let sk = clip.skeleton();
     let poses = forward_kinematics(clip);
-    let bones: Vec<(usize, usize)> =
-        (0..sk.len()).filter_map(|j| sk.parent(JointId(j)).map(|p| (p.0, j))).collect();
+    let bones: Vec<(usize, usize)> = (0..sk.len()).filter_map(|j| sk.parent(JointId(j)).map(|p| (p.0, j))).collect();
     let per_bone = (triangles / bones.len()).max(8);
     let around = 16usize;
     let rings = (per_bone / (2 * around)).max(1) + 1;
@@ -128,7 +127,9 @@ fn tube_mesh(clip: &Clip, triangles: usize) -> SkinnedMesh {
         }
     }
     let inverse_bind = (0..sk.len())
-        .map(|j| Mat4::from_rotation_translation(poses.rotation(0, JointId(j)), poses.position(0, JointId(j))).inverse())
+        .map(|j| {
+            Mat4::from_rotation_translation(poses.rotation(0, JointId(j)), poses.position(0, JointId(j))).inverse()
+        })
         .collect();
     SkinnedMesh::new("tubes".into(), sk, positions, normals, joints, weights, indices, inverse_bind).unwrap()
 }

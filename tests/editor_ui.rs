@@ -24,7 +24,8 @@ fn harness_sized(path: &Path, size: [f32; 2]) -> Harness<'static, EditorApp> {
     let mut app = EditorApp::headless(None);
     app.playback.playing = false;
     app.open(path);
-    let mut h = Harness::builder().with_size(size).with_max_steps(32).build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
+    let mut h =
+        Harness::builder().with_size(size).with_max_steps(32).build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
     h.run();
     h
 }
@@ -64,7 +65,7 @@ fn plot_pos(h: &Harness<'static, EditorApp>, t: f64, value: f64) -> Pos2 {
 
 /// The screen position of take time `t`, near the bottom of the plot (empty space).
 fn plot_low(h: &Harness<'static, EditorApp>, t: f64) -> Pos2 {
-    let b = h.state().plot.transform.unwrap().bounds().clone();
+    let b = *h.state().plot.transform.unwrap().bounds();
     plot_pos(h, t, b.min()[1] + 0.04 * (b.max()[1] - b.min()[1]))
 }
 
@@ -207,7 +208,7 @@ fn f_frames_the_chosen_cycle_and_a_shows_the_whole_take() {
     let visible: Vec<f32> = doc.distance[(lo / dt) as usize..(hi / dt) as usize].to_vec();
     let vmax = visible.iter().copied().fold(0f32, f32::max) as f64;
     let vmin = visible.iter().copied().fold(f32::INFINITY, f32::min) as f64;
-    let b = h.state().plot.transform.unwrap().bounds().clone();
+    let b = *h.state().plot.transform.unwrap().bounds();
     assert!(b.min()[0] <= lo + 1e-6 && b.max()[0] >= hi - 1e-6);
     assert!(b.max()[1] >= vmax && b.max()[1] < vmax + 0.5 * (vmax - vmin) + 0.02, "y max {} for {vmax}", b.max()[1]);
     h.key_press(Key::A);
@@ -388,12 +389,8 @@ fn export_as_writes_the_chosen_format_to_the_chosen_place_and_asks_before_replac
     assert_eq!(exported.frame_count(), 90);
     let full = cyclify::cyclify::stream(&c.rig, &c.report.result, 2, cyclify::cyclify::RootMode::InPlace).unwrap();
     let expected = full.slice(10, 100);
-    let err = exported
-        .rotations()
-        .iter()
-        .zip(expected.rotations())
-        .map(|(a, b)| a.angle_between(*b))
-        .fold(0f32, f32::max);
+    let err =
+        exported.rotations().iter().zip(expected.rotations()).map(|(a, b)| a.angle_between(*b)).fold(0f32, f32::max);
     assert!(err < 3e-3, "the exported frames are not the stream's frames 10..99 ({err} rad)");
     assert!(h.state().toast.as_ref().is_some_and(|t| t.text.contains("walk stream.bvh") && t.text.contains("out")));
     // A second export to the same place asks first; Cancel keeps the file.
@@ -466,7 +463,10 @@ fn figures_are_coloured_against_before() {
     assert_eq!(figures::after_color(step, (step.value)(&r.before), (step.value)(&r.after)), figures::BETTER);
     h.get_by_label("seam step");
     assert_eq!(h.query_all_by_label("× med").count(), 2);
-    assert!(h.query_all_by_label_contains("ok 1.30").next().is_some() || h.query_all_by_label_contains("over 1.30").next().is_some());
+    assert!(
+        h.query_all_by_label_contains("ok 1.30").next().is_some()
+            || h.query_all_by_label_contains("over 1.30").next().is_some()
+    );
 }
 
 #[test]

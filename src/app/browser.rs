@@ -112,7 +112,8 @@ pub fn browser_ui(app: &mut EditorApp, ctx: &egui::Context) {
                 b.enter(PathBuf::from(h));
             }
             let label = ui.label("Folder");
-            let r = ui.add(egui::TextEdit::singleline(&mut b.dir_text).desired_width(f32::INFINITY)).labelled_by(label.id);
+            let r =
+                ui.add(egui::TextEdit::singleline(&mut b.dir_text).desired_width(f32::INFINITY)).labelled_by(label.id);
             if r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
                 let p = PathBuf::from(b.dir_text.trim());
                 if p.is_dir() {

@@ -16,10 +16,9 @@ pub enum Answer {
 pub fn dialogs_ui(app: &mut EditorApp, ctx: &egui::Context) {
     if let Some(p) = app.pending.clone() {
         let what = match &p {
-            Pending::Open(path) => format!(
-                "open {}",
-                path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
-            ),
+            Pending::Open(path) => {
+                format!("open {}", path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+            }
             Pending::Quit => "quit".into(),
         };
         let mut answer = None;
@@ -30,10 +29,13 @@ pub fn dialogs_ui(app: &mut EditorApp, ctx: &egui::Context) {
                 .as_ref()
                 .and_then(|d| d.path.file_name().map(|n| n.to_string_lossy().into_owned()))
                 .unwrap_or_default();
-            ui.label(format!("{name} has edits to its events or settings that are not saved. Save them before you {what}?"));
+            ui.label(format!(
+                "{name} has edits to its events or settings that are not saved. Save them before you {what}?"
+            ));
             ui.add_space(6.0);
             ui.horizontal(|ui| {
-                if ui.button("Save").on_hover_text("Save the events and settings beside the clip, then go on").clicked() {
+                if ui.button("Save").on_hover_text("Save the events and settings beside the clip, then go on").clicked()
+                {
                     answer = Some(Answer::Save);
                 }
                 if ui.button("Discard").on_hover_text("Forget the edits, then go on").clicked() {
@@ -77,17 +79,21 @@ pub fn notices_ui(app: &mut EditorApp, ctx: &egui::Context) {
     let now = ctx.input(|i| i.time);
     let top = ctx.content_rect().center_top() + egui::vec2(0.0, 32.0);
     if let Some(e) = app.error.clone() {
-        egui::Area::new(egui::Id::unique("error banner")).fixed_pos(top).pivot(egui::Align2::CENTER_TOP).order(egui::Order::Foreground).show(ctx, |ui| {
-            egui::Frame::popup(ui.style()).fill(Color32::from_rgb(80, 30, 30)).show(ui, |ui| {
-                ui.set_max_width(700.0);
-                ui.horizontal_wrapped(|ui| {
-                    ui.colored_label(Color32::from_rgb(255, 200, 200), format!("Error: {e}"));
-                    if ui.small_button("Dismiss").clicked() {
-                        app.error = None;
-                    }
+        egui::Area::new(egui::Id::unique("error banner"))
+            .fixed_pos(top)
+            .pivot(egui::Align2::CENTER_TOP)
+            .order(egui::Order::Foreground)
+            .show(ctx, |ui| {
+                egui::Frame::popup(ui.style()).fill(Color32::from_rgb(80, 30, 30)).show(ui, |ui| {
+                    ui.set_max_width(700.0);
+                    ui.horizontal_wrapped(|ui| {
+                        ui.colored_label(Color32::from_rgb(255, 200, 200), format!("Error: {e}"));
+                        if ui.small_button("Dismiss").clicked() {
+                            app.error = None;
+                        }
+                    });
                 });
             });
-        });
     }
     if let Some(t) = &mut app.toast {
         let until = *t.until.get_or_insert(now + 6.0);
@@ -97,15 +103,19 @@ pub fn notices_ui(app: &mut EditorApp, ctx: &egui::Context) {
             let text = t.text.clone();
             let pos = ctx.content_rect().right_bottom() + egui::vec2(-16.0, -72.0);
             let mut close = false;
-            egui::Area::new(egui::Id::unique("toast")).fixed_pos(pos).pivot(egui::Align2::RIGHT_BOTTOM).order(egui::Order::Foreground).show(ctx, |ui| {
-                egui::Frame::popup(ui.style()).show(ui, |ui| {
-                    ui.set_max_width(520.0);
-                    ui.horizontal_wrapped(|ui| {
-                        ui.label(&text);
-                        close = ui.small_button("x").clicked();
+            egui::Area::new(egui::Id::unique("toast"))
+                .fixed_pos(pos)
+                .pivot(egui::Align2::RIGHT_BOTTOM)
+                .order(egui::Order::Foreground)
+                .show(ctx, |ui| {
+                    egui::Frame::popup(ui.style()).show(ui, |ui| {
+                        ui.set_max_width(520.0);
+                        ui.horizontal_wrapped(|ui| {
+                            ui.label(&text);
+                            close = ui.small_button("x").clicked();
+                        });
                     });
                 });
-            });
             if close {
                 app.toast = None;
             }

@@ -233,74 +233,79 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
         .pivot(egui::Align2::CENTER_CENTER)
         .default_pos(ctx.content_rect().center())
         .show(ctx, |ui| {
-        egui::Grid::new("export").num_columns(2).spacing([8.0, 6.0]).show(ui, |ui| {
-            let label = ui.label("Save to");
-            ui.horizontal(|ui| {
-                ui.add(egui::TextEdit::singleline(&mut s.path).desired_width(360.0)).labelled_by(label.id);
-                browse = ui.button("Browse…").clicked();
-            });
-            ui.end_row();
-            ui.label("Format");
-            ui.horizontal(|ui| {
-                for f in Format::ALL {
-                    let r = ui.add_enabled(f.available().is_ok(), egui::RadioButton::new(s.format == f, f.name()));
-                    if let Err(why) = f.available() {
-                        r.clone().on_disabled_hover_text(why);
-                    }
-                    if r.clicked() {
-                        s.set_format(f);
-                    }
-                }
-            });
-            ui.end_row();
-            ui.label("Contents");
-            ui.vertical(|ui| {
-                ui.radio_value(&mut s.what, What::Loop, "One loop").on_hover_text("The loop once, to be looped by the engine");
+            egui::Grid::new("export").num_columns(2).spacing([8.0, 6.0]).show(ui, |ui| {
+                let label = ui.label("Save to");
                 ui.horizontal(|ui| {
-                    ui.radio_value(&mut s.what, What::Stream, "A stream of")
-                        .on_hover_text("Several loops in a row with the root carried on");
-                    ui.add_enabled(s.what == What::Stream, egui::DragValue::new(&mut s.loops).range(1..=1000).suffix(" loops"));
+                    ui.add(egui::TextEdit::singleline(&mut s.path).desired_width(360.0)).labelled_by(label.id);
+                    browse = ui.button("Browse…").clicked();
                 });
-                ui.add_enabled(s.what == What::Loop, egui::Checkbox::new(&mut s.closing_frame, "Closing frame"))
-                    .on_hover_text("Repeat the first pose at the end (for engines that want the closing frame)");
+                ui.end_row();
+                ui.label("Format");
+                ui.horizontal(|ui| {
+                    for f in Format::ALL {
+                        let r = ui.add_enabled(f.available().is_ok(), egui::RadioButton::new(s.format == f, f.name()));
+                        if let Err(why) = f.available() {
+                            r.clone().on_disabled_hover_text(why);
+                        }
+                        if r.clicked() {
+                            s.set_format(f);
+                        }
+                    }
+                });
+                ui.end_row();
+                ui.label("Contents");
+                ui.vertical(|ui| {
+                    ui.radio_value(&mut s.what, What::Loop, "One loop")
+                        .on_hover_text("The loop once, to be looped by the engine");
+                    ui.horizontal(|ui| {
+                        ui.radio_value(&mut s.what, What::Stream, "A stream of")
+                            .on_hover_text("Several loops in a row with the root carried on");
+                        ui.add_enabled(
+                            s.what == What::Stream,
+                            egui::DragValue::new(&mut s.loops).range(1..=1000).suffix(" loops"),
+                        );
+                    });
+                    ui.add_enabled(s.what == What::Loop, egui::Checkbox::new(&mut s.closing_frame, "Closing frame"))
+                        .on_hover_text("Repeat the first pose at the end (for engines that want the closing frame)");
+                });
+                ui.end_row();
+                ui.label("Root");
+                ui.horizontal(|ui| {
+                    ui.radio_value(&mut s.root, RootMode::Travel, "Travel (as captured)")
+                        .on_hover_text("The root moves and turns as captured");
+                    ui.radio_value(&mut s.root, RootMode::InPlace, "In place (travel removed)")
+                        .on_hover_text("Travel and heading drift removed, for engines that drive the root");
+                });
+                ui.end_row();
+                ui.label("Frames");
+                ui.horizontal(|ui| {
+                    let mut all = s.range.is_none();
+                    if ui.checkbox(&mut all, "All").changed() {
+                        s.range = if all { None } else { Some((0, full.saturating_sub(1))) };
+                    }
+                    if let Some((a, b)) = &mut s.range {
+                        let from = ui.label("from");
+                        ui.add(egui::DragValue::new(a).range(0..=full.saturating_sub(1))).labelled_by(from.id);
+                        let to = ui.label("to");
+                        ui.add(egui::DragValue::new(b).range(0..=full.saturating_sub(1))).labelled_by(to.id);
+                    }
+                });
+                ui.end_row();
             });
-            ui.end_row();
-            ui.label("Root");
-            ui.horizontal(|ui| {
-                ui.radio_value(&mut s.root, RootMode::Travel, "Travel (as captured)").on_hover_text("The root moves and turns as captured");
-                ui.radio_value(&mut s.root, RootMode::InPlace, "In place (travel removed)")
-                    .on_hover_text("Travel and heading drift removed, for engines that drive the root");
-            });
-            ui.end_row();
-            ui.label("Frames");
-            ui.horizontal(|ui| {
-                let mut all = s.range.is_none();
-                if ui.checkbox(&mut all, "All").changed() {
-                    s.range = if all { None } else { Some((0, full.saturating_sub(1))) };
-                }
-                if let Some((a, b)) = &mut s.range {
-                    let from = ui.label("from");
-                    ui.add(egui::DragValue::new(a).range(0..=full.saturating_sub(1))).labelled_by(from.id);
-                    let to = ui.label("to");
-                    ui.add(egui::DragValue::new(b).range(0..=full.saturating_sub(1))).labelled_by(to.id);
-                }
-            });
-            ui.end_row();
-        });
-        match &preview {
-            Ok((n, secs)) => ui.small(format!("{n} frames, {secs:.2} s")),
-            Err(e) => ui.colored_label(egui::Color32::LIGHT_RED, format!("{e:#}")),
-        };
-        if let Some(p) = &s.problem {
-            ui.colored_label(egui::Color32::LIGHT_RED, p);
-        }
-        ui.horizontal(|ui| {
-            go = ui.add_enabled(preview.is_ok(), egui::Button::new("Export")).clicked();
-            if ui.button("Cancel").clicked() {
-                s.open = false;
+            match &preview {
+                Ok((n, secs)) => ui.small(format!("{n} frames, {secs:.2} s")),
+                Err(e) => ui.colored_label(egui::Color32::LIGHT_RED, format!("{e:#}")),
+            };
+            if let Some(p) = &s.problem {
+                ui.colored_label(egui::Color32::LIGHT_RED, p);
             }
+            ui.horizontal(|ui| {
+                go = ui.add_enabled(preview.is_ok(), egui::Button::new("Export")).clicked();
+                if ui.button("Cancel").clicked() {
+                    s.open = false;
+                }
+            });
         });
-    });
     if !open {
         app.export.open = false;
     }

@@ -237,7 +237,8 @@ pub fn figures_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
             }
             ui.end_row();
             for m in &r.results {
-                let name = if m.method == r.method { format!("> {}", m.method.name()) } else { m.method.name().to_string() };
+                let name =
+                    if m.method == r.method { format!("> {}", m.method.name()) } else { m.method.name().to_string() };
                 ui.label(name).on_hover_text(method_description(m.method));
                 match &m.outcome {
                     Ok((_, f)) => {

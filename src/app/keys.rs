@@ -77,8 +77,12 @@ pub fn handle(app: &mut EditorApp, ctx: &egui::Context) {
         return;
     }
     let none = Modifiers::NONE;
-    let (nudge_back, nudge_on) =
-        ctx.input_mut(|i| (i.count_and_consume_key(Modifiers::ALT, Key::ArrowLeft), i.count_and_consume_key(Modifiers::ALT, Key::ArrowRight)));
+    let (nudge_back, nudge_on) = ctx.input_mut(|i| {
+        (
+            i.count_and_consume_key(Modifiers::ALT, Key::ArrowLeft),
+            i.count_and_consume_key(Modifiers::ALT, Key::ArrowRight),
+        )
+    });
     let k = ctx.input_mut(|i| Keys {
         space: i.count_and_consume_key(none, Key::Space),
         back: i.count_and_consume_key(none, Key::ArrowLeft),

@@ -75,7 +75,8 @@ fn file_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
 }
 
 fn edit_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
-    let (can_undo, can_redo) = app.document.as_ref().map_or((false, false), |d| (!d.undo.is_empty(), !d.redo.is_empty()));
+    let (can_undo, can_redo) =
+        app.document.as_ref().map_or((false, false), |d| (!d.undo.is_empty(), !d.redo.is_empty()));
     if ui.add_enabled(can_undo, egui::Button::new("Undo  (Ctrl+Z)")).clicked() {
         app.undo();
         ui.close();

@@ -240,9 +240,8 @@ pub fn frames(doc: &Document, c: &Computed, pb: &Playback) -> Frames {
     let take_secs = tm.take_time(pb);
     match pb.source {
         Source::Take => {
-            let corrected = tm
-                .phase_of(take_secs)
-                .map(|p| ((p * tm.loop_frames as f64).floor() as usize).min(tm.loop_frames - 1));
+            let corrected =
+                tm.phase_of(take_secs).map(|p| ((p * tm.loop_frames as f64).floor() as usize).min(tm.loop_frames - 1));
             let label = format!(
                 "take frame {take_frame} ({take_secs:.2} s){}",
                 if corrected.is_some() { ", inside the chosen cycle" } else { ", outside the chosen cycle" }

@@ -44,6 +44,9 @@ pub const CORRECTED: Color32 = super::view::RED;
 pub const CYCLE: Color32 = Color32::from_rgb(150, 120, 255);
 pub const PLAYHEAD: Color32 = Color32::from_rgb(255, 255, 255);
 
+/// Which events a group of markers shows.
+type EventFilter = fn(&KeyEvent) -> bool;
+
 /// The marker of one kind of event: colour, shape and what the legend calls it.
 fn style(e: &KeyEvent) -> (Color32, MarkerShape, &'static str) {
     match (e.kind, e.side) {
@@ -76,10 +79,15 @@ fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool) {
             }
             Some(MarkerShape::Diamond) => {
                 p.add(egui::Shape::convex_polygon(
-                vec![c + egui::vec2(0.0, -5.0), c + egui::vec2(5.0, 0.0), c + egui::vec2(0.0, 5.0), c + egui::vec2(-5.0, 0.0)],
-                color,
-                egui::Stroke::NONE,
-            ));
+                    vec![
+                        c + egui::vec2(0.0, -5.0),
+                        c + egui::vec2(5.0, 0.0),
+                        c + egui::vec2(0.0, 5.0),
+                        c + egui::vec2(-5.0, 0.0),
+                    ],
+                    color,
+                    egui::Stroke::NONE,
+                ));
             }
             Some(MarkerShape::Up) => {
                 p.add(egui::Shape::convex_polygon(
@@ -255,23 +263,25 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
                     last_x = e.t_secs;
                 }
             }
-            let groups: [(&str, Box<dyn Fn(&KeyEvent) -> bool>); 6] = [
-                ("left strike", Box::new(|e| e.kind == EventKind::Strike && e.side == Some(Side::Left))),
-                ("right strike", Box::new(|e| e.kind == EventKind::Strike && e.side != Some(Side::Left))),
-                ("left mid-swing", Box::new(|e| e.kind == EventKind::MidSwing && e.side == Some(Side::Left))),
-                ("right mid-swing", Box::new(|e| e.kind == EventKind::MidSwing && e.side != Some(Side::Left))),
-                ("maximum", Box::new(|e| e.kind == EventKind::Extremum && e.is_max)),
-                ("minimum", Box::new(|e| e.kind == EventKind::Extremum && !e.is_max)),
+            let groups: [(&str, EventFilter); 6] = [
+                ("left strike", |e| e.kind == EventKind::Strike && e.side == Some(Side::Left)),
+                ("right strike", |e| e.kind == EventKind::Strike && e.side != Some(Side::Left)),
+                ("left mid-swing", |e| e.kind == EventKind::MidSwing && e.side == Some(Side::Left)),
+                ("right mid-swing", |e| e.kind == EventKind::MidSwing && e.side != Some(Side::Left)),
+                ("maximum", |e| e.kind == EventKind::Extremum && e.is_max),
+                ("minimum", |e| e.kind == EventKind::Extremum && !e.is_max),
             ];
             // Markers shrink where events crowd (a long take seen whole), so the curve shows.
             let shown = events.iter().filter(|e| e.t_secs >= lo && e.t_secs <= hi).count().max(1);
             let spacing = plot.transform().frame().width() / shown as f32;
             let radius = (0.35 * spacing).clamp(1.5, 4.5);
             for (name, filter) in groups {
-                let pts = points_of(&*filter);
+                let pts = points_of(&filter);
                 let Some(first) = events.iter().find(|e| filter(e)) else { continue };
                 let (color, shape, _) = style(first);
-                plot.points(Points::new(name, PlotPoints::new(pts)).color(color).radius(radius).shape(shape).filled(true));
+                plot.points(
+                    Points::new(name, PlotPoints::new(pts)).color(color).radius(radius).shape(shape).filled(true),
+                );
             }
             if let Some(i) = selected {
                 let e = &events[i];
@@ -283,7 +293,12 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
                         .shape(MarkerShape::Circle)
                         .filled(false),
                 );
-                plot.vline(VLine::new("selected", e.t_secs).color(Color32::from_gray(200)).width(1.0).style(LineStyle::dotted_dense()));
+                plot.vline(
+                    VLine::new("selected", e.t_secs)
+                        .color(Color32::from_gray(200))
+                        .width(1.0)
+                        .style(LineStyle::dotted_dense()),
+                );
             }
             if let Some(t) = playhead {
                 plot.vline(VLine::new("playhead", t).color(PLAYHEAD).width(2.0));
@@ -382,12 +397,7 @@ fn interact(
                 if let Some(doc) = app.document.as_mut() {
                     doc.move_event(i, t);
                     let e = doc.events[i];
-                    app.plot.readout = Some(format!(
-                        "{} {:.3} s, frame {:.1}",
-                        style(&e).2,
-                        e.t_secs,
-                        e.t_secs / dt
-                    ));
+                    app.plot.readout = Some(format!("{} {:.3} s, frame {:.1}", style(&e).2, e.t_secs, e.t_secs / dt));
                 }
                 app.after_event_edit();
             }
@@ -405,7 +415,8 @@ fn interact(
         app.plot.readout = None;
     }
     if let (Some(text), Some(p)) = (&app.plot.readout, pointer) {
-        let painter = ui.ctx().layer_painter(egui::LayerId::new(egui::Order::Tooltip, egui::Id::unique("plot readout")));
+        let painter =
+            ui.ctx().layer_painter(egui::LayerId::new(egui::Order::Tooltip, egui::Id::unique("plot readout")));
         let galley = painter.layout_no_wrap(text.clone(), egui::FontId::proportional(13.0), Color32::WHITE);
         let rect = egui::Rect::from_min_size(p + egui::vec2(12.0, -26.0), galley.size()).expand(4.0);
         painter.rect_filled(rect, 3.0, Color32::from_black_alpha(210));
@@ -446,7 +457,8 @@ fn add_event(app: &mut EditorApp, t: f64) {
     let before = doc.events.len();
     doc.add_event(t);
     if doc.events.len() > before {
-        app.plot.selected = doc.events.iter().position(|e| (e.t_secs - t.clamp(0.0, doc.clip.duration_secs())).abs() < 1e-6);
+        app.plot.selected =
+            doc.events.iter().position(|e| (e.t_secs - t.clamp(0.0, doc.clip.duration_secs())).abs() < 1e-6);
         let e = app.plot.selected.map(|i| doc.events[i]);
         if let Some(e) = e {
             app.status = format!("added a {} at {:.3} s", style(&e).2, e.t_secs);

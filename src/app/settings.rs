@@ -68,7 +68,8 @@ pub fn settings_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         .selected_text(format!("{:?}", s.blend).to_lowercase())
         .show_ui(ui, |ui| {
             for b in [WeightCurve::Smoothstep, WeightCurve::Linear, WeightCurve::Cosine] {
-                ui.selectable_value(&mut s.blend, b, format!("{b:?}").to_lowercase()).on_hover_text(blend_description(b));
+                ui.selectable_value(&mut s.blend, b, format!("{b:?}").to_lowercase())
+                    .on_hover_text(blend_description(b));
             }
         })
         .response
@@ -107,8 +108,9 @@ pub fn settings_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     egui::ComboBox::from_label("Cycle")
         .selected_text(cycle_text)
         .show_ui(ui, |ui| {
-            ui.selectable_value(&mut s.cycle, CycleSetting::Auto, "automatic")
-                .on_hover_text("The most typical cycle of the take (period, speed, turn, seam mismatch, neighbour data)");
+            ui.selectable_value(&mut s.cycle, CycleSetting::Auto, "automatic").on_hover_text(
+                "The most typical cycle of the take (period, speed, turn, seam mismatch, neighbour data)",
+            );
             if let Some(c) = &app.computed {
                 for (i, cand) in c.report.candidates.iter().enumerate() {
                     let label =
@@ -129,7 +131,9 @@ pub fn settings_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         ui.add(egui::DragValue::new(&mut app.hand_span.1).speed(0.01).suffix(" s").range(0.0..=1e4))
             .labelled_by(to.id)
             .on_hover_text("end of the span (take seconds)");
-        if ui.button("Use span").on_hover_text("Loop this span of the take").clicked() && app.hand_span.1 > app.hand_span.0 {
+        if ui.button("Use span").on_hover_text("Loop this span of the take").clicked()
+            && app.hand_span.1 > app.hand_span.0
+        {
             s.cycle = CycleSetting::Span { start_secs: app.hand_span.0, end_secs: app.hand_span.1 };
         }
     });

@@ -2,9 +2,9 @@
 //! undo and redo, the sidecar file that keeps hand edits, and the recent-files list.
 
 use crate::cyclify::{CycleChoice, CyclifyOptions, FootLock, Method, RootBlend, RootMode, WeightCurve};
+use crate::events::Contacts;
 use crate::events::{EventKind, EventOptions, EventsDocument, KeyEvent, Side, analyse};
 use crate::io::{read_clip, write_atomic};
-use crate::events::Contacts;
 use crate::kinematics::{ModelPoses, bone_mesh, forward_kinematics};
 use crate::model::{Clip, JointId, Skeleton, SkinnedMesh};
 use anyhow::{Context, Result};
@@ -130,7 +130,8 @@ fn only_joints(mesh: &SkinnedMesh, sk: &Skeleton, keep: impl Fn(usize) -> bool) 
         let v = v as usize;
         mesh.joints()[v].iter().zip(mesh.weights()[v]).all(|(j, w)| w == 0.0 || keep(usize::from(*j)))
     };
-    let indices: Vec<u32> = mesh.indices().chunks(3).filter(|t| t.iter().all(|v| kept(*v))).flatten().copied().collect();
+    let indices: Vec<u32> =
+        mesh.indices().chunks(3).filter(|t| t.iter().all(|v| kept(*v))).flatten().copied().collect();
     if indices.is_empty() {
         return None;
     }

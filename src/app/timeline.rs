@@ -58,7 +58,9 @@ fn transport_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let mut seam = app.playback.seam_mode;
     if ui
         .checkbox(&mut seam, "Seam")
-        .on_hover_text(format!("Play only the {SEAM_HALF_SECS} s either side of the wrap from the first loop to the second (S)"))
+        .on_hover_text(format!(
+            "Play only the {SEAM_HALF_SECS} s either side of the wrap from the first loop to the second (S)"
+        ))
         .changed()
     {
         playback::set_seam_mode(app, seam);
@@ -104,17 +106,33 @@ fn strip_ui(app: &mut EditorApp, ui: &mut egui::Ui, tm: &Timing) {
         Source::Loops => {
             for k in 0..tm.loops {
                 let (a, b) = (k as f64 * tm.loop_secs(), (k + 1) as f64 * tm.loop_secs());
-                let r = egui::Rect::from_x_y_ranges(x_of(a).max(rect.left())..=x_of(b).min(rect.right()), rect.y_range());
+                let r =
+                    egui::Rect::from_x_y_ranges(x_of(a).max(rect.left())..=x_of(b).min(rect.right()), rect.y_range());
                 if r.width() > 0.0 {
                     let shade = if k % 2 == 0 { 58 } else { 48 };
                     painter.rect_filled(r.shrink(1.0), 1.0, Color32::from_gray(shade));
-                    painter.text(r.center(), egui::Align2::CENTER_CENTER, format!("loop {}", k + 1), egui::FontId::proportional(10.0), Color32::from_gray(150));
+                    painter.text(
+                        r.center(),
+                        egui::Align2::CENTER_CENTER,
+                        format!("loop {}", k + 1),
+                        egui::FontId::proportional(10.0),
+                        Color32::from_gray(150),
+                    );
                 }
                 if k > 0 {
                     let x = x_of(a);
                     if x >= rect.left() && x <= rect.right() {
-                        painter.line_segment([egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())], Stroke::new(2.0, plot::CYCLE));
-                        painter.text(egui::pos2(x + 3.0, rect.top()), egui::Align2::LEFT_TOP, "seam", egui::FontId::proportional(10.0), plot::CYCLE);
+                        painter.line_segment(
+                            [egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())],
+                            Stroke::new(2.0, plot::CYCLE),
+                        );
+                        painter.text(
+                            egui::pos2(x + 3.0, rect.top()),
+                            egui::Align2::LEFT_TOP,
+                            "seam",
+                            egui::FontId::proportional(10.0),
+                            plot::CYCLE,
+                        );
                     }
                 }
             }
@@ -125,7 +143,13 @@ fn strip_ui(app: &mut EditorApp, ui: &mut egui::Ui, tm: &Timing) {
             if r.width() > 0.0 {
                 painter.rect_filled(r, 1.0, plot::CYCLE.gamma_multiply(0.35));
             }
-            painter.text(rect.left_center() + egui::vec2(4.0, 0.0), egui::Align2::LEFT_CENTER, "take", egui::FontId::proportional(10.0), Color32::from_gray(150));
+            painter.text(
+                rect.left_center() + egui::vec2(4.0, 0.0),
+                egui::Align2::LEFT_CENTER,
+                "take",
+                egui::FontId::proportional(10.0),
+                Color32::from_gray(150),
+            );
         }
     }
     let x = x_of(app.playback.t_secs);

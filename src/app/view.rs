@@ -167,11 +167,8 @@ fn scene(doc: &Document, c: &Computed, camera: &Camera, frames: &Frames, opts: &
     let rig = &c.rig;
     let h = rig.body.height;
     let up = rig.up;
-    let (original, original_contacts) = if frames.take {
-        (&doc.poses, &doc.contacts)
-    } else {
-        (&c.original_poses, &c.original_contacts)
-    };
+    let (original, original_contacts) =
+        if frames.take { (&doc.poses, &doc.contacts) } else { (&c.original_poses, &c.original_contacts) };
     let fo = frames.original.min(original.frame_count().saturating_sub(1));
     let root_o = original.position(fo, rig.root);
     let fc = frames.corrected.map(|f| f.min(c.corrected_poses.frame_count().saturating_sub(1)));

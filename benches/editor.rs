@@ -7,9 +7,9 @@
 mod common;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use cyclify::app::EditorApp;
 use cyclify::app::render::{Frame, MeshDraw, SkeletonRenderer};
 use cyclify::app::worker::{Cache, Job, compute_all, compute_shown};
+use cyclify::app::{EditorApp, pollster_block};
 use cyclify::kinematics::forward_kinematics;
 use cyclify::model::{Clip, JointId, SkinnedMesh};
 use egui_kittest::Harness;
@@ -219,25 +219,6 @@ fn mesh_drawing(c: &mut Criterion) {
         })
     });
     g.finish();
-}
-
-fn pollster_block<F: std::future::Future>(f: F) -> F::Output {
-    use std::task::{Context, Poll, Wake, Waker};
-    struct ThreadWaker(std::thread::Thread);
-    impl Wake for ThreadWaker {
-        fn wake(self: Arc<Self>) {
-            self.0.unpark();
-        }
-    }
-    let waker = Waker::from(Arc::new(ThreadWaker(std::thread::current())));
-    let mut cx = Context::from_waker(&waker);
-    let mut f = std::pin::pin!(f);
-    loop {
-        match f.as_mut().poll(&mut cx) {
-            Poll::Ready(v) => return v,
-            Poll::Pending => std::thread::park(),
-        }
-    }
 }
 
 criterion_group!(benches, rerun_after_drag, ui_frame, mesh_drawing);

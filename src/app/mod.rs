@@ -514,8 +514,8 @@ impl EditorApp {
     }
 }
 
-/// Waits for a future on this thread (the file dialog's).
-fn pollster_block<F: std::future::Future>(f: F) -> F::Output {
+/// Waits for a future on this thread (the file dialog's, a wgpu adapter's).
+pub fn pollster_block<F: std::future::Future>(f: F) -> F::Output {
     use std::task::{Context, Poll, Wake, Waker};
     struct ThreadWaker(std::thread::Thread);
     impl Wake for ThreadWaker {

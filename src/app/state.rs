@@ -174,11 +174,11 @@ impl Document {
         let analysis = analyse(&clip, &poses, &EventOptions::default()).with_context(|| path.display().to_string())?;
         let h = analysis.body.height;
         let distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
-        // The box body, less boxes on joints above the body's root (a reference joint at the
-        // origin whose "bone" would reach to the hips wherever they are).
+        // The box body, less boxes on joints above the pelvis (a reference joint on the floor
+        // whose "bone" would reach up or across to the hips wherever they are).
         let sk = clip.skeleton();
-        let root = sk.ancestors(analysis.body.pelvis).find(|j| sk.translation_slot(*j).is_some()).unwrap_or(JointId(0));
-        let in_body = |j: usize| sk.ancestors(JointId(j)).any(|a| a == root);
+        let pelvis = analysis.body.pelvis;
+        let in_body = |j: usize| sk.ancestors(JointId(j)).any(|a| a == pelvis);
         let meshes = bone_mesh(&clip, 0, h).ok().and_then(|m| only_joints(&m, sk, in_body)).into_iter().collect();
         let mut doc = Document {
             path: path.to_owned(),

@@ -1,6 +1,11 @@
 //! File formats: bytes in, [`Clip`](crate::model::Clip) out, and back. Readers report errors
-//! with the line they are on; writers keep each joint's channel layout as the file had it.
+//! with the line (BVH) or the object (glTF, FBX) they are on; writers keep each joint's
+//! channel layout as the file had it.
 
 pub mod bvh;
+pub mod gltf;
+mod scene;
 
 pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh};
+pub use gltf::{AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, SceneReadOptions, read_gltf};
+pub use scene::Rebase;

@@ -1,0 +1,1026 @@
+//! glTF 2.0 reading (`.gltf` with its buffers, `.glb`, data URIs), with the `gltf` crate for
+//! the document and its validation, and bounds-checked accessor decoding of our own (a
+//! malformed file is an error, never a panic).
+//!
+//! The skeleton is the skin's joints (the skin whose joints the chosen animation moves most),
+//! or, without a skin, the node tree below the nodes the animation moves. Nodes between joints
+//! join the skeleton; nodes above its root are folded into the root's transform. The chosen
+//! animation is sampled at its own key rate (or a given one) with STEP, LINEAR and CUBICSPLINE
+//! interpolation; nodes it does not animate keep their rest transforms. The clip is in the BVH
+//! convention (see `scene.rs`): joint world positions are exactly the file's.
+//!
+//! Writing lives in `gltf_write.rs`; the document read here is kept in [`GltfSource`] so that
+//! a file is written back with everything it held.
+
+use super::scene::{NodeSkeleton, Rebase, joint_name, key_interval, leaf_tips};
+use crate::model::{Clip, INFLUENCES, MeshError, ModelError, SkinnedMesh};
+use glam::{DMat4, DQuat, DVec3, Mat4, Vec3};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::animation::{Interpolation, Property};
+use std::collections::{HashMap, HashSet};
+
+/// Which animation of a file to read.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum AnimationChoice {
+    Index(usize),
+    Name(String),
+}
+
+impl AnimationChoice {
+    /// A number is an index, anything else a name.
+    pub fn parse(text: &str) -> AnimationChoice {
+        match text.trim().parse::<usize>() {
+            Ok(i) => AnimationChoice::Index(i),
+            Err(_) => AnimationChoice::Name(text.to_string()),
+        }
+    }
+}
+
+/// How to read an animated scene file (glTF or FBX).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneReadOptions {
+    /// The animation (glTF) or take (FBX); default the first.
+    pub animation: Option<AnimationChoice>,
+    /// Sample at this rate instead of the animation's own key rate.
+    pub fps: Option<f64>,
+}
+
+/// One animation of a file, as `cyclify info` lists it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnimationInfo {
+    pub index: usize,
+    pub name: String,
+    /// From the first key to the last.
+    pub duration_secs: f64,
+    /// Skeleton joints it animates.
+    pub joints: usize,
+    /// Its key rate (frames per second), if it has two keys or more.
+    pub key_fps: Option<f64>,
+}
+
+/// A glTF file read: the clip of the chosen animation, the skinned meshes bound to its
+/// skeleton, every animation's summary, and the document itself.
+#[derive(Clone, Debug)]
+pub struct GltfFile {
+    pub clip: Clip,
+    /// Meshes skinned to the clip's skeleton, in the clip's model space.
+    pub meshes: Vec<SkinnedMesh>,
+    pub animations: Vec<AnimationInfo>,
+    /// Index of the animation the clip was read from.
+    pub animation: usize,
+    pub source: GltfSource,
+    pub warnings: Vec<String>,
+}
+
+/// The document a clip was read from, with its buffers resolved, so that it can be written
+/// back whole with new motion added.
+///
+/// # Invariants
+/// `joint_nodes` and `rest` have one entry per joint of the clip read from it; `buffers` holds
+/// the data of every buffer, at least `byteLength` bytes each.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfSource {
+    pub(crate) json: serde_json::Value,
+    pub(crate) buffers: Vec<Vec<u8>>,
+    /// Data and media type of images the file refers to by a relative URI.
+    pub(crate) images: Vec<Option<(Vec<u8>, String)>>,
+    /// The node of each joint.
+    pub(crate) joint_nodes: Vec<usize>,
+    /// Each joint node's rest translation, rotation and scale.
+    pub(crate) rest: Vec<(DVec3, DQuat, DVec3)>,
+    /// `world_from_parent` of the skeleton root at rest (the nodes above it).
+    pub(crate) above_root: DMat4,
+    pub(crate) rebase: Rebase,
+    /// The animation the clip came from, and its name.
+    pub(crate) animation: usize,
+    pub(crate) animation_name: String,
+}
+
+impl GltfSource {
+    /// The name of the animation the clip was read from.
+    pub fn animation_name(&self) -> &str {
+        &self.animation_name
+    }
+}
+
+/// Why a glTF file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum GltfError {
+    #[error("not a glTF file: {0}")]
+    NotGltf(String),
+    #[error("GLB: {0}")]
+    Glb(String),
+    #[error("invalid glTF: {0}")]
+    Invalid(String),
+    #[error("buffer {index}: {what}")]
+    Buffer { index: usize, what: String },
+    #[error("accessor {index}: {what}")]
+    Accessor { index: usize, what: String },
+    #[error("animation {animation} ('{name}'): {what}")]
+    Animation { animation: usize, name: String, what: String },
+    #[error("the file has no animation: nothing to loop")]
+    NoAnimation,
+    #[error("no animation {wanted}; the file has {available}")]
+    NoSuchAnimation { wanted: String, available: String },
+    #[error("{0}")]
+    Skeleton(String),
+    #[error(
+        "the animation would have {frames} frames of {joints} joints, more than cyclify reads (at most {limit} joint samples)"
+    )]
+    TooLong { frames: usize, joints: usize, limit: usize },
+    #[error("{0}")]
+    Model(#[from] ModelError),
+    #[error("{0}")]
+    Mesh(#[from] MeshError),
+}
+
+/// At most this many joint samples (frames times joints) are read: about 2 GB of clip data.
+pub const MAX_JOINT_SAMPLES: usize = 50_000_000;
+
+/// Splits a GLB container into its JSON and BIN chunks, checking every length first.
+pub(crate) fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), GltfError> {
+    let word =
+        |at: usize| -> Option<u32> { bytes.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])) };
+    if bytes.len() < 12 {
+        return Err(GltfError::Glb(format!(
+            "the file is truncated: {} bytes, shorter than the 12-byte header",
+            bytes.len()
+        )));
+    }
+    let version = word(4).unwrap_or(0);
+    if version != 2 {
+        return Err(GltfError::Glb(format!("container version {version}; only glTF 2.0 (version 2) is read")));
+    }
+    let declared = word(8).unwrap_or(0) as usize;
+    if declared > bytes.len() {
+        return Err(GltfError::Glb(format!(
+            "the file is truncated: the header declares {declared} bytes but the file has {}",
+            bytes.len()
+        )));
+    }
+    let body = &bytes[..declared.max(12)];
+    let mut at = 12;
+    let mut json = None;
+    let mut bin = None;
+    while at + 8 <= body.len() {
+        let length = word(at).unwrap_or(0) as usize;
+        let kind = word(at + 4).unwrap_or(0);
+        let start = at + 8;
+        let end = start.checked_add(length).filter(|e| *e <= body.len()).ok_or_else(|| {
+            GltfError::Glb(format!(
+                "the file is truncated: a chunk at byte {at} declares {length} bytes, past the end ({} bytes)",
+                body.len()
+            ))
+        })?;
+        match kind {
+            0x4E4F_534A if json.is_none() && at == 12 => json = Some(&body[start..end]),
+            0x004E_4942 if json.is_some() && bin.is_none() => bin = Some(&body[start..end]),
+            0x4E4F_534A | 0x004E_4942 => {
+                return Err(GltfError::Glb(format!("a JSON or BIN chunk out of place at byte {at}")));
+            }
+            _ => {} // unknown chunks are skipped, as the specification asks
+        }
+        at = end + (4 - end % 4) % 4;
+    }
+    let json = json.ok_or_else(|| GltfError::Glb("no JSON chunk after the header".into()))?;
+    Ok((json, bin))
+}
+
+/// True when the bytes start like a binary glTF.
+pub fn is_glb(bytes: &[u8]) -> bool {
+    bytes.starts_with(b"glTF")
+}
+
+/// Decodes a `data:` URI's base64 payload; `None` for other URIs.
+pub(crate) fn data_uri(uri: &str) -> Option<Result<Vec<u8>, String>> {
+    use base64::Engine as _;
+    let rest = uri.strip_prefix("data:")?;
+    let Some((_, payload)) = rest.split_once(";base64,") else {
+        return Some(Err("a data URI that is not base64".into()));
+    };
+    Some(base64::engine::general_purpose::STANDARD.decode(payload.trim()).map_err(|e| format!("bad base64 data: {e}")))
+}
+
+/// Reads a glTF or GLB file from its bytes; `resolve` loads what a relative URI names (the
+/// `.bin` beside a `.gltf`, external images), or says why it cannot.
+pub fn read_gltf(
+    bytes: &[u8],
+    options: &SceneReadOptions,
+    resolve: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+) -> Result<GltfFile, GltfError> {
+    let (json_bytes, blob) = if is_glb(bytes) { split_glb(bytes)? } else { (bytes, None) };
+    let json: serde_json::Value = serde_json::from_slice(json_bytes).map_err(|e| {
+        if is_glb(bytes) {
+            GltfError::Glb(format!("the JSON chunk is not valid JSON: {e}"))
+        } else {
+            GltfError::NotGltf(format!("not JSON ({e})"))
+        }
+    })?;
+    if json.get("asset").is_none() {
+        return Err(GltfError::Invalid("no 'asset' object: this JSON is not a glTF document".into()));
+    }
+    let version = json.pointer("/asset/version").and_then(|v| v.as_str()).unwrap_or("");
+    if !version.starts_with("2.") {
+        return Err(GltfError::Invalid(format!("asset version '{version}'; only glTF 2.x is read")));
+    }
+    let document = gltf::Gltf::from_slice(json_bytes)
+        .map_err(|e| match e {
+            gltf::Error::Validation(list) => GltfError::Invalid(
+                list.iter().take(5).map(|(path, err)| format!("{path}: {err}")).collect::<Vec<_>>().join("; "),
+            ),
+            other => GltfError::Invalid(other.to_string()),
+        })?
+        .document;
+
+    let mut buffers = Vec::new();
+    for buffer in document.buffers() {
+        let index = buffer.index();
+        let data = match buffer.source() {
+            gltf::buffer::Source::Bin => blob.map(<[u8]>::to_vec).ok_or_else(|| GltfError::Buffer {
+                index,
+                what: "refers to the GLB's BIN chunk, which is missing".into(),
+            })?,
+            gltf::buffer::Source::Uri(uri) => match data_uri(uri) {
+                Some(decoded) => decoded.map_err(|what| GltfError::Buffer { index, what })?,
+                None => resolve(uri).map_err(|what| GltfError::Buffer { index, what })?,
+            },
+        };
+        if data.len() < buffer.length() {
+            return Err(GltfError::Buffer {
+                index,
+                what: format!("declares {} bytes but only {} are there (truncated)", buffer.length(), data.len()),
+            });
+        }
+        buffers.push(data);
+    }
+    let mut images = Vec::new();
+    for image in json.get("images").and_then(|v| v.as_array()).map(Vec::as_slice).unwrap_or(&[]) {
+        let uri = image.get("uri").and_then(|u| u.as_str());
+        images.push(match uri {
+            Some(uri) if !uri.starts_with("data:") => {
+                let data = resolve(uri).map_err(|e| GltfError::Invalid(format!("image '{uri}': {e}")))?;
+                Some((data.clone(), image_mime(uri, &data)))
+            }
+            _ => None,
+        });
+    }
+
+    let reader = Reader { document: &document, buffers: &buffers };
+    let mut warnings = Vec::new();
+    let nodes = NodeTree::new(&document)?;
+    let animations: Vec<gltf::Animation> = document.animations().collect();
+    if animations.is_empty() {
+        return Err(GltfError::NoAnimation);
+    }
+    let name_of =
+        |a: &gltf::Animation| a.name().map(str::to_string).unwrap_or_else(|| format!("animation{}", a.index()));
+    let chosen = match &options.animation {
+        None => 0,
+        Some(AnimationChoice::Index(i)) if *i < animations.len() => *i,
+        Some(AnimationChoice::Name(n)) if animations.iter().any(|a| name_of(a) == *n) => {
+            animations.iter().position(|a| name_of(a) == *n).unwrap_or(0)
+        }
+        Some(wanted) => {
+            let list: Vec<String> = animations.iter().map(|a| format!("{} '{}'", a.index(), name_of(a))).collect();
+            return Err(GltfError::NoSuchAnimation {
+                wanted: match wanted {
+                    AnimationChoice::Index(i) => format!("number {i}"),
+                    AnimationChoice::Name(n) => format!("named '{n}'"),
+                },
+                available: list.join(", "),
+            });
+        }
+    };
+    let animation = &animations[chosen];
+    let anim_name = name_of(animation);
+    let anim_err = |what: String| GltfError::Animation { animation: chosen, name: anim_name.clone(), what };
+
+    // The skeleton's nodes.
+    let targeted: HashSet<usize> = animation
+        .channels()
+        .filter(|c| c.target().property() != Property::MorphTargetWeights)
+        .map(|c| c.target().node().index())
+        .collect();
+    let skins: Vec<gltf::Skin> = document.skins().collect();
+    let skeleton_nodes = if skins.is_empty() {
+        if targeted.is_empty() {
+            return Err(anim_err("it animates no node".into()));
+        }
+        let root = nodes.common_ancestor(targeted.iter().copied()).ok_or_else(|| {
+            GltfError::Skeleton("the animated nodes lie in separate trees; there is no one skeleton".into())
+        })?;
+        // Every node below the root but leaves that only hold a mesh or a camera.
+        let decorative: HashSet<usize> =
+            document.nodes().filter(|d| d.mesh().is_some() || d.camera().is_some()).map(|d| d.index()).collect();
+        let keep = |n: usize| targeted.contains(&n) || !nodes.children[n].is_empty() || !decorative.contains(&n);
+        nodes.subtree(root, &keep)
+    } else {
+        let score = |s: &gltf::Skin| s.joints().filter(|j| targeted.contains(&j.index())).count();
+        let best =
+            skins.iter().max_by_key(|s| (score(s), std::cmp::Reverse(s.index()))).ok_or(GltfError::NoAnimation)?;
+        if score(best) == 0 {
+            return Err(anim_err("it targets none of the skin's joints".into()));
+        }
+        let joints: Vec<usize> = best.joints().map(|j| j.index()).collect();
+        let root = nodes.common_ancestor(joints.iter().copied()).ok_or_else(|| {
+            GltfError::Skeleton(format!(
+                "the joints of skin {} lie in separate trees; there is no one skeleton",
+                best.index()
+            ))
+        })?;
+        let on_path: HashSet<usize> = joints.iter().flat_map(|&j| nodes.path_up_to(j, root)).collect();
+        nodes.subtree(root, &|n| on_path.contains(&n))
+    };
+    let root = skeleton_nodes[0];
+    let above: Vec<usize> = nodes.ancestors(root).into_iter().rev().collect();
+    let joint_of: HashMap<usize, usize> = skeleton_nodes.iter().enumerate().map(|(j, &n)| (n, j)).collect();
+    let parents: Vec<Option<usize>> =
+        skeleton_nodes.iter().map(|&n| nodes.parent[n].and_then(|p| joint_of.get(&p).copied())).collect();
+
+    // Every animation's summary (joints counted on this skeleton).
+    let mut infos = Vec::new();
+    for a in &animations {
+        let mut times = Vec::new();
+        let mut animated = HashSet::new();
+        for c in a.channels() {
+            if let Some(&j) = joint_of.get(&c.target().node().index()) {
+                animated.insert(j);
+            }
+            let input = reader.floats(&c.sampler().input())?;
+            times.extend(input.0);
+        }
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        let duration_secs = match (times.first(), times.last()) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        };
+        infos.push(AnimationInfo {
+            index: a.index(),
+            name: name_of(a),
+            duration_secs,
+            joints: animated.len(),
+            key_fps: key_interval(&times, true).map(|dt| 1.0 / dt),
+        });
+    }
+
+    // Sample the chosen animation.
+    let mut tracks: HashMap<(usize, u8), Track> = HashMap::new();
+    let mut all_times = Vec::new();
+    for c in animation.channels() {
+        let node = c.target().node().index();
+        let path = match c.target().property() {
+            Property::Translation => 0u8,
+            Property::Rotation => 1,
+            Property::Scale => 2,
+            Property::MorphTargetWeights => continue,
+        };
+        let sampler = c.sampler();
+        let (times, _) = reader.floats(&sampler.input())?;
+        let (values, width) = reader.floats(&sampler.output())?;
+        let expected_width = if path == 1 { 4 } else { 3 };
+        if width != expected_width {
+            return Err(anim_err(format!(
+                "channel {} animates {} with {width}-component values",
+                c.index(),
+                ["translation", "rotation", "scale"][path as usize]
+            )));
+        }
+        let per_key = if sampler.interpolation() == Interpolation::CubicSpline { 3 } else { 1 };
+        if times.is_empty() {
+            return Err(anim_err(format!("channel {} has no keys", c.index())));
+        }
+        if values.len() != times.len() * per_key * width {
+            return Err(anim_err(format!(
+                "channel {} has {} keys but {} output values (expected {})",
+                c.index(),
+                times.len(),
+                values.len() / width,
+                times.len() * per_key
+            )));
+        }
+        if let Some(k) = times.windows(2).position(|w| !(w[1] > w[0])) {
+            return Err(anim_err(format!("channel {}: key times do not increase at key {}", c.index(), k + 1)));
+        }
+        if times.iter().chain(&values).any(|v| !v.is_finite()) {
+            return Err(anim_err(format!("channel {} holds a value that is not finite", c.index())));
+        }
+        all_times.extend_from_slice(&times);
+        if joint_of.contains_key(&node) || above.contains(&node) {
+            tracks.insert((node, path), Track { times, values, width, interpolation: sampler.interpolation() });
+        }
+    }
+    if !skeleton_nodes
+        .iter()
+        .any(|n| tracks.contains_key(&(*n, 0)) || tracks.contains_key(&(*n, 1)) || tracks.contains_key(&(*n, 2)))
+    {
+        return Err(anim_err("it animates none of the skeleton's joints".into()));
+    }
+    all_times.sort_by(f64::total_cmp);
+    all_times.dedup();
+    let (t0, t1) = (all_times[0], all_times[all_times.len() - 1]);
+    let dt = match options.fps {
+        Some(fps) => 1.0 / fps,
+        None => key_interval(&all_times, true).unwrap_or_else(|| {
+            warnings.push("the animation has a single key; read as one frame at 30 fps".into());
+            1.0 / 30.0
+        }),
+    };
+    let span = ((t1 - t0) / dt).round();
+    let frames = span as usize + 1;
+    if !span.is_finite() || frames.saturating_mul(skeleton_nodes.len().max(1)) > MAX_JOINT_SAMPLES {
+        return Err(GltfError::TooLong { frames, joints: skeleton_nodes.len(), limit: MAX_JOINT_SAMPLES });
+    }
+
+    let rest_local: HashMap<usize, (DVec3, DQuat, DVec3)> =
+        skeleton_nodes.iter().chain(&above).map(|&n| (n, nodes.rest[n])).collect();
+    let local_at = |n: usize, t: Option<f64>, cursor: &mut HashMap<(usize, u8), usize>| -> DMat4 {
+        let (mut tr, mut r, mut s) = rest_local[&n];
+        if let Some(t) = t {
+            for path in 0..3u8 {
+                if let Some(track) = tracks.get(&(n, path)) {
+                    let c = cursor.entry((n, path)).or_insert(0);
+                    let v = track.sample(t, c);
+                    match path {
+                        0 => tr = DVec3::new(v[0], v[1], v[2]),
+                        1 => r = DQuat::from_xyzw(v[0], v[1], v[2], v[3]).normalize(),
+                        _ => s = DVec3::new(v[0], v[1], v[2]),
+                    }
+                }
+            }
+        }
+        DMat4::from_scale_rotation_translation(s, r, tr)
+    };
+    let pose = |t: Option<f64>, cursor: &mut HashMap<(usize, u8), usize>, out: &mut Vec<DMat4>| {
+        let mut world_above = DMat4::IDENTITY;
+        for &n in &above {
+            world_above *= local_at(n, t, cursor);
+        }
+        let start = out.len();
+        for (j, &n) in skeleton_nodes.iter().enumerate() {
+            let parent = parents[j].map_or(world_above, |p| out[start + p]);
+            out.push(parent * local_at(n, t, cursor));
+        }
+    };
+    let mut rest = Vec::with_capacity(skeleton_nodes.len());
+    pose(None, &mut HashMap::new(), &mut rest);
+    let mut world = Vec::with_capacity(frames * skeleton_nodes.len());
+    let mut cursor = HashMap::new();
+    for f in 0..frames {
+        pose(Some(t0 + f as f64 * dt), &mut cursor, &mut world);
+    }
+    let above_root = above.iter().fold(DMat4::IDENTITY, |m, &n| m * local_at(n, None, &mut HashMap::new()));
+
+    // Names.
+    let mut taken = HashSet::new();
+    let names: Vec<String> = skeleton_nodes
+        .iter()
+        .map(|&n| joint_name(document.nodes().nth(n).and_then(|d| d.name()), &format!("node{n}"), &mut taken))
+        .collect();
+
+    // Skinned meshes (read before the clip: their vertices give the leaf joints' tips).
+    let mut raw_meshes = Vec::new();
+    for node in document.nodes() {
+        let (Some(mesh), Some(s)) = (node.mesh(), node.skin()) else { continue };
+        let skin_joints: Vec<usize> = s.joints().map(|j| j.index()).collect();
+        let Some(map) = skin_joints.iter().map(|n| joint_of.get(n).copied()).collect::<Option<Vec<usize>>>() else {
+            warnings.push(format!(
+                "mesh '{}' is skinned to joints outside the skeleton; left out",
+                mesh.name().unwrap_or("")
+            ));
+            continue;
+        };
+        let ibm: Vec<DMat4> = match s.inverse_bind_matrices() {
+            Some(a) => {
+                let (v, w) = reader.floats(&a)?;
+                if w != 16 || v.len() != 16 * skin_joints.len() {
+                    return Err(GltfError::Accessor {
+                        index: a.index(),
+                        what: format!("skin {} needs one MAT4 per joint ({})", s.index(), skin_joints.len()),
+                    });
+                }
+                v.chunks(16).map(|m| DMat4::from_cols_slice(m)).collect()
+            }
+            None => vec![DMat4::IDENTITY; skin_joints.len()],
+        };
+        raw_meshes.push(read_mesh(&reader, &node, &mesh, &map, &ibm, &mut warnings)?);
+    }
+    let mut per_joint: Vec<Vec<DVec3>> = vec![Vec::new(); skeleton_nodes.len()];
+    for m in &raw_meshes {
+        for (v, p) in m.positions.iter().enumerate() {
+            let (best, _) = (0..INFLUENCES)
+                .map(|k| (m.joints[v][k], m.weights[v][k]))
+                .fold((0usize, -1.0f32), |a, b| if b.1 > a.1 { (b.0, b.1) } else { a });
+            let bind = rest[best] * m.ibm[best] * p.as_dvec3().extend(1.0);
+            per_joint[best].push(bind.truncate());
+        }
+    }
+    let tips = leaf_tips(&rest, &per_joint);
+    let skeleton = NodeSkeleton { names, parents, rest, frames: world, frame_time_secs: dt, tips };
+    let (clip, rebase) = skeleton.to_clip()?;
+
+    let mut meshes = Vec::new();
+    for m in raw_meshes {
+        let inverse_bind: Vec<Mat4> = (0..skeleton_nodes.len())
+            .map(|j| (rebase.file_joint_to_clip_joint(j).as_dmat4() * m.ibm[j]).as_mat4())
+            .collect();
+        let joints = m.joints.iter().map(|js| js.map(|j| j as u16)).collect();
+        meshes.push(SkinnedMesh::new(
+            m.name,
+            clip.skeleton(),
+            m.positions,
+            m.normals,
+            joints,
+            m.weights,
+            m.indices,
+            inverse_bind,
+        )?);
+    }
+    let source = GltfSource {
+        json,
+        buffers,
+        images,
+        joint_nodes: skeleton_nodes.clone(),
+        rest: skeleton_nodes.iter().map(|&n| nodes.rest[n]).collect(),
+        above_root,
+        rebase,
+        animation: chosen,
+        animation_name: anim_name,
+    };
+    Ok(GltfFile { clip, meshes, animations: infos, animation: chosen, source, warnings })
+}
+
+/// The media type of an image by its bytes, else by its file name.
+fn image_mime(uri: &str, data: &[u8]) -> String {
+    if data.starts_with(b"\x89PNG") || uri.to_ascii_lowercase().ends_with(".png") {
+        "image/png".into()
+    } else if data.starts_with(b"RIFF") && data.get(8..12) == Some(b"WEBP") {
+        "image/webp".into()
+    } else {
+        "image/jpeg".into()
+    }
+}
+
+/// The node hierarchy: parents, children and rest transforms, checked to be a forest.
+struct NodeTree {
+    parent: Vec<Option<usize>>,
+    children: Vec<Vec<usize>>,
+    rest: Vec<(DVec3, DQuat, DVec3)>,
+}
+
+impl NodeTree {
+    fn new(document: &gltf::Document) -> Result<NodeTree, GltfError> {
+        let count = document.nodes().count();
+        let mut parent = vec![None; count];
+        let mut children = vec![Vec::new(); count];
+        let mut rest = Vec::with_capacity(count);
+        for node in document.nodes() {
+            for child in node.children() {
+                let c = child.index();
+                if parent[c].is_some() || c == node.index() {
+                    return Err(GltfError::Invalid(format!("node {c} has more than one parent")));
+                }
+                parent[c] = Some(node.index());
+                children[node.index()].push(c);
+            }
+            let (t, r, s) = match node.transform() {
+                gltf::scene::Transform::Matrix { matrix } => {
+                    let m = DMat4::from_cols_array_2d(&matrix.map(|c| c.map(f64::from)));
+                    let (s, r, t) = m.to_scale_rotation_translation();
+                    (t, if r.is_finite() { r.normalize() } else { DQuat::IDENTITY }, s)
+                }
+                gltf::scene::Transform::Decomposed { translation, rotation, scale } => (
+                    DVec3::from(translation.map(f64::from)),
+                    {
+                        let q = DQuat::from_array(rotation.map(f64::from));
+                        if q.length() > 1e-6 { q.normalize() } else { DQuat::IDENTITY }
+                    },
+                    DVec3::from(scale.map(f64::from)),
+                ),
+            };
+            if !(t.is_finite() && s.is_finite()) {
+                return Err(GltfError::Invalid(format!("node {} has a transform that is not finite", node.index())));
+            }
+            rest.push((t, r, s));
+        }
+        let tree = NodeTree { parent, children, rest };
+        // A cycle would make some node its own ancestor.
+        for n in 0..count {
+            if tree.ancestors(n).len() >= count {
+                return Err(GltfError::Invalid(format!("the node hierarchy has a cycle through node {n}")));
+            }
+        }
+        Ok(tree)
+    }
+
+    /// Parents from the nearest up (at most as many as there are nodes).
+    fn ancestors(&self, n: usize) -> Vec<usize> {
+        let mut out = Vec::new();
+        let mut at = self.parent[n];
+        while let Some(p) = at {
+            if out.len() >= self.parent.len() {
+                break;
+            }
+            out.push(p);
+            at = self.parent[p];
+        }
+        out
+    }
+
+    /// The deepest node that is an ancestor of (or equal to) every node given.
+    fn common_ancestor(&self, nodes: impl Iterator<Item = usize>) -> Option<usize> {
+        let mut common: Option<Vec<usize>> = None;
+        for n in nodes {
+            let mut chain = self.ancestors(n);
+            chain.reverse();
+            chain.push(n);
+            common = Some(match common {
+                None => chain,
+                Some(c) => c.iter().zip(&chain).take_while(|(a, b)| a == b).map(|(a, _)| *a).collect(),
+            });
+        }
+        common.and_then(|c| c.last().copied())
+    }
+
+    /// `n` and its ancestors up to and including `root`.
+    fn path_up_to(&self, n: usize, root: usize) -> Vec<usize> {
+        let mut out = vec![n];
+        if n != root {
+            for a in self.ancestors(n) {
+                out.push(a);
+                if a == root {
+                    break;
+                }
+            }
+        }
+        out
+    }
+
+    /// `root` and the nodes below it that `keep` accepts (with all their kept ancestors),
+    /// depth first, parents before children.
+    fn subtree(&self, root: usize, keep: &dyn Fn(usize) -> bool) -> Vec<usize> {
+        let mut out = vec![root];
+        let mut stack: Vec<usize> = self.children[root].iter().rev().copied().collect();
+        while let Some(n) = stack.pop() {
+            if !keep(n) {
+                continue;
+            }
+            out.push(n);
+            stack.extend(self.children[n].iter().rev().copied());
+        }
+        out
+    }
+}
+
+/// One animation channel's keys.
+struct Track {
+    times: Vec<f64>,
+    values: Vec<f64>,
+    width: usize,
+    interpolation: Interpolation,
+}
+
+impl Track {
+    /// The value at `t` (clamped to the keys); `cursor` remembers the last key interval, so
+    /// sampling at increasing times is linear overall.
+    fn sample(&self, t: f64, cursor: &mut usize) -> [f64; 4] {
+        let n = self.times.len();
+        let w = self.width;
+        let cubic = self.interpolation == Interpolation::CubicSpline;
+        let value = |k: usize| -> &[f64] {
+            let at = if cubic { (3 * k + 1) * w } else { k * w };
+            &self.values[at..at + w]
+        };
+        let mut out = [0.0; 4];
+        if t <= self.times[0] || n == 1 {
+            out[..w].copy_from_slice(value(0));
+            return out;
+        }
+        if t >= self.times[n - 1] {
+            out[..w].copy_from_slice(value(n - 1));
+            return out;
+        }
+        if *cursor >= n - 1 || self.times[*cursor] > t {
+            *cursor = 0;
+        }
+        while *cursor + 1 < n - 1 && self.times[*cursor + 1] <= t {
+            *cursor += 1;
+        }
+        let k = *cursor;
+        let (ta, tb) = (self.times[k], self.times[k + 1]);
+        let u = (t - ta) / (tb - ta);
+        match self.interpolation {
+            Interpolation::Step => out[..w].copy_from_slice(value(k)),
+            Interpolation::Linear => {
+                let (a, b) = (value(k), value(k + 1));
+                if w == 4 {
+                    let qa = DQuat::from_slice(a).normalize();
+                    let qb = DQuat::from_slice(b).normalize();
+                    out = qa.slerp(qb, u).to_array();
+                } else {
+                    for i in 0..w {
+                        out[i] = a[i] + (b[i] - a[i]) * u;
+                    }
+                }
+            }
+            Interpolation::CubicSpline => {
+                let d = tb - ta;
+                let (u2, u3) = (u * u, u * u * u);
+                let (h00, h10, h01, h11) =
+                    (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, -2.0 * u3 + 3.0 * u2, u3 - u2);
+                let p0 = value(k);
+                let m0 = &self.values[(3 * k + 2) * w..(3 * k + 3) * w];
+                let p1 = value(k + 1);
+                let m1 = &self.values[(3 * (k + 1)) * w..(3 * (k + 1) + 1) * w];
+                for i in 0..w {
+                    out[i] = h00 * p0[i] + h10 * d * m0[i] + h01 * p1[i] + h11 * d * m1[i];
+                }
+                if w == 4 {
+                    out = DQuat::from_array(out).normalize().to_array();
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A mesh as read, before it is bound to the clip's skeleton.
+struct RawMesh {
+    name: String,
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    /// Skeleton joint indices.
+    joints: Vec<[usize; INFLUENCES]>,
+    weights: Vec<[f32; INFLUENCES]>,
+    indices: Vec<u32>,
+    /// The file's inverse bind matrix per skeleton joint (identity for joints not in the skin).
+    ibm: Vec<DMat4>,
+}
+
+fn read_mesh(
+    reader: &Reader,
+    node: &gltf::Node,
+    mesh: &gltf::Mesh,
+    map: &[usize],
+    skin_ibm: &[DMat4],
+    warnings: &mut Vec<String>,
+) -> Result<RawMesh, GltfError> {
+    let name = node.name().or(mesh.name()).map(str::to_string).unwrap_or_else(|| format!("mesh{}", mesh.index()));
+    let joints_total = map.iter().copied().max().unwrap_or(0) + 1;
+    let mut out = RawMesh {
+        name,
+        positions: Vec::new(),
+        normals: Vec::new(),
+        joints: Vec::new(),
+        weights: Vec::new(),
+        indices: Vec::new(),
+        ibm: vec![DMat4::IDENTITY; joints_total],
+    };
+    for (k, &j) in map.iter().enumerate() {
+        out.ibm[j] = skin_ibm[k];
+    }
+    for primitive in mesh.primitives() {
+        if primitive.mode() != gltf::mesh::Mode::Triangles {
+            warnings.push(format!("mesh '{}': a primitive that is not a triangle list is left out", out.name));
+            continue;
+        }
+        let get = |s: gltf::Semantic| primitive.get(&s);
+        let (Some(pos), Some(js), Some(ws)) =
+            (get(gltf::Semantic::Positions), get(gltf::Semantic::Joints(0)), get(gltf::Semantic::Weights(0)))
+        else {
+            warnings
+                .push(format!("mesh '{}': a primitive without POSITION, JOINTS_0 and WEIGHTS_0 is left out", out.name));
+            continue;
+        };
+        let (p, pw) = reader.floats(&pos)?;
+        let (jv, jw) = reader.floats(&js)?;
+        let (wv, ww) = reader.floats(&ws)?;
+        let count = p.len() / pw.max(1);
+        if pw != 3 || jw != 4 || ww != 4 || jv.len() != 4 * count || wv.len() != 4 * count {
+            return Err(GltfError::Invalid(format!(
+                "mesh '{}': POSITION, JOINTS_0 and WEIGHTS_0 disagree in type or vertex count",
+                out.name
+            )));
+        }
+        let base = out.positions.len() as u32;
+        let normals = match get(gltf::Semantic::Normals) {
+            Some(a) => {
+                let (n, nw) = reader.floats(&a)?;
+                (nw == 3 && n.len() == p.len()).then_some(n)
+            }
+            None => None,
+        };
+        for v in 0..count {
+            out.positions.push(Vec3::new(p[3 * v] as f32, p[3 * v + 1] as f32, p[3 * v + 2] as f32));
+            out.normals.push(match &normals {
+                Some(n) => Vec3::new(n[3 * v] as f32, n[3 * v + 1] as f32, n[3 * v + 2] as f32),
+                None => Vec3::ZERO,
+            });
+            let mut joints = [0usize; INFLUENCES];
+            let mut weights = [0f32; INFLUENCES];
+            for i in 0..INFLUENCES {
+                let index = jv[4 * v + i];
+                let w = wv[4 * v + i] as f32;
+                let Some(&joint) = map.get(index as usize).filter(|_| index >= 0.0 && index.fract() == 0.0) else {
+                    return Err(GltfError::Invalid(format!(
+                        "mesh '{}': vertex {v} names joint {index}, but its skin has {} joints",
+                        out.name,
+                        map.len()
+                    )));
+                };
+                joints[i] = joint;
+                weights[i] = w.max(0.0);
+            }
+            let sum: f32 = weights.iter().sum();
+            if !(sum > 0.0 && sum.is_finite()) {
+                return Err(GltfError::Invalid(format!("mesh '{}': vertex {v} has no skin weight", out.name)));
+            }
+            out.joints.push(joints);
+            out.weights.push(weights.map(|w| w / sum));
+        }
+        match primitive.indices() {
+            Some(a) => {
+                let (ix, _) = reader.floats(&a)?;
+                for i in ix {
+                    if i < 0.0 || i as usize >= count {
+                        return Err(GltfError::Invalid(format!(
+                            "mesh '{}': triangle index {i} is not a vertex (there are {count})",
+                            out.name
+                        )));
+                    }
+                    out.indices.push(base + i as u32);
+                }
+            }
+            None => out.indices.extend((0..count as u32).map(|i| base + i)),
+        }
+        let whole = out.indices.len() / 3 * 3;
+        out.indices.truncate(whole);
+        if normals.is_none() {
+            smooth_normals(&out.positions, &out.indices, base as usize, &mut out.normals);
+        }
+    }
+    Ok(out)
+}
+
+/// Area-weighted vertex normals for vertices from `first` on.
+pub(crate) fn smooth_normals(positions: &[Vec3], indices: &[u32], first: usize, normals: &mut [Vec3]) {
+    for t in indices.chunks_exact(3) {
+        let [a, b, c] = [t[0], t[1], t[2]].map(|i| i as usize);
+        if a < first || b < first || c < first {
+            continue;
+        }
+        let n = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+        for v in [a, b, c] {
+            normals[v] += n;
+        }
+    }
+    for n in normals.iter_mut().skip(first) {
+        *n = n.try_normalize().unwrap_or(Vec3::Y);
+    }
+}
+
+/// Decodes accessors with every offset and length checked against its buffer.
+struct Reader<'a> {
+    document: &'a gltf::Document,
+    buffers: &'a [Vec<u8>],
+}
+
+impl Reader<'_> {
+    /// The accessor's elements as numbers (normalised integers mapped to [0, 1] or [-1, 1]),
+    /// flat, with the number of components per element.
+    fn floats(&self, a: &gltf::Accessor) -> Result<(Vec<f64>, usize), GltfError> {
+        let _ = self.document;
+        let index = a.index();
+        let err = |what: String| GltfError::Accessor { index, what };
+        let components = a.dimensions().multiplicity();
+        let csize = a.data_type().size();
+        let count = a.count();
+        if count > 1 << 28 {
+            return Err(err(format!("{count} elements is more than cyclify reads")));
+        }
+        let mut out = vec![0.0; count * components];
+        if let Some(view) = a.view() {
+            let (data, stride, elem) = self.view_bytes(&view, a.dimensions(), csize).map_err(&err)?;
+            let stride = stride.unwrap_or(elem);
+            let needed = if count == 0 { 0 } else { a.offset() + stride * (count - 1) + elem };
+            if needed > data.len() {
+                return Err(err(format!(
+                    "needs {needed} bytes of buffer view {} but it has {}",
+                    view.index(),
+                    data.len()
+                )));
+            }
+            if stride < elem {
+                return Err(err(format!("byte stride {stride} is smaller than its element ({elem} bytes)")));
+            }
+            for e in 0..count {
+                let at = a.offset() + e * stride;
+                for c in 0..components {
+                    out[e * components + c] = read_component(
+                        data,
+                        at + column_offset(a.dimensions(), c, csize),
+                        a.data_type(),
+                        a.normalized(),
+                    );
+                }
+            }
+        }
+        if let Some(sparse) = a.sparse() {
+            let n = sparse.count();
+            if n > count {
+                return Err(err(format!("{n} sparse values for {count} elements")));
+            }
+            let ix = sparse.indices();
+            let it = match ix.index_type() {
+                gltf::accessor::sparse::IndexType::U8 => DataType::U8,
+                gltf::accessor::sparse::IndexType::U16 => DataType::U16,
+                gltf::accessor::sparse::IndexType::U32 => DataType::U32,
+            };
+            let (idata, _, _) = self.view_bytes(&ix.view(), Dimensions::Scalar, it.size()).map_err(&err)?;
+            let vals = sparse.values();
+            let (vdata, _, elem) = self.view_bytes(&vals.view(), a.dimensions(), csize).map_err(&err)?;
+            if ix.offset() + n * it.size() > idata.len() || vals.offset() + n * elem > vdata.len() {
+                return Err(err("its sparse indices or values run past their buffer view".into()));
+            }
+            for k in 0..n {
+                let target = read_component(idata, ix.offset() + k * it.size(), it, false) as usize;
+                if target >= count {
+                    return Err(err(format!("sparse index {target} is past its {count} elements")));
+                }
+                for c in 0..components {
+                    out[target * components + c] = read_component(
+                        vdata,
+                        vals.offset() + k * elem + column_offset(a.dimensions(), c, csize),
+                        a.data_type(),
+                        a.normalized(),
+                    );
+                }
+            }
+        }
+        Ok((out, components))
+    }
+
+    /// The bytes of a buffer view, its stride and the size of one element in it.
+    fn view_bytes(
+        &self,
+        view: &gltf::buffer::View,
+        dims: Dimensions,
+        csize: usize,
+    ) -> Result<(&[u8], Option<usize>, usize), String> {
+        let buffer = self.buffers.get(view.buffer().index()).ok_or("its buffer is missing")?;
+        let end = view.offset().checked_add(view.length()).filter(|e| *e <= buffer.len()).ok_or_else(|| {
+            format!(
+                "buffer view {} (bytes {}..{}) runs past the end of buffer {} ({} bytes)",
+                view.index(),
+                view.offset(),
+                view.offset().saturating_add(view.length()),
+                view.buffer().index(),
+                buffer.len()
+            )
+        })?;
+        let elem = match dims {
+            Dimensions::Mat2 | Dimensions::Mat3 | Dimensions::Mat4 => {
+                let n = dims.multiplicity().isqrt();
+                n * (n * csize).next_multiple_of(4)
+            }
+            _ => dims.multiplicity() * csize,
+        };
+        Ok((&buffer[view.offset()..end], view.stride(), elem))
+    }
+}
+
+/// Byte offset of component `c` inside an element (matrix columns start on 4-byte
+/// boundaries).
+fn column_offset(dims: Dimensions, c: usize, csize: usize) -> usize {
+    match dims {
+        Dimensions::Mat2 | Dimensions::Mat3 | Dimensions::Mat4 => {
+            let n = dims.multiplicity().isqrt();
+            (c / n) * (n * csize).next_multiple_of(4) + (c % n) * csize
+        }
+        _ => c * csize,
+    }
+}
+
+fn read_component(data: &[u8], at: usize, kind: DataType, normalized: bool) -> f64 {
+    let b = |k: usize| data.get(at + k).copied().unwrap_or(0);
+    match kind {
+        DataType::I8 => {
+            let v = b(0) as i8 as f64;
+            if normalized { (v / 127.0).max(-1.0) } else { v }
+        }
+        DataType::U8 => {
+            let v = b(0) as f64;
+            if normalized { v / 255.0 } else { v }
+        }
+        DataType::I16 => {
+            let v = i16::from_le_bytes([b(0), b(1)]) as f64;
+            if normalized { (v / 32767.0).max(-1.0) } else { v }
+        }
+        DataType::U16 => {
+            let v = u16::from_le_bytes([b(0), b(1)]) as f64;
+            if normalized { v / 65535.0 } else { v }
+        }
+        DataType::U32 => u32::from_le_bytes([b(0), b(1), b(2), b(3)]) as f64,
+        DataType::F32 => f32::from_le_bytes([b(0), b(1), b(2), b(3)]) as f64,
+    }
+}

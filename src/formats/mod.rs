@@ -3,9 +3,11 @@
 //! channel layout as the file had it.
 
 pub mod bvh;
+pub mod fbx;
 pub mod gltf;
 mod scene;
 
 pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh};
+pub use fbx::{FbxError, FbxFile, is_fbx, read_fbx};
 pub use gltf::{AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, SceneReadOptions, read_gltf};
 pub use scene::Rebase;

@@ -5,7 +5,10 @@ use crate::cyclify::{
     WeightCurve, stream, with_closing_frame,
 };
 use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
-use crate::io::{FileError, read_clip, same_file, write_atomic, write_clip};
+use crate::formats::{AnimationChoice, SceneReadOptions};
+use crate::io::{
+    FileError, LoadedClip, OutputFormat, WriteOptions, read_clip, read_clip_with, same_file, write_atomic, write_clip,
+};
 use crate::kinematics::{FootChoice, forward_kinematics};
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
@@ -23,16 +26,30 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Read a clip and write it again (BVH to BVH), keeping every joint's channel order.
+    /// Read a clip and write it again: BVH, glTF, GLB or FBX in; BVH, GLB or glTF (by the
+    /// output's extension) out. BVH to BVH keeps every joint's channel order.
     Convert {
         /// Input clip.
         input: PathBuf,
-        /// Output file.
+        /// Output file (.bvh, .glb or .gltf).
         #[arg(short, long)]
         output: PathBuf,
         /// Allow the output to be the input file.
         #[arg(long)]
         force: bool,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// glTF written back: replace the source animation instead of adding one.
+        #[arg(long)]
+        replace_animation: bool,
+    },
+    /// Describe a clip file: frames, rate, joints, and a glTF's animations or an FBX's takes
+    /// with their durations and joint counts, and its meshes.
+    Info {
+        /// Input clip.
+        input: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
     },
     /// Make one loop (or a stream of loops) and print the seam figures before and after.
     Loop(LoopArgs),
@@ -62,14 +79,52 @@ pub enum Command {
     },
 }
 
+/// How to read a glTF or FBX file.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ReadArgs {
+    /// The glTF animation or FBX take to read, by name or index (default: the first).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+    /// Sample a glTF or FBX animation at this rate instead of its own key rate.
+    #[arg(long, value_name = "FPS", value_parser = parse_fps)]
+    pub fps: Option<f64>,
+}
+
+fn parse_fps(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.1..=10_000.0).contains(&v) => Ok(v),
+        _ => Err(format!("{text:?} is not a frame rate between 0.1 and 10000")),
+    }
+}
+
+impl ReadArgs {
+    pub fn options(&self) -> SceneReadOptions {
+        SceneReadOptions { animation: self.animation.as_deref().map(AnimationChoice::parse), fps: self.fps }
+    }
+
+    /// Reads the clip, printing what was odd about it.
+    pub fn read(&self, path: &std::path::Path) -> Result<LoadedClip> {
+        let file = read_clip_with(path, &self.options())?;
+        for w in &file.warnings {
+            eprintln!("warning: {}: {w}", path.display());
+        }
+        Ok(file)
+    }
+}
+
 /// Arguments of `cyclify loop`.
 #[derive(Args, Debug, Clone)]
 pub struct LoopArgs {
-    /// Input clip.
+    /// Input clip (.bvh, .gltf, .glb or .fbx).
     pub input: PathBuf,
-    /// Output BVH file.
+    /// Output file: .bvh, .glb or .gltf (with a .bin beside it).
     #[arg(short, long)]
     pub output: PathBuf,
+    #[command(flatten)]
+    pub read: ReadArgs,
+    /// glTF written back: replace the source animation instead of adding `NAME_loop`.
+    #[arg(long)]
+    pub replace_animation: bool,
     #[arg(long, value_enum, default_value_t = Method::Auto)]
     pub method: Method,
     /// `auto`, a candidate number (0, 1, ...), or a span: seconds `1.2..2.4` or frames `120f..240f`.
@@ -174,15 +229,19 @@ impl DetectArgs {
 /// Runs a subcommand.
 pub fn run(command: Command) -> Result<()> {
     match command {
-        Command::Convert { input, output, force } => {
+        Command::Convert { input, output, force, read, replace_animation } => {
             if same_file(&input, &output) && !force {
                 return Err(FileError::WouldOverwriteInput { path: output }.into());
             }
-            let file = read_clip(&input)?;
-            for w in &file.warnings {
-                eprintln!("warning: {}: {w}", input.display());
-            }
-            write_clip(&output, &file.clip)?;
+            OutputFormat::of(&output)?;
+            let file = read.read(&input)?;
+            let converted = format!("{}_converted", source_name(&file));
+            let options = WriteOptions {
+                source: Some(&file),
+                animation_name: Some(&converted).filter(|_| !replace_animation).map(String::as_str),
+                replace_animation,
+            };
+            write_clip(&output, &file.clip, &options)?;
             eprintln!(
                 "wrote {} ({} frames, {} joints)",
                 output.display(),
@@ -192,6 +251,7 @@ pub fn run(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Loop(args) => run_loop(&args),
+        Command::Info { input, read } => run_info(&input, &read),
         Command::Report { paths, csv, detect } => run_report(&paths, csv.as_deref(), &detect),
         Command::Events { input, json, curve, detect } => {
             let file = read_clip(&input)?;
@@ -285,10 +345,8 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
     if same_file(&args.input, &args.output) && !args.force {
         return Err(FileError::WouldOverwriteInput { path: args.output.clone() }.into());
     }
-    let file = read_clip(&args.input)?;
-    for w in &file.warnings {
-        eprintln!("warning: {}: {w}", args.input.display());
-    }
+    let format = OutputFormat::of(&args.output)?;
+    let file = args.read.read(&args.input)?;
     let clip = &file.clip;
     let detect = args.detect.options();
     let events = match &args.events {
@@ -318,14 +376,64 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         RootArg::Travel => RootMode::Travel,
         RootArg::InPlace => RootMode::InPlace,
     };
-    let out = if args.closing_frame && args.repeat == 1 {
+    let repeats = args.repeat as usize;
+    let out = if format.wants_closing_key() {
+        // Played by time: the last key, at repeats * L / fps, is the pose the next play
+        // starts from, so a player that wraps interpolates across the seam.
+        let frames = repeats * report.result.clip.frame_count() + 1;
+        stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
+    } else if args.closing_frame && args.repeat == 1 {
         with_closing_frame(&cyclifier.rig, &report.result, mode)?
     } else {
-        stream(&cyclifier.rig, &report.result, args.repeat as usize, mode)?
+        stream(&cyclifier.rig, &report.result, repeats, mode)?
     };
-    write_clip(&args.output, &out)?;
+    let options = WriteOptions { source: Some(&file), animation_name: None, replace_animation: args.replace_animation };
+    write_clip(&args.output, &out, &options)?;
     print_report(&args.input, &report);
     eprintln!("wrote {} ({} frames)", args.output.display(), out.frame_count());
+    Ok(())
+}
+
+/// The name of what a clip was read from: its animation or take, else the file's stem.
+fn source_name(file: &LoadedClip) -> String {
+    file.animation
+        .and_then(|i| file.animations.get(i))
+        .map(|a| a.name.clone())
+        .or_else(|| file.path.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "clip".into())
+}
+
+fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
+    let file = read.read(input)?;
+    let clip = &file.clip;
+    println!(
+        "{}: {}, {} frames at {:.3} fps ({:.3} s), {} joints ({} with position channels)",
+        input.display(),
+        file.format.name(),
+        clip.frame_count(),
+        1.0 / clip.frame_time_secs(),
+        clip.duration_secs(),
+        clip.skeleton().len(),
+        clip.skeleton().translated_joints().len()
+    );
+    if !file.animations.is_empty() {
+        let kind = if file.format == crate::io::Format::Fbx { "takes" } else { "animations" };
+        println!("{} {kind}:", file.animations.len());
+        for a in &file.animations {
+            let mark = if Some(a.index) == file.animation { "*" } else { " " };
+            let rate = a.key_fps.map(|f| format!("{f:.3} fps")).unwrap_or_else(|| "one key".into());
+            println!(
+                " {mark} {:>3}  {:<32} {:>9.3} s  {:>4} joints  {rate}",
+                a.index,
+                format!("'{}'", a.name),
+                a.duration_secs,
+                a.joints
+            );
+        }
+    }
+    for m in &file.meshes {
+        println!("mesh '{}': {} vertices, {} triangles", m.name, m.positions().len(), m.triangle_count());
+    }
     Ok(())
 }
 

@@ -241,7 +241,7 @@ impl EditorApp {
         } else {
             stream(&c.rig, &c.report.result, repeats.max(1), mode)?
         };
-        write_clip(path, &clip)?;
+        write_clip(path, &clip, &crate::io::WriteOptions::default())?;
         self.last_export = Some(path.to_owned());
         self.status = format!("exported {} ({} frames)", path.display(), clip.frame_count());
         Ok(())

@@ -5,9 +5,11 @@
 pub mod bvh;
 pub mod fbx;
 pub mod gltf;
+pub mod gltf_write;
 mod scene;
 
 pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh};
 pub use fbx::{FbxError, FbxFile, is_fbx, read_fbx};
 pub use gltf::{AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, SceneReadOptions, read_gltf};
+pub use gltf_write::{GltfBytes, GltfLayout, write_gltf_into, write_gltf_new};
 pub use scene::Rebase;

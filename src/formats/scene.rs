@@ -202,18 +202,24 @@ impl NodeSkeleton {
     }
 }
 
-/// The key rate of a set of key times: the median spacing of neighbouring keys, snapped to a
-/// whole number of frames per second when it is within 0.01 fps of one (key times stored as
-/// 32-bit floats carry rounding); `None` with fewer than two distinct keys.
+/// The key interval of a set of sorted key times: the span divided by the number of median
+/// gaps that fit in it (precise to the times' rounding over the whole span), snapped to a
+/// whole number of frames per second when that moves the last key by no more than 32-bit
+/// float rounding of the times could (Blender writes `k / 120` that way); `None` with fewer
+/// than two distinct keys.
 pub(crate) fn key_interval(times: &[f64], snap: bool) -> Option<f64> {
     let mut gaps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 1e-9).collect();
     if gaps.is_empty() {
         return None;
     }
     gaps.sort_by(f64::total_cmp);
-    let dt = gaps[gaps.len() / 2];
-    let fps = 1.0 / dt;
-    if snap && (fps - fps.round()).abs() < 0.01 && fps.round() >= 1.0 { Some(1.0 / fps.round()) } else { Some(dt) }
+    let median = gaps[gaps.len() / 2];
+    let span = times[times.len() - 1] - times[0];
+    let steps = (span / median).round().max(1.0);
+    let dt = span / steps;
+    let whole = (1.0 / dt).round();
+    let rounding = 4.0 * f64::from(f32::EPSILON) * times[0].abs().max(times[times.len() - 1].abs());
+    if snap && whole >= 1.0 && (steps * dt - steps / whole).abs() <= rounding { Some(1.0 / whole) } else { Some(dt) }
 }
 
 /// The mean of the vertices farthest from `joint_p` (within 1% of the farthest distance):

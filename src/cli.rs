@@ -417,7 +417,12 @@ fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
         clip.skeleton().translated_joints().len()
     );
     if !file.animations.is_empty() {
-        let kind = if file.format == crate::io::Format::Fbx { "takes" } else { "animations" };
+        let kind = match (file.format == crate::io::Format::Fbx, file.animations.len() == 1) {
+            (true, true) => "take",
+            (true, false) => "takes",
+            (false, true) => "animation",
+            (false, false) => "animations",
+        };
         println!("{} {kind}:", file.animations.len());
         for a in &file.animations {
             let mark = if Some(a.index) == file.animation { "*" } else { " " };

@@ -186,6 +186,11 @@ pub(crate) fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), GltfErro
     Ok((json, bin))
 }
 
+/// The JSON chunk of a GLB file.
+pub fn split_glb_json(bytes: &[u8]) -> Result<&[u8], GltfError> {
+    split_glb(bytes).map(|(json, _)| json)
+}
+
 /// True when the bytes start like a binary glTF.
 pub fn is_glb(bytes: &[u8]) -> bool {
     bytes.starts_with(b"glTF")

@@ -10,6 +10,8 @@ mod scene;
 
 pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh};
 pub use fbx::{FbxError, FbxFile, is_fbx, read_fbx};
-pub use gltf::{AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, SceneReadOptions, read_gltf};
+pub use gltf::{
+    AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, SceneReadOptions, read_gltf, split_glb_json,
+};
 pub use gltf_write::{GltfBytes, GltfLayout, write_gltf_into, write_gltf_new};
 pub use scene::Rebase;

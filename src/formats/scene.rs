@@ -161,6 +161,9 @@ impl NodeSkeleton {
             // A joint whose translation is constant but differs from its rest keeps the value
             // it actually has, so that positions stay exact.
             let offset = if translated[j] || frames == 0 { offset_rest } else { first };
+            // An offset within rounding of zero is zero (a BVH joint that sits on its parent, such
+            // as CMU's hip joints, comes back from a scene file a few millionths off).
+            let offset = if offset.length() <= tolerance { DVec3::ZERO } else { offset };
             let mut channels = Vec::with_capacity(6);
             if translated[j] {
                 channels.extend([Channel::Xposition, Channel::Yposition, Channel::Zposition]);

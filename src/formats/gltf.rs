@@ -213,6 +213,12 @@ pub fn read_gltf(
     options: &SceneReadOptions,
     resolve: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
 ) -> Result<GltfFile, GltfError> {
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(GltfError::NotGltf("the file is empty".into()));
+    }
+    if !is_glb(bytes) && bytes.iter().find(|b| !b.is_ascii_whitespace()) != Some(&b'{') {
+        return Err(GltfError::NotGltf("neither binary glTF (no 'glTF' magic) nor glTF JSON".into()));
+    }
     let (json_bytes, blob) = if is_glb(bytes) { split_glb(bytes)? } else { (bytes, None) };
     let json: serde_json::Value = serde_json::from_slice(json_bytes).map_err(|e| {
         if is_glb(bytes) {

@@ -207,34 +207,32 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
     let parents: Vec<Option<usize>> =
         skeleton_nodes.iter().map(|&n| parent[n].and_then(|p| joint_of.get(&p).copied())).collect();
 
-    // Take summaries and key times.
+    // Take summaries and key times. A baked file keys every curve at the same times, so the
+    // times of each distinct (first, last, count) of keys are gathered once.
+    let node_of_element: HashMap<u32, usize> =
+        scene.nodes.iter().map(|n| (n.element.element_id, index_of(n))).collect();
     let mut infos = Vec::new();
     let mut chosen_times = Vec::new();
     for (i, s) in stacks.iter().enumerate() {
         let mut times = Vec::new();
+        let mut seen = HashSet::new();
         let mut animated = HashSet::new();
         for layer in s.layers.iter() {
             for prop in layer.anim_props.iter() {
-                let element = &prop.element;
-                let owner =
-                    scene.nodes.iter().find(|n| n.element.element_id == element.element_id).map(|n| index_of(n));
-                let Some(owner) = owner else { continue };
-                let Some(&j) = joint_of.get(&owner) else {
-                    if !above.contains(&owner) {
-                        continue;
-                    }
-                    for c in prop.anim_value.curves.iter().flatten() {
-                        times.extend(c.keyframes.iter().map(|k| k.time));
-                    }
+                let Some(&owner) = node_of_element.get(&prop.element.element_id) else { continue };
+                let joint = joint_of.get(&owner).copied();
+                if joint.is_none() && !above.contains(&owner) {
                     continue;
-                };
-                let mut keyed = false;
-                for c in prop.anim_value.curves.iter().flatten() {
-                    keyed |= !c.keyframes.is_empty();
-                    times.extend(c.keyframes.iter().map(|k| k.time));
                 }
-                if keyed {
-                    animated.insert(j);
+                for c in prop.anim_value.curves.iter().flatten() {
+                    let keys = &c.keyframes;
+                    let (Some(first), Some(last)) = (keys.first(), keys.last()) else { continue };
+                    if let Some(j) = joint {
+                        animated.insert(j);
+                    }
+                    if seen.insert((first.time.to_bits(), last.time.to_bits(), keys.len())) {
+                        times.extend(keys.iter().map(|k| k.time));
+                    }
                 }
             }
         }
@@ -278,21 +276,10 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
 
     // World transforms per frame.
     let anim = &stack.anim;
-    let pose_at = |t: f64, out: &mut Vec<DMat4>| {
-        let mut world_above = DMat4::IDENTITY;
-        for &n in &above {
-            world_above *= transform(&ufbx::evaluate_transform(anim, &scene.nodes[n], t));
-        }
-        let start = out.len();
-        for (j, &n) in skeleton_nodes.iter().enumerate() {
-            let p = parents[j].map_or(world_above, |p| out[start + p]);
-            out.push(p * transform(&ufbx::evaluate_transform(anim, &scene.nodes[n], t)));
-        }
-    };
-    let mut world = Vec::with_capacity(frames * skeleton_nodes.len());
-    for f in 0..frames {
-        pose_at(t0 + f as f64 * dt, &mut world);
-    }
+    let nodes: Vec<&ufbx::Node> = skeleton_nodes.iter().map(|&n| &scene.nodes[n]).collect();
+    let above_nodes: Vec<&ufbx::Node> = above.iter().map(|&n| &scene.nodes[n]).collect();
+    let shared = Shared { anim, nodes: &nodes, above: &above_nodes, parents: &parents };
+    let world = shared.world_transforms(t0, dt, frames);
 
     // The rest (bind) pose: skin clusters, else the bind pose, else static transforms.
     let mut rest: Vec<Option<DMat4>> = vec![None; skeleton_nodes.len()];
@@ -358,6 +345,47 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         )?);
     }
     Ok(FbxFile { clip, meshes, animations: infos, animation: chosen, warnings })
+}
+
+/// What evaluating the take needs, to be shared by the threads that evaluate its frames.
+struct Shared<'a> {
+    anim: &'a ufbx::Anim,
+    nodes: &'a [&'a ufbx::Node],
+    above: &'a [&'a ufbx::Node],
+    parents: &'a [Option<usize>],
+}
+
+// SAFETY: a loaded ufbx scene is immutable and `ufbx_evaluate_transform` only reads it; ufbx.h
+// lists the few functions that must not run concurrently (evaluate_scene, free_scene,
+// subdivide_mesh, tessellate_nurbs_surface, free_mesh), and then only for compilers without
+// atomics. The pointers inside the scene stay valid while the scene (borrowed for 'a) lives.
+unsafe impl Sync for Shared<'_> {}
+
+impl Shared<'_> {
+    /// `world_from_node` of every joint on every frame, `[frame][joint]`, frames evaluated in
+    /// parallel.
+    fn world_transforms(&self, t0: f64, dt: f64, frames: usize) -> Vec<DMat4> {
+        use rayon::prelude::*;
+        let n = self.nodes.len();
+        let mut world = vec![DMat4::IDENTITY; frames * n];
+        world.par_chunks_mut(n.max(1) * 16).enumerate().for_each(|(chunk, out)| {
+            for (k, frame) in out.chunks_mut(n.max(1)).enumerate() {
+                self.frame(t0 + (chunk * 16 + k) as f64 * dt, frame);
+            }
+        });
+        world
+    }
+
+    fn frame(&self, t: f64, frame: &mut [DMat4]) {
+        let above = self
+            .above
+            .iter()
+            .fold(DMat4::IDENTITY, |m, node| m * transform(&ufbx::evaluate_transform(self.anim, node, t)));
+        for j in 0..self.nodes.len() {
+            let parent = self.parents[j].map_or(above, |p| frame[p]);
+            frame[j] = parent * transform(&ufbx::evaluate_transform(self.anim, self.nodes[j], t));
+        }
+    }
 }
 
 struct RawMesh {

@@ -353,12 +353,15 @@ pub fn read_gltf(
     for a in &animations {
         let mut times = Vec::new();
         let mut animated = HashSet::new();
+        let mut inputs = HashSet::new();
         for c in a.channels() {
             if let Some(&j) = joint_of.get(&c.target().node().index()) {
                 animated.insert(j);
             }
-            let input = reader.floats(&c.sampler().input())?;
-            times.extend(input.0);
+            // Channels usually share their key times: each input accessor is read once.
+            if inputs.insert(c.sampler().input().index()) {
+                times.extend(reader.floats(&c.sampler().input())?.0);
+            }
         }
         times.sort_by(f64::total_cmp);
         times.dedup();
@@ -378,6 +381,7 @@ pub fn read_gltf(
     // Sample the chosen animation.
     let mut tracks: HashMap<(usize, u8), Track> = HashMap::new();
     let mut all_times = Vec::new();
+    let mut inputs_seen = HashSet::new();
     for c in animation.channels() {
         let node = c.target().node().index();
         let path = match c.target().property() {
@@ -416,7 +420,9 @@ pub fn read_gltf(
         if times.iter().chain(&values).any(|v| !v.is_finite()) {
             return Err(anim_err(format!("channel {} holds a value that is not finite", c.index())));
         }
-        all_times.extend_from_slice(&times);
+        if inputs_seen.insert(sampler.input().index()) {
+            all_times.extend_from_slice(&times);
+        }
         if joint_of.contains_key(&node) || above.contains(&node) {
             tracks.insert((node, path), Track { times, values, width, interpolation: sampler.interpolation() });
         }

@@ -55,7 +55,7 @@ pub enum Command {
     Loop(LoopArgs),
     /// Run every method on every clip and tabulate the seam figures.
     Report {
-        /// Clips or folders (searched recursively for .bvh files).
+        /// Clips or folders (searched recursively for .bvh, .gltf, .glb and .fbx files).
         #[arg(required = true)]
         paths: Vec<PathBuf>,
         /// Also write the table as CSV.
@@ -68,6 +68,8 @@ pub enum Command {
     Events {
         /// Input clip.
         input: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
         /// Print JSON (the format `loop --events` and the editor read back).
         #[arg(long)]
         json: bool,
@@ -253,11 +255,8 @@ pub fn run(command: Command) -> Result<()> {
         Command::Loop(args) => run_loop(&args),
         Command::Info { input, read } => run_info(&input, &read),
         Command::Report { paths, csv, detect } => run_report(&paths, csv.as_deref(), &detect),
-        Command::Events { input, json, curve, detect } => {
-            let file = read_clip(&input)?;
-            for w in &file.warnings {
-                eprintln!("warning: {}: {w}", input.display());
-            }
+        Command::Events { input, read, json, curve, detect } => {
+            let file = read.read(&input)?;
             let clip = &file.clip;
             let poses = forward_kinematics(clip);
             let analysis = analyse(clip, &poses, &detect.options()).with_context(|| input.display().to_string())?;
@@ -487,6 +486,15 @@ fn print_report(input: &std::path::Path, r: &CyclifyReport) {
 }
 
 pub fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    files_with(paths, &["bvh"])
+}
+
+/// The clip files among `paths`, folders searched recursively for every format cyclify reads.
+pub fn clip_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    files_with(paths, &["bvh", "gltf", "glb", "fbx"])
+}
+
+fn files_with(paths: &[PathBuf], extensions: &[&str]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     let mut stack: Vec<PathBuf> = paths.to_vec();
     while let Some(p) = stack.pop() {
@@ -494,7 +502,9 @@ pub fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
             for e in std::fs::read_dir(&p).with_context(|| p.display().to_string())? {
                 stack.push(e.with_context(|| p.display().to_string())?.path());
             }
-        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) || paths.contains(&p) {
+        } else if p.extension().is_some_and(|e| extensions.iter().any(|x| e.eq_ignore_ascii_case(x)))
+            || paths.contains(&p)
+        {
             out.push(p);
         }
     }
@@ -530,8 +540,8 @@ pub fn report_rows(
 
 fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectArgs) -> Result<()> {
     use indicatif::{ProgressBar, ProgressStyle};
-    let files = bvh_files(paths)?;
-    anyhow::ensure!(!files.is_empty(), "no .bvh files in {paths:?}");
+    let files = clip_files(paths)?;
+    anyhow::ensure!(!files.is_empty(), "no .bvh, .gltf, .glb or .fbx files in {paths:?}");
     let bar = ProgressBar::new(files.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} clips {elapsed}")

@@ -265,7 +265,9 @@ impl EditorApp {
     fn open_dialog(&mut self) {
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
-            let picked = pollster_block(rfd::AsyncFileDialog::new().add_filter("BVH", &["bvh"]).pick_file());
+            let picked = pollster_block(
+                rfd::AsyncFileDialog::new().add_filter("Motion clips", &["bvh", "gltf", "glb", "fbx"]).pick_file(),
+            );
             let _ = tx.send(picked.map(|f| f.path().to_owned()));
         });
         self.file_dialog = Some(rx);

@@ -15,7 +15,7 @@ use std::sync::Arc;
 fn one_minute_file() -> PathBuf {
     let take = common::one_minute_take();
     let path = std::env::temp_dir().join(format!("cyclify-bench-{}.bvh", std::process::id()));
-    cyclify::io::write_clip(&path, &take).unwrap();
+    cyclify::io::write_clip(&path, &take, &cyclify::io::WriteOptions::default()).unwrap();
     path
 }
 

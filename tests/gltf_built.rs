@@ -28,7 +28,7 @@ struct Builder {
 
 impl Builder {
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let mut v = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()});
@@ -303,8 +303,8 @@ fn a_gltf_written_back_keeps_meshes_skins_materials_textures_and_other_animation
             assert_eq!(animations[2]["name"], "steps_loop");
         }
         // Every accessor of the source holds the same bytes, and keeps its description.
-        let before = accessor_bytes(&source_doc, &[source_bin.clone()]);
-        let after = accessor_bytes(&doc, &[bin.clone()]);
+        let before = accessor_bytes(&source_doc, std::slice::from_ref(&source_bin));
+        let after = accessor_bytes(&doc, std::slice::from_ref(&bin));
         for (i, bytes) in before.iter().enumerate() {
             assert_eq!(doc["accessors"][i], source_doc["accessors"][i], "{name}: accessor {i} described differently");
             assert_eq!(&after[i], bytes, "{name}: accessor {i} holds other data");

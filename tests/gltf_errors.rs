@@ -16,7 +16,7 @@ fn good_bin() -> Vec<u8> {
     let floats: Vec<f32> = [
         vec![0.0, 0.5, 1.0],
         vec![0.0, 1.0, 0.0, 0.0, 1.0, 0.2, 0.0, 1.0, 0.4],
-        vec![0.0, 0.0, 0.0, 1.0, 0.2588190, 0.0, 0.0, 0.9659258, 0.5, 0.0, 0.0, 0.8660254],
+        vec![0.0, 0.0, 0.0, 1.0, 0.258_819, 0.0, 0.0, 0.965_925_8, 0.5, 0.0, 0.0, 0.866_025_4],
     ]
     .concat();
     floats.iter().flat_map(|f| f.to_le_bytes()).collect()
@@ -57,11 +57,11 @@ fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
         b.remove("uri");
     }
     let mut j = serde_json::to_vec(&doc).unwrap();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut b = bin.to_vec();
-    while b.len() % 4 != 0 {
+    while !b.len().is_multiple_of(4) {
         b.push(0);
     }
     let total = 12 + 8 + j.len() + 8 + b.len();

@@ -304,7 +304,7 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
     let mut taken = HashSet::new();
     let names: Vec<String> = skeleton_nodes
         .iter()
-        .map(|&n| joint_name(Some(&scene.nodes[n].element.name.to_string()), &format!("node{n}"), &mut taken))
+        .map(|&n| joint_name(Some(scene.nodes[n].element.name.as_ref()), &format!("node{n}"), &mut taken))
         .collect();
 
     // Skinned meshes.
@@ -491,7 +491,7 @@ fn read_mesh(
             out.weights.push(weights);
         }
     }
-    if !has_normals || out.normals.iter().any(|n| *n == Vec3::ZERO) {
+    if !has_normals || out.normals.contains(&Vec3::ZERO) {
         let mut normals = vec![Vec3::ZERO; out.positions.len()];
         smooth_normals(&out.positions, &out.indices, 0, &mut normals);
         for (n, s) in out.normals.iter_mut().zip(normals) {

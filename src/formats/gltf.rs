@@ -414,7 +414,7 @@ pub fn read_gltf(
                 times.len() * per_key
             )));
         }
-        if let Some(k) = times.windows(2).position(|w| !(w[1] > w[0])) {
+        if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
             return Err(anim_err(format!("channel {}: key times do not increase at key {}", c.index(), k + 1)));
         }
         if times.iter().chain(&values).any(|v| !v.is_finite()) {

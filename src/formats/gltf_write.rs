@@ -414,10 +414,10 @@ fn lift_skinned_meshes(doc: &mut Value) {
         }
         if let Some(children) = doc["nodes"][p].get_mut("children").and_then(Value::as_array_mut) {
             children.retain(|c| c.as_u64() != Some(i as u64));
-            if children.is_empty() {
-                if let Some(o) = doc["nodes"][p].as_object_mut() {
-                    o.remove("children");
-                }
+            if children.is_empty()
+                && let Some(o) = doc["nodes"][p].as_object_mut()
+            {
+                o.remove("children");
             }
         }
         if let Some(scenes) = doc.get_mut("scenes").and_then(Value::as_array_mut) {

@@ -367,3 +367,116 @@ proptest! {
         let _ = read_gltf(&mutate(&bytes, &all, cut), &SceneReadOptions::default(), &mut |_| Err("no files".into()));
     }
 }
+
+/// Every leaf of a JSON document, by its pointer.
+fn leaves(v: &Value, at: String, out: &mut Vec<String>) {
+    match v {
+        Value::Object(m) => m.iter().for_each(|(k, x)| leaves(x, format!("{at}/{k}"), out)),
+        Value::Array(a) => a.iter().enumerate().for_each(|(i, x)| leaves(x, format!("{at}/{i}"), out)),
+        _ => out.push(at),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+    /// Documents with indices, counts, offsets and names replaced by odd values (out of range,
+    /// negative, huge, of the wrong type) read or fail, never panic.
+    #[test]
+    fn no_odd_value_panics(picks in proptest::collection::vec((any::<usize>(), 0usize..9), 1..4)) {
+        let mut doc = good();
+        let mut paths = Vec::new();
+        leaves(&doc, String::new(), &mut paths);
+        let odd = [json!(0), json!(1), json!(2), json!(3), json!(-1), json!(99), json!(4_294_967_295u64), json!("x"), json!(null)];
+        for (at, value) in picks {
+            let path = &paths[at % paths.len()];
+            if let Some(slot) = doc.pointer_mut(path) {
+                *slot = odd[value].clone();
+            }
+        }
+        for bytes in [serde_json::to_vec(&doc).unwrap(), glb(&doc, &good_bin())] {
+            let _ = read_gltf(&bytes, &SceneReadOptions::default(), &mut |_| Err("no files".into()));
+        }
+    }
+}
+
+/// The good document with a skin, a skinned triangle and a sparse accessor, for the odd-value
+/// property below.
+fn rich() -> (Value, Vec<u8>) {
+    let mut bin = good_bin();
+    let base = bin.len();
+    let identity: Vec<f32> = glam::Mat4::IDENTITY
+        .to_cols_array()
+        .iter()
+        .chain(glam::Mat4::IDENTITY.to_cols_array().iter())
+        .copied()
+        .collect();
+    let floats = |v: &[f32]| v.iter().flat_map(|f| f.to_le_bytes()).collect::<Vec<u8>>();
+    bin.extend(floats(&identity)); // 128 bytes of inverse bind matrices
+    bin.extend(floats(&[0.0, 1.0, 0.0, 0.0, 0.5, 0.0, 0.1, 1.0, 0.0])); // 36 bytes of positions
+    bin.extend([0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0]); // 12 bytes of joints
+    bin.extend(floats(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0])); // 48 bytes of weights
+    bin.extend([0, 0, 1, 0, 2, 0, 0, 0]); // indices, padded
+    bin.extend([1, 0, 0, 0]); // a sparse index
+    bin.extend(floats(&[0.0, 2.0, 0.0])); // its value
+    let mut doc = good();
+    let views = [
+        (base, 128),
+        (base + 128, 36),
+        (base + 164, 12),
+        (base + 176, 48),
+        (base + 224, 6),
+        (base + 232, 4),
+        (base + 236, 12),
+    ];
+    for (offset, length) in views {
+        doc["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"buffer": 0, "byteOffset": offset, "byteLength": length}));
+    }
+    let accessors = [
+        json!({"bufferView": 3, "componentType": 5126, "count": 2, "type": "MAT4"}),
+        json!({"bufferView": 4, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0.0, 0.0, 0.0], "max": [0.1, 1.0, 0.0],
+               "sparse": {"count": 1, "indices": {"bufferView": 8, "componentType": 5125}, "values": {"bufferView": 9}}}),
+        json!({"bufferView": 5, "componentType": 5121, "count": 3, "type": "VEC4"}),
+        json!({"bufferView": 6, "componentType": 5126, "count": 3, "type": "VEC4"}),
+        json!({"bufferView": 7, "componentType": 5123, "count": 3, "type": "SCALAR"}),
+    ];
+    doc["accessors"].as_array_mut().unwrap().extend(accessors);
+    doc["skins"] = json!([{"joints": [0, 1], "inverseBindMatrices": 3, "skeleton": 0}]);
+    doc["meshes"] =
+        json!([{"primitives": [{"attributes": {"POSITION": 4, "JOINTS_0": 5, "WEIGHTS_0": 6}, "indices": 7}]}]);
+    doc["nodes"].as_array_mut().unwrap().push(json!({"name": "Body", "mesh": 0, "skin": 0}));
+    doc["scenes"][0]["nodes"] = json!([0, 2]);
+    doc["buffers"][0] = json!({"byteLength": bin.len()});
+    (doc, bin)
+}
+
+#[test]
+fn the_rich_file_reads() {
+    let (doc, bin) = rich();
+    let file = read_gltf(&glb(&doc, &bin), &SceneReadOptions::default(), &mut |_| Err("no files".into())).unwrap();
+    assert_eq!(file.meshes.len(), 1);
+    assert_eq!(file.meshes[0].positions()[1], glam::Vec3::new(0.0, 2.0, 0.0), "the sparse value replaces vertex 1");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, ..ProptestConfig::default() })]
+
+    /// The same for a document with a skin, a mesh and a sparse accessor, as GLB.
+    #[test]
+    fn no_odd_value_in_a_skinned_file_panics(picks in proptest::collection::vec((any::<usize>(), 0usize..9), 1..4)) {
+        let (mut doc, bin) = rich();
+        let mut paths = Vec::new();
+        leaves(&doc, String::new(), &mut paths);
+        let odd = [json!(0), json!(1), json!(2), json!(5), json!(-1), json!(99), json!(4_294_967_295u64), json!("x"), json!(null)];
+        for (at, value) in picks {
+            let path = &paths[at % paths.len()];
+            if let Some(slot) = doc.pointer_mut(path) {
+                *slot = odd[value].clone();
+            }
+        }
+        let _ = read_gltf(&glb(&doc, &bin), &SceneReadOptions::default(), &mut |_| Err("no files".into()));
+    }
+}

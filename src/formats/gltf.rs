@@ -234,6 +234,7 @@ pub fn read_gltf(
     if !version.starts_with("2.") {
         return Err(GltfError::Invalid(format!("asset version '{version}'; only glTF 2.x is read")));
     }
+    check_enumerations(&json)?;
     let document = gltf::Gltf::from_slice(json_bytes)
         .map_err(|e| match e {
             gltf::Error::Validation(list) => GltfError::Invalid(
@@ -565,6 +566,70 @@ pub fn read_gltf(
         animation_name: anim_name,
     };
     Ok(GltfFile { clip, meshes, animations: infos, animation: chosen, source, warnings })
+}
+
+/// The `gltf` crate's validation leaves some enumerated fields and animation targets unchecked
+/// (its accessors then panic on them) and indexes a POSITION accessor unchecked; those fields
+/// are checked here first.
+fn check_enumerations(json: &serde_json::Value) -> Result<(), GltfError> {
+    let list = |v: &serde_json::Value, key: &str| v.get(key).and_then(|x| x.as_array()).cloned().unwrap_or_default();
+    let bad = |what: String| Err(GltfError::Invalid(what));
+    let nodes = list(json, "nodes").len() as u64;
+    for (i, a) in list(json, "animations").iter().enumerate() {
+        for (k, c) in list(a, "channels").iter().enumerate() {
+            let node = c.pointer("/target/node");
+            if node.is_some_and(|n| !n.as_u64().is_some_and(|n| n < nodes)) {
+                return bad(format!("animations[{i}].channels[{k}].target.node: {node:?} is not a node"));
+            }
+            let path = c.pointer("/target/path").and_then(|p| p.as_str());
+            if !matches!(path, Some("translation" | "rotation" | "scale" | "weights")) {
+                return bad(format!(
+                    "animations[{i}].channels[{k}].target.path: {path:?} is not translation, rotation, scale or weights"
+                ));
+            }
+        }
+        for (k, s) in list(a, "samplers").iter().enumerate() {
+            let how = s.get("interpolation");
+            if how.is_some_and(|h| !matches!(h.as_str(), Some("LINEAR" | "STEP" | "CUBICSPLINE"))) {
+                return bad(format!(
+                    "animations[{i}].samplers[{k}].interpolation: {how:?} is not LINEAR, STEP or CUBICSPLINE"
+                ));
+            }
+        }
+    }
+    let components = [5120, 5121, 5122, 5123, 5125, 5126];
+    for (i, a) in list(json, "accessors").iter().enumerate() {
+        let kind = a.get("type").and_then(|t| t.as_str());
+        if !matches!(kind, Some("SCALAR" | "VEC2" | "VEC3" | "VEC4" | "MAT2" | "MAT3" | "MAT4")) {
+            return bad(format!("accessors[{i}].type: {kind:?} is not an accessor type"));
+        }
+        let component = a.get("componentType").and_then(|c| c.as_u64());
+        if !component.is_some_and(|c| components.contains(&c)) {
+            return bad(format!("accessors[{i}].componentType: {component:?} is not a component type"));
+        }
+        if let Some(sparse) = a.get("sparse") {
+            let c = sparse.pointer("/indices/componentType").and_then(|c| c.as_u64());
+            if !matches!(c, Some(5121 | 5123 | 5125)) {
+                return bad(format!("accessors[{i}].sparse.indices.componentType: {c:?} is not an index type"));
+            }
+        }
+    }
+    let accessors = list(json, "accessors").len() as u64;
+    for (i, m) in list(json, "meshes").iter().enumerate() {
+        for (k, p) in list(m, "primitives").iter().enumerate() {
+            // The crate's own validation indexes the POSITION accessor without a bounds check.
+            let position = p.pointer("/attributes/POSITION");
+            if position.is_some_and(|a| !a.as_u64().is_some_and(|a| a < accessors)) {
+                return bad(format!(
+                    "meshes[{i}].primitives[{k}].attributes.POSITION: {position:?} is not an accessor"
+                ));
+            }
+            if p.get("mode").is_some_and(|v| !v.as_u64().is_some_and(|v| v <= 6)) {
+                return bad(format!("meshes[{i}].primitives[{k}].mode is not a primitive mode"));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The media type of an image by its bytes, else by its file name.

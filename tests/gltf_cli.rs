@@ -136,35 +136,34 @@ fn report_on_gltf_and_fbx_gives_the_bvh_figures() {
         let want = result(0);
         for (i, other) in others.iter().enumerate() {
             let (f32, got) = (result(1 + 2 * i), result(2 + 2 * i));
-            if got.method != want.method {
+            if got.chosen != want.chosen {
                 failures.push(format!(
                     "{other}: method {} where the BVH's is {}",
-                    got.method.name(),
-                    want.method.name()
+                    got.chosen.name(),
+                    want.chosen.name()
                 ));
             }
-            for (g, (w, f)) in [
-                (got.cycle.start(), (want.cycle.start(), f32.cycle.start())),
-                (got.cycle.end(), (want.cycle.end(), f32.cycle.end())),
-            ] {
+            for (g, (w, f)) in
+                [(got.start_secs, (want.start_secs, f32.start_secs)), (got.end_secs, (want.end_secs, f32.end_secs))]
+            {
                 if !within_rounding(g, w, f) {
                     failures.push(format!("{other}: cycle bound {g} where the BVH's is {w}"));
                 }
             }
-            for ((g, w), f) in got.results.iter().zip(&want.results).zip(&f32.results) {
-                match (&g.outcome, &w.outcome, &f.outcome) {
-                    (Ok((_, fg)), Ok((_, fw)), Ok((_, ff))) => {
+            for ((g, w), f) in got.methods.iter().zip(&want.methods).zip(&f32.methods) {
+                match (&g.1, &w.1, &f.1) {
+                    (Ok(fg), Ok(fw), Ok(ff)) => {
                         for ((x, y), z) in fg.values().iter().zip(fw.values()).zip(ff.values()) {
                             if !within_rounding(f64::from(*x), f64::from(y), f64::from(z)) {
                                 failures.push(format!(
                                     "{other} {}: {x} where the BVH gives {y} ({z} after a float32 round trip)",
-                                    g.method.name()
+                                    g.0.name()
                                 ));
                             }
                         }
                     }
                     (Err(_), Err(_), _) => {}
-                    _ => failures.push(format!("{other}: {} applies to one file and not the other", g.method.name())),
+                    _ => failures.push(format!("{other}: {} applies to one file and not the other", g.0.name())),
                 }
             }
         }

@@ -8,7 +8,7 @@ pub mod gltf;
 pub mod gltf_write;
 mod scene;
 
-pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh};
+pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh, write_bvh_to};
 pub use fbx::{FbxError, FbxFile, is_fbx, read_fbx};
 pub use gltf::{
     AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, SceneReadOptions, read_gltf, split_glb_json,

@@ -578,7 +578,7 @@ fn check_enumerations(json: &serde_json::Value) -> Result<(), GltfError> {
     for (i, a) in list(json, "animations").iter().enumerate() {
         for (k, c) in list(a, "channels").iter().enumerate() {
             let node = c.pointer("/target/node");
-            if node.is_some_and(|n| !n.as_u64().is_some_and(|n| n < nodes)) {
+            if node.is_some_and(|n| n.as_u64().is_none_or(|n| n >= nodes)) {
                 return bad(format!("animations[{i}].channels[{k}].target.node: {node:?} is not a node"));
             }
             let path = c.pointer("/target/path").and_then(|p| p.as_str());
@@ -619,12 +619,12 @@ fn check_enumerations(json: &serde_json::Value) -> Result<(), GltfError> {
         for (k, p) in list(m, "primitives").iter().enumerate() {
             // The crate's own validation indexes the POSITION accessor without a bounds check.
             let position = p.pointer("/attributes/POSITION");
-            if position.is_some_and(|a| !a.as_u64().is_some_and(|a| a < accessors)) {
+            if position.is_some_and(|a| a.as_u64().is_none_or(|a| a >= accessors)) {
                 return bad(format!(
                     "meshes[{i}].primitives[{k}].attributes.POSITION: {position:?} is not an accessor"
                 ));
             }
-            if p.get("mode").is_some_and(|v| !v.as_u64().is_some_and(|v| v <= 6)) {
+            if p.get("mode").is_some_and(|v| v.as_u64().is_none_or(|v| v > 6)) {
                 return bad(format!("meshes[{i}].primitives[{k}].mode is not a primitive mode"));
             }
         }

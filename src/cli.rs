@@ -5,7 +5,11 @@ use crate::cyclify::{
     WeightCurve, stream, with_closing_frame,
 };
 use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
-use crate::io::{AtomicFile, FileError, check_outputs, read_clip, write_atomic, write_clip};
+use crate::formats::{AnimationChoice, SceneReadOptions};
+use crate::io::{
+    AtomicFile, FileError, LoadedClip, OutputFormat, WriteOptions, check_outputs, read_clip, read_clip_with,
+    write_atomic, write_clip,
+};
 use crate::kinematics::{FootChoice, forward_kinematics};
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
@@ -23,22 +27,36 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Read a clip and write it again (BVH to BVH), keeping every joint's channel order.
+    /// Read a clip and write it again: BVH, glTF, GLB or FBX in; BVH, GLB or glTF (by the
+    /// output's extension) out. BVH to BVH keeps every joint's channel order.
     Convert {
         /// Input clip.
         input: PathBuf,
-        /// Output file.
+        /// Output file (.bvh, .glb or .gltf).
         #[arg(short, long)]
         output: PathBuf,
         /// Allow the output to be the input file.
         #[arg(long)]
         force: bool,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// glTF written back: replace the source animation instead of adding one.
+        #[arg(long)]
+        replace_animation: bool,
+    },
+    /// Describe a clip file: frames, rate, joints, and a glTF's animations or an FBX's takes
+    /// with their durations and joint counts, and its meshes.
+    Info {
+        /// Input clip.
+        input: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
     },
     /// Make one loop (or a stream of loops) and print the seam figures before and after.
     Loop(LoopArgs),
     /// Run every method on every clip and tabulate the seam figures.
     Report {
-        /// Clips or folders (searched recursively for .bvh files).
+        /// Clips or folders (searched recursively for .bvh, .gltf, .glb and .fbx files).
         #[arg(required = true)]
         paths: Vec<PathBuf>,
         /// Also write the table as CSV.
@@ -51,6 +69,8 @@ pub enum Command {
     Events {
         /// Input clip.
         input: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
         /// Print JSON (the format `loop --events` and the editor read back).
         #[arg(long)]
         json: bool,
@@ -62,14 +82,52 @@ pub enum Command {
     },
 }
 
+/// How to read a glTF or FBX file.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ReadArgs {
+    /// The glTF animation or FBX take to read, by name or index (default: the first).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+    /// Sample a glTF or FBX animation at this rate instead of its own key rate.
+    #[arg(long, value_name = "FPS", value_parser = parse_fps)]
+    pub fps: Option<f64>,
+}
+
+fn parse_fps(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.1..=10_000.0).contains(&v) => Ok(v),
+        _ => Err(format!("{text:?} is not a frame rate between 0.1 and 10000")),
+    }
+}
+
+impl ReadArgs {
+    pub fn options(&self) -> SceneReadOptions {
+        SceneReadOptions { animation: self.animation.as_deref().map(AnimationChoice::parse), fps: self.fps }
+    }
+
+    /// Reads the clip, printing what was odd about it.
+    pub fn read(&self, path: &std::path::Path) -> Result<LoadedClip> {
+        let file = read_clip_with(path, &self.options())?;
+        for w in &file.warnings {
+            eprintln!("warning: {}: {w}", path.display());
+        }
+        Ok(file)
+    }
+}
+
 /// Arguments of `cyclify loop`.
 #[derive(Args, Debug, Clone)]
 pub struct LoopArgs {
-    /// Input clip.
+    /// Input clip (.bvh, .gltf, .glb or .fbx).
     pub input: PathBuf,
-    /// Output BVH file.
+    /// Output file: .bvh, .glb or .gltf (with a .bin beside it).
     #[arg(short, long)]
     pub output: PathBuf,
+    #[command(flatten)]
+    pub read: ReadArgs,
+    /// glTF written back: replace the source animation instead of adding `NAME_loop`.
+    #[arg(long)]
+    pub replace_animation: bool,
     #[arg(long, value_enum, default_value_t = Method::Auto)]
     pub method: Method,
     /// `auto`, a candidate number (0, 1, ...), or a span: seconds `1.2..2.4` or frames `120f..240f`.
@@ -178,13 +236,18 @@ impl DetectArgs {
 /// Runs a subcommand.
 pub fn run(command: Command) -> Result<()> {
     match command {
-        Command::Convert { input, output, force } => {
-            check_paths(&[&input], &[&output], Some(force))?;
-            let file = read_clip(&input)?;
-            for w in &file.warnings {
-                eprintln!("warning: {}: {w}", input.display());
-            }
-            write_clip(&output, &file.clip)?;
+        Command::Convert { input, output, force, read, replace_animation } => {
+            let outputs = crate::io::output_files(&output);
+            check_paths(&[&input], &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), Some(force))?;
+            OutputFormat::of(&output)?;
+            let file = read.read(&input)?;
+            let converted = format!("{}_converted", source_name(&file));
+            let options = WriteOptions {
+                source: Some(&file),
+                animation_name: Some(&converted).filter(|_| !replace_animation).map(String::as_str),
+                replace_animation,
+            };
+            write_clip(&output, &file.clip, &options)?;
             eprintln!(
                 "wrote {} ({} frames, {} joints)",
                 output.display(),
@@ -194,13 +257,11 @@ pub fn run(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Loop(args) => run_loop(&args),
+        Command::Info { input, read } => run_info(&input, &read),
         Command::Report { paths, csv, detect } => run_report(&paths, csv.as_deref(), &detect),
-        Command::Events { input, json, curve, detect } => {
+        Command::Events { input, read, json, curve, detect } => {
             check_paths(&[&input], curve.as_deref().as_slice(), None)?;
-            let file = read_clip(&input)?;
-            for w in &file.warnings {
-                eprintln!("warning: {}: {w}", input.display());
-            }
+            let file = read.read(&input)?;
             let clip = &file.clip;
             let poses = forward_kinematics(clip);
             let analysis = analyse(clip, &poses, &detect.options()).with_context(|| input.display().to_string())?;
@@ -299,11 +360,10 @@ fn check_paths(inputs: &[&Path], outputs: &[&Path], force: Option<bool>) -> Resu
 fn run_loop(args: &LoopArgs) -> Result<()> {
     let mut inputs = vec![args.input.as_path()];
     inputs.extend(args.events.as_deref());
-    check_paths(&inputs, &[&args.output], Some(args.force))?;
-    let file = read_clip(&args.input)?;
-    for w in &file.warnings {
-        eprintln!("warning: {}: {w}", args.input.display());
-    }
+    let outputs = crate::io::output_files(&args.output);
+    check_paths(&inputs, &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), Some(args.force))?;
+    let format = OutputFormat::of(&args.output)?;
+    let file = args.read.read(&args.input)?;
     let clip = &file.clip;
     let detect = args.detect.options();
     let events = match &args.events {
@@ -334,14 +394,69 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         RootArg::Travel => RootMode::Travel,
         RootArg::InPlace => RootMode::InPlace,
     };
-    let out = if args.closing_frame && args.repeat == 1 {
+    let repeats = args.repeat as usize;
+    let out = if format.wants_closing_key() {
+        // Played by time: the last key, at repeats * L / fps, is the pose the next play
+        // starts from, so a player that wraps interpolates across the seam.
+        let frames = repeats * report.result.clip.frame_count() + 1;
+        stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
+    } else if args.closing_frame && args.repeat == 1 {
         with_closing_frame(&cyclifier.rig, &report.result, mode)?
     } else {
-        stream(&cyclifier.rig, &report.result, args.repeat as usize, mode)?
+        stream(&cyclifier.rig, &report.result, repeats, mode)?
     };
-    write_clip(&args.output, &out)?;
+    let options = WriteOptions { source: Some(&file), animation_name: None, replace_animation: args.replace_animation };
+    write_clip(&args.output, &out, &options)?;
     print_report(&args.input, &report);
     eprintln!("wrote {} ({} frames)", args.output.display(), out.frame_count());
+    Ok(())
+}
+
+/// The name of what a clip was read from: its animation or take, else the file's stem.
+fn source_name(file: &LoadedClip) -> String {
+    file.animation
+        .and_then(|i| file.animations.get(i))
+        .map(|a| a.name.clone())
+        .or_else(|| file.path.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "clip".into())
+}
+
+fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
+    let file = read.read(input)?;
+    let clip = &file.clip;
+    println!(
+        "{}: {}, {} frames at {:.3} fps ({:.3} s), {} joints ({} with position channels)",
+        input.display(),
+        file.format.name(),
+        clip.frame_count(),
+        1.0 / clip.frame_time_secs(),
+        clip.duration_secs(),
+        clip.skeleton().len(),
+        clip.skeleton().translated_joints().len()
+    );
+    if !file.animations.is_empty() {
+        let kind = match (file.format == crate::io::Format::Fbx, file.animations.len() == 1) {
+            (true, true) => "take",
+            (true, false) => "takes",
+            (false, true) => "animation",
+            (false, false) => "animations",
+        };
+        println!("{} {kind}:", file.animations.len());
+        for a in &file.animations {
+            let mark = if Some(a.index) == file.animation { "*" } else { " " };
+            let rate = a.key_fps.map(|f| format!("{f:.3} fps")).unwrap_or_else(|| "one key".into());
+            println!(
+                " {mark} {:>3}  {:<32} {:>9.3} s  {:>4} joints  {rate}",
+                a.index,
+                format!("'{}'", a.name),
+                a.duration_secs,
+                a.joints
+            );
+        }
+    }
+    for m in &file.meshes {
+        println!("mesh '{}': {} vertices, {} triangles", m.name, m.positions().len(), m.triangle_count());
+    }
     Ok(())
 }
 
@@ -389,8 +504,8 @@ fn print_report(input: &std::path::Path, r: &CyclifyReport) {
     println!("result: {} (frames {})", r.method.name(), r.result.clip.frame_count());
 }
 
-/// The clips a list of paths names: each file given, and every `.bvh` file below each folder
-/// given, sorted, each file once. The walk follows symbolic links but enters each folder once,
+/// The clips a list of paths names: each file given, and every `.bvh`, `.gltf`, `.glb` and
+/// `.fbx` file below each folder given, sorted, each file once. The walk follows symbolic links but enters each folder once,
 /// so links that loop back are harmless. A path that does not exist or a folder that cannot be
 /// read is a problem (path, why), reported with the clips.
 pub fn walk_clips(paths: &[PathBuf]) -> (Vec<PathBuf>, Vec<(PathBuf, String)>) {
@@ -436,7 +551,7 @@ pub fn walk_clips(paths: &[PathBuf]) -> (Vec<PathBuf>, Vec<(PathBuf, String)>) {
                     }
                     Err(e) => problems.push((p, format!("cannot read the folder: {e}"))),
                 }
-            } else if (&p == given || p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh"))) && first_visit(&m) {
+            } else if (&p == given || p.extension().is_some_and(is_clip_extension)) && first_visit(&m) {
                 files.push(p);
             }
         }
@@ -444,6 +559,11 @@ pub fn walk_clips(paths: &[PathBuf]) -> (Vec<PathBuf>, Vec<(PathBuf, String)>) {
     files.sort();
     problems.sort();
     (files, problems)
+}
+
+/// True for the extensions of the formats cyclify reads.
+fn is_clip_extension(e: &std::ffi::OsStr) -> bool {
+    ["bvh", "gltf", "glb", "fbx"].iter().any(|x| e.eq_ignore_ascii_case(x))
 }
 
 /// [`walk_clips`], failing on the first problem.
@@ -597,7 +717,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
     use indicatif::{ProgressBar, ProgressStyle};
     use std::io::Write as _;
     let (files, mut failures) = walk_clips(paths);
-    anyhow::ensure!(!files.is_empty() || !failures.is_empty(), "no .bvh files in {paths:?}");
+    anyhow::ensure!(!files.is_empty() || !failures.is_empty(), "no .bvh, .gltf, .glb or .fbx files in {paths:?}");
     let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
     check_paths(&inputs, csv.as_slice(), None)?;
     let mut table = csv.map(AtomicFile::create).transpose()?;

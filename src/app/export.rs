@@ -143,7 +143,7 @@ pub fn export_to(app: &mut EditorApp, path: &Path, s: &ExportState) -> Result<us
         bail!("{}: {why}", s.format.name());
     }
     let clip = output_clip(app, s)?;
-    write_clip(path, &clip)?;
+    write_clip(path, &clip, &crate::io::WriteOptions::default())?;
     let frames = clip.frame_count();
     app.last_export = Some(path.to_owned());
     let where_ = path.parent().map(|p| p.display().to_string()).unwrap_or_default();

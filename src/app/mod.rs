@@ -344,7 +344,9 @@ impl EditorApp {
         if self.system_dialogs {
             let (tx, rx) = std::sync::mpsc::channel();
             std::thread::spawn(move || {
-                let picked = pollster_block(rfd::AsyncFileDialog::new().add_filter("BVH", &["bvh"]).pick_file());
+                let picked = pollster_block(
+                    rfd::AsyncFileDialog::new().add_filter("Motion clips", &["bvh", "gltf", "glb", "fbx"]).pick_file(),
+                );
                 let _ = tx.send(picked.map(|f| f.path().to_owned()));
             });
             self.file_dialog = Some((rx, std::time::Instant::now()));

@@ -85,7 +85,7 @@ fn write(c: &mut Criterion) {
             })
         });
         g.bench_function(format!("{name}/to_file_atomically"), |b| {
-            b.iter(|| cyclify::io::write_clip(&path, black_box(take)).unwrap())
+            b.iter(|| cyclify::io::write_clip(&path, black_box(take), &cyclify::io::WriteOptions::default()).unwrap())
         });
     }
     let _ = std::fs::remove_file(&path);
@@ -98,7 +98,7 @@ fn loop_file(input: &Path, output: &Path) -> usize {
     let c = Cyclifier::new(&file.clip, &EventOptions::default(), None).unwrap();
     let r = c.run(&CyclifyOptions::default()).unwrap();
     let out = stream(&c.rig, &r.result, 1, RootMode::Travel).unwrap();
-    cyclify::io::write_clip(output, &out).unwrap();
+    cyclify::io::write_clip(output, &out, &cyclify::io::WriteOptions::default()).unwrap();
     out.frame_count()
 }
 
@@ -108,7 +108,7 @@ fn one_hour(c: &mut Criterion) {
     for (name, make) in [("walking", walking_hour as fn() -> Clip), ("standing_still", standing_hour)] {
         let input = scratch(&format!("{name}.bvh"));
         let output = scratch(&format!("{name}.loop.bvh"));
-        cyclify::io::write_clip(&input, &make()).unwrap();
+        cyclify::io::write_clip(&input, &make(), &cyclify::io::WriteOptions::default()).unwrap();
         g.throughput(Throughput::Bytes(std::fs::metadata(&input).unwrap().len()));
         g.bench_function(name, |b| b.iter(|| loop_file(black_box(&input), &output)));
         let _ = std::fs::remove_file(&input);

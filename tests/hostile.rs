@@ -1081,7 +1081,7 @@ fn a_stopped_write_leaves_nothing_behind() {
     // A take long enough that writing it takes a while: the walker for 20 minutes at 120 fps.
     let take = common::Walker { frames: 144_000, fps: 120.0, ..Default::default() }.clip();
     let input = dir.join("take.bvh");
-    cyclify::io::write_clip(&input, &take).unwrap();
+    cyclify::io::write_clip(&input, &take, &cyclify::io::WriteOptions::default()).unwrap();
     let output = dir.join("out.bvh");
     std::fs::write(&output, "previous").unwrap();
     let mut stopped = 0;

@@ -179,8 +179,11 @@ impl SeamFigures {
         if self.accel_ratio > self.class.accel_limit() {
             out.push(format!("accel {:.2} > {}", self.accel_ratio, self.class.accel_limit()));
         }
-        if self.foot_skate > FOOT_SKATE_LIMIT * self.foot_skate_original {
-            out.push(format!("skate {:.3} > {FOOT_SKATE_LIMIT}x {:.3}", self.foot_skate, self.foot_skate_original));
+        if self.foot_skate > foot_skate_allowed(self.foot_skate_original) {
+            out.push(format!(
+                "skate {:.3} > {FOOT_SKATE_LIMIT}x {:.3} + {FOOT_SKATE_SLACK}",
+                self.foot_skate, self.foot_skate_original
+            ));
         }
         out
     }

@@ -19,7 +19,7 @@ pub use auto::{
 };
 pub use baselines::{crossfade, inertialize, offset_linear, raw_cut, rest_spread};
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
-pub use fidelity::{Limbs, NEAREST_TOLERANCE, POSE_SAMPLES, Take};
+pub use fidelity::{KEPT_RATIO, Limbs, NEAREST_TOLERANCE, POSE_SAMPLES, Take};
 pub use footlock::lock_feet;
 pub use metrics::{
     FOOT_SKATE_LIMIT, FOOT_SKATE_SLACK, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,

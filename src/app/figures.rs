@@ -157,9 +157,9 @@ pub const ROWS: &[FigureRow] = &[
     FigureRow {
         name: "pose deviation",
         unit: "% ht",
-        tip: "Mean distance of the loop's poses from the nearest pose anywhere in the original take, in percent of body height: blind to phase and timing, high for poses the capture never held. The bar: 3% for gait, 5% for other motion.",
+        tip: "Mean distance of the loop's poses from the nearest pose anywhere in the original take, in percent of body height: blind to phase and timing, high for poses the capture never held. The raw cut is the take, so it has none; the bar: 3% for gait, 5% for other motion.",
         value: |f| f.pose_deviation,
-        better: Better::Lower,
+        better: Better::Neither,
         bar: Some(|f| f.class.pose_deviation_limit()),
         decimals: 2,
         travel: false,

@@ -243,6 +243,30 @@ impl SeamFigures {
         "meets_bar",
     ];
 
+    /// Every figure as a number, in the order of [`SeamFigures::CSV_COLUMNS`] without the class
+    /// and the two verdicts (0 for a laterality that does not apply): for comparing two loops
+    /// figure by figure.
+    pub fn values(&self) -> [f32; 16] {
+        [
+            self.step_ratio,
+            self.accel_ratio,
+            self.max_joint_step_ratio,
+            self.deviation,
+            self.foot_skate,
+            self.foot_skate_original,
+            self.joint_range_ok,
+            self.joint_range_excess_deg,
+            self.loop_delta_distance,
+            self.loop_delta_yaw_deg,
+            self.interior_pop,
+            self.interior_accel,
+            self.turn_error_deg,
+            self.laterality.unwrap_or(0.0),
+            self.laterality_original.unwrap_or(0.0),
+            self.pose_deviation,
+        ]
+    }
+
     /// The figures as CSV fields (an empty field for a laterality that does not apply).
     pub fn csv_values(&self) -> Vec<String> {
         let opt = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());

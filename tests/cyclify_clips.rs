@@ -73,16 +73,20 @@ fn check_stream(c: &Cyclifier, loop_piece: &cyclify::cyclify::Piece) -> StreamCh
 /// meets the whole bar (fidelity, seam and foot skate), and so does a stream of three loops
 /// read back as plain joint positions: no pop at any seam, every repetition turning like the
 /// raw cut. At least 95% of the clips, and every gait clip.
+/// One clip's outcome: its table line, whether it meets the whole bar (loop and stream), whether
+/// its loop is judged as gait, and what it misses.
+type ClipOutcome = (String, bool, bool, String);
+
 #[test]
 fn auto_meets_the_whole_bar_on_the_shared_clips_in_a_loop_and_in_a_stream() {
     use rayon::prelude::*;
     let dir = common::shared_clips();
     let files = common::all_shared_clips();
-    let rows: Vec<(String, Result<(String, bool, bool, String), String>)> = files
+    let rows: Vec<(String, Result<ClipOutcome, String>)> = files
         .par_iter()
         .map(|path| {
             let rel = path.strip_prefix(&dir).unwrap().to_string_lossy().replace('\\', "/");
-            let result = (|| -> Result<(String, bool, bool, String), String> {
+            let result = (|| -> Result<ClipOutcome, String> {
                 let clip = cyclify::io::read_clip(path).map_err(|e| e.to_string())?.clip;
                 let c = Cyclifier::new(&clip, &EventOptions::default(), None).map_err(|e| e.to_string())?;
                 let r = c.run(&CyclifyOptions::default()).map_err(|e| e.to_string())?;

@@ -1,6 +1,6 @@
 //! Cyclification benchmarks: one technique on a 120-frame, 31-joint cycle; `auto` on a
 //! one-minute 120 fps take including cycle extraction; the fidelity figures' own cost on that
-//! take; `cyclify report` over every shared clip (reading, detection, every method, in
+//! take, and what measuring the take adds to the key-event step it runs beside; `cyclify report` over every shared clip (reading, detection, every method, in
 //! parallel). They read `../shared/clips`.
 
 mod common;
@@ -82,6 +82,19 @@ fn fidelity(c: &mut Criterion) {
     let limbs = Limbs::of(&cy.rig);
     g.bench_function(format!("laterality_of_{}_loops", loops.len()), |b| {
         b.iter(|| loops.iter().map(|f| limbs.speeds(black_box(f), take.frame_time_secs()).len()).sum::<usize>())
+    });
+    // As `auto` runs it: the take measured on a second core while the key events are found.
+    // The difference between these two is what the take's measurement adds to auto's time.
+    g.bench_function("key_events_alone", |b| {
+        b.iter(|| cyclify::events::analyse(black_box(&take), &poses, &EventOptions::default()).unwrap())
+    });
+    g.bench_function("key_events_with_take_index_alongside", |b| {
+        b.iter(|| {
+            rayon::join(
+                || cyclify::events::analyse(black_box(&take), &poses, &EventOptions::default()).unwrap(),
+                || Take::of_poses(&cy.rig, black_box(&take), &poses, 0..take.frame_count()),
+            )
+        })
     });
     g.finish();
 }

@@ -7,7 +7,7 @@ use super::playback::Frames;
 use super::state::Document;
 use super::worker::Computed;
 use super::{Layout, ViewSettings};
-use crate::kinematics::ModelPoses;
+use crate::kinematics::{ModelPoses, skinning_matrices};
 use egui::{Color32, Pos2, Stroke, Vec2};
 use glam::{Mat4, Vec3};
 
@@ -251,21 +251,11 @@ fn scene(doc: &Document, c: &Computed, camera: &Camera, frames: &Frames, opts: &
                 }
             }
         }
+        let shift = Mat4::from_translation(a.shift);
         let skinning = doc
             .meshes
             .iter()
-            .map(|m| {
-                (0..sk.len())
-                    .map(|j| {
-                        let id = crate::model::JointId(j);
-                        let model = Mat4::from_rotation_translation(
-                            a.poses.rotation(a.frame, id),
-                            a.poses.position(a.frame, id) + a.shift,
-                        );
-                        model * m.inverse_bind_of(id)
-                    })
-                    .collect()
-            })
+            .map(|m| skinning_matrices(m, a.poses, a.frame).into_iter().map(|s| shift * s).collect())
             .collect();
         meshes.push((skinning, rgba_alpha(a.color, a.alpha)));
     }

@@ -5,6 +5,9 @@
 use super::EditorApp;
 use std::path::{Path, PathBuf};
 
+/// The files a clip is opened from (the system dialog's filter, the browser's).
+pub const CLIP_EXTENSIONS: [&str; 4] = ["bvh", "gltf", "glb", "fbx"];
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
     /// Pick an existing clip to open.
@@ -30,7 +33,7 @@ pub struct FileBrowser {
 
 impl FileBrowser {
     pub fn open_file(dir: PathBuf) -> FileBrowser {
-        FileBrowser::new(Mode::Open, dir, String::new(), vec!["bvh".into()])
+        FileBrowser::new(Mode::Open, dir, String::new(), CLIP_EXTENSIONS.iter().map(|e| e.to_string()).collect())
     }
 
     pub fn save_file(dir: PathBuf, name: String, extension: &str) -> FileBrowser {

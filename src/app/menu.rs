@@ -51,9 +51,15 @@ fn file_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
     });
     ui.separator();
     let has_doc = app.document.is_some();
+    let sidecar = app.document.as_ref().map_or_else(
+        || "NAME.bvh.cyclify.json".to_string(),
+        |d| super::state::sidecar_path(&d.path).file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+    );
     let save = ui
         .add_enabled(has_doc, egui::Button::new("Save Events and Settings  (Ctrl+S)"))
-        .on_hover_text("Writes the key events and settings beside the clip (NAME.bvh.cyclify.json); reopening the clip restores them")
+        .on_hover_text(format!(
+            "Writes the key events and settings beside the clip ({sidecar}); reopening the clip restores them"
+        ))
         .on_disabled_hover_text("no clip is open");
     if save.clicked() {
         app.save_sidecar();
@@ -117,7 +123,8 @@ fn view_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
     ui.radio_value(&mut app.view.layout, Layout::SideBySide, "Side by side  (O)");
     ui.radio_value(&mut app.view.layout, Layout::Overlaid, "Overlaid, corrected translucent  (O)");
     ui.separator();
-    ui.checkbox(&mut app.view.mesh, "Mesh").on_hover_text("The skinned mesh (boxes around the bones for a BVH file)");
+    ui.checkbox(&mut app.view.mesh, "Mesh")
+        .on_hover_text("The file's skinned mesh (glTF, FBX), or boxes around the bones for a file without one (BVH)");
     ui.checkbox(&mut app.view.bones, "Bones").on_hover_text("The bones, on top of the mesh");
     ui.checkbox(&mut app.view.contacts, "Contacts").on_hover_text("Planted feet marked in yellow");
     ui.checkbox(&mut app.view.follow, "Follow camera").on_hover_text("The camera follows the avatars as they travel");

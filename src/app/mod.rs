@@ -71,8 +71,6 @@ pub struct Toast {
 /// Everything the window holds.
 pub struct EditorApp {
     pub document: Option<Document>,
-    /// The clip shared with the worker, for the current document.
-    shared_clip: Option<Arc<crate::model::Clip>>,
     pub computed: Option<Computed>,
     pub compute_error: Option<String>,
     /// The revision the UI last asked for.
@@ -137,7 +135,6 @@ impl EditorApp {
     pub fn headless(worker: Option<Worker>) -> EditorApp {
         EditorApp {
             document: None,
-            shared_clip: None,
             computed: None,
             compute_error: None,
             requested: None,
@@ -192,7 +189,6 @@ impl EditorApp {
                 if let Some(r) = &doc.restored {
                     self.toast = Some(Toast { text: r.clone(), until: None });
                 }
-                self.shared_clip = Some(Arc::new(doc.clip.clone()));
                 self.document = Some(doc);
                 self.computed = None;
                 self.compute_error = None;
@@ -213,10 +209,10 @@ impl EditorApp {
 
     /// Asks for a result for the document's current revision.
     pub fn request(&mut self) {
-        let (Some(doc), Some(clip)) = (&self.document, &self.shared_clip) else { return };
+        let Some(doc) = &self.document else { return };
         let job = Job {
             revision: doc.revision,
-            clip: clip.clone(),
+            clip: doc.clip.clone(),
             // Unedited events: let the core detect them itself (it may take a one-cycle clip as
             // a loop); edited ones drive it as they are.
             events: doc.events_edited().then(|| doc.events.clone()),
@@ -345,7 +341,7 @@ impl EditorApp {
             let (tx, rx) = std::sync::mpsc::channel();
             std::thread::spawn(move || {
                 let picked = pollster_block(
-                    rfd::AsyncFileDialog::new().add_filter("Motion clips", &["bvh", "gltf", "glb", "fbx"]).pick_file(),
+                    rfd::AsyncFileDialog::new().add_filter("Motion clips", &browser::CLIP_EXTENSIONS).pick_file(),
                 );
                 let _ = tx.send(picked.map(|f| f.path().to_owned()));
             });

@@ -33,9 +33,29 @@ fn foot_lock_description(f: FootLock) -> &'static str {
     }
 }
 
+/// The file's format, the animation read from it, and what the avatars are drawn with.
+pub fn file_summary(doc: &super::state::Document) -> String {
+    let f = &doc.file;
+    let mut out = format!("{}, {} joints", f.format.name(), doc.clip.skeleton().len());
+    if let Some(i) = f.animation
+        && let Some(a) = f.animations.get(i)
+    {
+        let what = if f.format == crate::io::Format::Fbx { "take" } else { "animation" };
+        out += &format!(", {what} '{}' ({} of {})", a.name, i + 1, f.animations.len());
+    }
+    let triangles: usize = doc.meshes.iter().map(|m| m.triangle_count()).sum();
+    if doc.meshes_from_file {
+        let names: Vec<String> = doc.meshes.iter().map(|m| format!("'{}'", m.name)).collect();
+        out += &format!("; mesh {} ({triangles} triangles)", names.join(", "));
+    } else {
+        out += &format!("; box body ({triangles} triangles)");
+    }
+    out
+}
+
 pub fn settings_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let Some(doc) = app.document.as_mut() else {
-        ui.label("Open a BVH file: File > Open, drop one on the window, or pass its path.");
+        ui.label("Open a clip (BVH, glTF, GLB or FBX): File > Open, drop one on the window, or pass its path.");
         return;
     };
     ui.label(format!(
@@ -45,6 +65,9 @@ pub fn settings_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         doc.clip.duration_secs(),
         doc.events.len()
     ));
+    ui.small(file_summary(doc)).on_hover_text(
+        "The avatars are the file's skinned meshes (glTF, FBX), or boxes around the bones for a file without one (BVH)",
+    );
     let mut s = doc.settings.clone();
     ui.heading("Cyclification");
     let picked = app.computed.as_ref().map(|c| c.report.method);

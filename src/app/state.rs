@@ -4,11 +4,12 @@
 use crate::cyclify::{CycleChoice, CyclifyOptions, FootLock, Method, RootBlend, RootMode, WeightCurve};
 use crate::events::Contacts;
 use crate::events::{EventKind, EventOptions, EventsDocument, KeyEvent, Side, analyse};
-use crate::io::{read_clip, write_atomic};
+use crate::io::{LoadedClip, read_clip, write_atomic};
 use crate::kinematics::{ModelPoses, bone_mesh, forward_kinematics};
-use crate::model::{Clip, JointId, Skeleton, SkinnedMesh};
+use crate::model::{Clip, SkinnedMesh};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Settings that drive the core; saved beside the clip with the events.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -91,7 +92,12 @@ pub struct Sidecar {
 /// An open clip with its edits.
 pub struct Document {
     pub path: PathBuf,
-    pub clip: Clip,
+    /// The take (shared with the worker).
+    pub clip: Arc<Clip>,
+    /// The file as read: its format, meshes, animations and, for glTF, the whole document,
+    /// which exports write back. Its `clip` is cut to the first frame (the take is `clip`
+    /// above); only its skeleton matters to a write.
+    pub file: LoadedClip,
     pub events: Vec<KeyEvent>,
     /// The events as detected when the clip was opened.
     pub detected: Vec<KeyEvent>,
@@ -107,6 +113,8 @@ pub struct Document {
     /// The meshes drawn for the avatars: the file's skinned meshes, or boxes rigidly bound to
     /// the bones for a file without any (BVH).
     pub meshes: Vec<SkinnedMesh>,
+    /// Whether `meshes` are the file's own (else the box body).
+    pub meshes_from_file: bool,
     /// Different for every document opened (the renderer uploads a document's meshes once).
     pub generation: u64,
     pub undo: Vec<Snapshot>,
@@ -122,30 +130,6 @@ pub struct Document {
     pub warnings: Vec<String>,
     /// The state before a drag began: a whole drag is one undo step.
     gesture: Option<Snapshot>,
-}
-
-/// The mesh without the triangles moved by joints `keep` refuses (none when nothing is left).
-fn only_joints(mesh: &SkinnedMesh, sk: &Skeleton, keep: impl Fn(usize) -> bool) -> Option<SkinnedMesh> {
-    let kept = |v: u32| {
-        let v = v as usize;
-        mesh.joints()[v].iter().zip(mesh.weights()[v]).all(|(j, w)| w == 0.0 || keep(usize::from(*j)))
-    };
-    let indices: Vec<u32> =
-        mesh.indices().chunks(3).filter(|t| t.iter().all(|v| kept(*v))).flatten().copied().collect();
-    if indices.is_empty() {
-        return None;
-    }
-    SkinnedMesh::new(
-        mesh.name.clone(),
-        sk,
-        mesh.positions().to_vec(),
-        mesh.normals().to_vec(),
-        mesh.joints().to_vec(),
-        mesh.weights().to_vec(),
-        indices,
-        mesh.inverse_bind().to_vec(),
-    )
-    .ok()
 }
 
 static NEXT_GENERATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -168,18 +152,17 @@ pub fn recovery_path(path: &Path) -> PathBuf {
 impl Document {
     /// Reads a clip, its sidecar if there is one (hand edits come back), else detects events.
     pub fn open(path: &Path) -> Result<Document> {
-        let file = read_clip(path)?;
-        let clip = file.clip;
+        let mut file = read_clip(path)?;
+        let first = file.clip.slice(0, 1);
+        let clip = Arc::new(std::mem::replace(&mut file.clip, first));
         let poses = forward_kinematics(&clip);
         let analysis = analyse(&clip, &poses, &EventOptions::default()).with_context(|| path.display().to_string())?;
         let h = analysis.body.height;
         let distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
-        // The box body, less boxes on joints above the pelvis (a reference joint on the floor
-        // whose "bone" would reach up or across to the hips wherever they are).
-        let sk = clip.skeleton();
-        let pelvis = analysis.body.pelvis;
-        let in_body = |j: usize| sk.ancestors(JointId(j)).any(|a| a == pelvis);
-        let meshes = bone_mesh(&clip, 0, h).ok().and_then(|m| only_joints(&m, sk, in_body)).into_iter().collect();
+        // The file's skinned meshes (glTF, FBX), else the box body bound on the first frame.
+        let meshes_from_file = !file.meshes.is_empty();
+        let meshes =
+            if meshes_from_file { file.meshes.clone() } else { bone_mesh(&clip, 0, h).ok().into_iter().collect() };
         let mut doc = Document {
             path: path.to_owned(),
             detected: analysis.events.clone(),
@@ -190,15 +173,17 @@ impl Document {
             contacts: analysis.contacts,
             body_height: h,
             meshes,
+            meshes_from_file,
             generation: NEXT_GENERATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             undo: Vec::new(),
             redo: Vec::new(),
             saved: Snapshot { events: analysis.events, settings: Settings::default() },
             restored: None,
             revision: 0,
-            warnings: file.warnings.iter().map(|w| w.to_string()).collect(),
+            warnings: file.warnings.clone(),
             gesture: None,
             clip,
+            file,
         };
         let read = |side: &Path, doc: &Document| -> Result<Snapshot> {
             let text = std::fs::read_to_string(side).with_context(|| side.display().to_string())?;

@@ -530,6 +530,25 @@ fn rest_bone_mesh(clip: &Clip, body: Option<&Body>) -> Option<SkinnedMesh> {
     bone_mesh(&rest, 0, height).ok()
 }
 
+impl LoadedClip {
+    /// The files the clip was read from: the file itself and, for a `.gltf`, the buffers and
+    /// images it refers to beside it (an output must be none of them).
+    pub fn files(&self) -> Vec<PathBuf> {
+        let mut files = vec![self.path.clone()];
+        let Some(gltf) = self.gltf.as_ref().filter(|_| self.format == Format::Gltf) else { return files };
+        let dir = self.path.parent().map(Path::to_owned).unwrap_or_default();
+        for list in ["buffers", "images"] {
+            let uris = gltf.json.get(list).and_then(|v| v.as_array()).into_iter().flatten();
+            for uri in uris.filter_map(|x| x.get("uri").and_then(|u| u.as_str())) {
+                if !uri.starts_with("data:") {
+                    files.push(dir.join(file_name_of_uri(uri)));
+                }
+            }
+        }
+        files
+    }
+}
+
 /// The file formats cyclify reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {

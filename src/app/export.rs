@@ -1,12 +1,18 @@
-//! Export As: where (a path, typed or browsed), which format, one loop or a stream of loops,
-//! the closing frame, the root (travel or in place), and a frame range of the output. An
-//! existing file is replaced only after asking, the open clip never; the write is atomic, and
-//! a toast says what was written where.
+//! Export As: where (a path, typed or browsed), which format (BVH, glTF with its .bin, GLB),
+//! one loop or a stream of loops, the closing frame, the root (travel or in place), a frame
+//! range of the output, and for a glTF source whether the loop replaces its animation. An
+//! existing file is replaced only after asking, the files the clip was read from never; the
+//! writes are atomic, and a toast says what was written where.
+//!
+//! A glTF or GLB export of a glTF input is the source document written back whole with the
+//! loop added as `NAME_loop`; of an FBX input, a new document with the FBX's meshes; of a BVH
+//! input, a new document with the box body the view shows. glTF loops end on a closing key
+//! at `L / fps` (the pose the next repetition starts from), as the command line writes them.
 
 use super::state::Document;
 use super::{EditorApp, Toast};
 use crate::cyclify::{RootMode, stream, with_closing_frame};
-use crate::io::{check_outputs, write_clip};
+use crate::io::{OutputFormat, WriteOptions, check_outputs, output_files, write_clip};
 use anyhow::{Result, bail};
 use std::path::{Path, PathBuf};
 
@@ -37,11 +43,35 @@ impl Format {
         }
     }
 
-    /// Whether this build writes the format, or why not.
-    pub fn available(self) -> Result<(), &'static str> {
+    /// What the format is, for its button's tooltip.
+    pub fn description(self) -> &'static str {
         match self {
-            Format::Bvh => Ok(()),
-            Format::Gltf | Format::Glb => Err("writing glTF and GLB is not part of this build yet"),
+            Format::Bvh => "Motion only: the skeleton and one frame of channels per line",
+            Format::Gltf => "glTF 2.0 as JSON (.gltf) with its data in a .bin file of the same name beside it",
+            Format::Glb => "glTF 2.0 in one binary file (.glb)",
+        }
+    }
+
+    /// The format a file name asks for.
+    pub fn of(path: &Path) -> Option<Format> {
+        match OutputFormat::of(path).ok()? {
+            OutputFormat::Bvh => Some(Format::Bvh),
+            OutputFormat::Gltf => Some(Format::Gltf),
+            OutputFormat::Glb => Some(Format::Glb),
+        }
+    }
+
+    /// Played by time (glTF): a loop ends on a closing key.
+    pub fn closing_key(self) -> bool {
+        self != Format::Bvh
+    }
+
+    /// The format an export of a file of `input` format starts with: the same, FBX as GLB.
+    pub fn for_input(input: crate::io::Format) -> Format {
+        match input {
+            crate::io::Format::Bvh => Format::Bvh,
+            crate::io::Format::Gltf => Format::Gltf,
+            crate::io::Format::Glb | crate::io::Format::Fbx => Format::Glb,
         }
     }
 }
@@ -67,6 +97,9 @@ pub struct ExportState {
     pub root: RootMode,
     /// Frames of the output to write, first and last (inclusive); `None`: all.
     pub range: Option<(usize, usize)>,
+    /// glTF written back: the loop replaces the animation it was made from instead of being
+    /// added beside it.
+    pub replace_animation: bool,
     /// A path that exists, waiting for "replace it?".
     pub confirm: Option<PathBuf>,
     /// Why the last attempt failed.
@@ -84,6 +117,7 @@ impl Default for ExportState {
             closing_frame: false,
             root: RootMode::Travel,
             range: None,
+            replace_animation: false,
             confirm: None,
             problem: None,
         }
@@ -91,12 +125,14 @@ impl Default for ExportState {
 }
 
 impl ExportState {
-    /// Fields for a newly opened document: `NAME.loop.bvh` beside it, its root setting.
+    /// Fields for a newly opened document: `NAME.loop.EXT` beside it in the input's format
+    /// (GLB for FBX, which is read only), its root setting.
     pub fn for_document(doc: Option<&Document>) -> ExportState {
         let mut s = ExportState::default();
         if let Some(d) = doc {
+            s.format = Format::for_input(d.file.format);
             let stem = d.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "clip".into());
-            s.path = d.path.with_file_name(format!("{stem}.loop.bvh")).display().to_string();
+            s.path = d.path.with_file_name(format!("{stem}.loop.{}", s.format.extension())).display().to_string();
             s.root = d.settings.root_mode;
         }
         s
@@ -110,15 +146,53 @@ impl ExportState {
             self.path = p.with_extension(f.extension()).display().to_string();
         }
     }
+
+    /// The format the typed path asks for, when its extension names one (else the one chosen).
+    fn effective_format(&self) -> Format {
+        Format::of(Path::new(self.path.trim())).unwrap_or(self.format)
+    }
 }
 
-/// The clip the dialog's fields describe, from the shown result.
+/// What an export in `format` of the open document holds besides the motion, in a sentence.
+pub fn contents(doc: &Document, s: &ExportState) -> String {
+    let file = &doc.file;
+    match s.format {
+        Format::Bvh => "The skeleton and the loop's motion (BVH holds no mesh).".into(),
+        _ if file.gltf.is_some() => {
+            let name = file.gltf.as_ref().map(|g| g.animation_name()).unwrap_or("clip");
+            if s.replace_animation {
+                format!("The source document whole, with its animation '{name}' replaced by the loop '{name}_loop'.")
+            } else {
+                format!(
+                    "The source document whole (meshes, materials, its {} animation(s)) with the loop added as '{name}_loop'.",
+                    file.animations.len()
+                )
+            }
+        }
+        _ => {
+            let triangles: usize = doc.meshes.iter().map(|m| m.triangle_count()).sum();
+            let body = if doc.meshes_from_file {
+                format!("the {}'s own mesh ({triangles} triangles)", file.format.name())
+            } else {
+                format!("a box body ({triangles} triangles, as in the view)")
+            };
+            format!("A new document: one node a joint, {body}, and the loop, in metres.")
+        }
+    }
+}
+
+/// The clip the dialog's fields describe, from the shown result. glTF: `loops * L + 1` keys,
+/// the last one closing the loop.
 pub fn output_clip(app: &EditorApp, s: &ExportState) -> Result<crate::model::Clip> {
     let Some(c) = &app.computed else { bail!("nothing to export: {}", app.unavailable().unwrap_or_default()) };
-    let clip = match s.what {
-        What::Loop if s.closing_frame => with_closing_frame(&c.rig, &c.report.result, s.root)?,
-        What::Loop => stream(&c.rig, &c.report.result, 1, s.root)?,
-        What::Stream => stream(&c.rig, &c.report.result, s.loops.max(1), s.root)?,
+    let (rig, piece) = (&c.rig, &c.report.result);
+    let loops = if s.what == What::Stream { s.loops.max(1) } else { 1 };
+    let clip = if s.effective_format().closing_key() {
+        stream(rig, piece, loops + 1, s.root)?.slice(0, loops * piece.clip.frame_count() + 1)
+    } else if s.what == What::Loop && s.closing_frame {
+        with_closing_frame(rig, piece, s.root)?
+    } else {
+        stream(rig, piece, loops, s.root)?
     };
     Ok(match s.range {
         Some((a, b)) => {
@@ -133,43 +207,63 @@ pub fn output_clip(app: &EditorApp, s: &ExportState) -> Result<crate::model::Cli
     })
 }
 
-/// Writes what the fields describe to `path` (atomically; never over the open clip). Asks
+/// Writes what the fields describe to `path` (atomically, a `.gltf` with its `.bin`; never
+/// over the files the clip was read from). The format is the path's extension's. Asks
 /// nothing: the dialog asks before replacing a file.
 pub fn export_to(app: &mut EditorApp, path: &Path, s: &ExportState) -> Result<usize> {
     let Some(doc) = &app.document else { bail!("no clip is open") };
-    // Never over the open clip (or through a link to it), nor a folder or a device.
-    check_outputs(&[&doc.path], &[path])?;
-    if let Err(why) = s.format.available() {
-        bail!("{}: {why}", s.format.name());
-    }
+    let format = Format::of(path).ok_or_else(|| crate::io::FileError::CannotWrite { path: path.to_owned() })?;
+    let s = &ExportState { format, ..s.clone() };
+    // Never over the open clip or a file it was read with (a .gltf's .bin), through a link to
+    // one of them, nor a folder or a device.
+    let inputs = doc.file.files();
+    let outputs = output_files(path);
+    check_outputs(&inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>())?;
     let clip = output_clip(app, s)?;
-    write_clip(path, &clip, &crate::io::WriteOptions::default())?;
+    let options = WriteOptions {
+        source: Some(&doc.file),
+        animation_name: None,
+        replace_animation: s.replace_animation && doc.file.gltf.is_some(),
+    };
+    write_clip(path, &clip, &options)?;
     let frames = clip.frame_count();
     app.last_export = Some(path.to_owned());
     let where_ = path.parent().map(|p| p.display().to_string()).unwrap_or_default();
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let names: Vec<String> =
+        outputs.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect();
+    // A glTF's last key closes the loop: it lasts (keys - 1) frame times.
+    let (count, secs) = if format.closing_key() {
+        (format!("{frames} keys"), (frames - 1) as f64 * clip.frame_time_secs())
+    } else {
+        (format!("{frames} frames"), frames as f64 * clip.frame_time_secs())
+    };
     let text = format!(
-        "Wrote {name} ({} {}, {frames} frames, {:.2} s) to {where_}",
-        s.format.name(),
+        "Wrote {} ({} {}, {count}, {secs:.2} s) to {where_}",
+        names.join(" and "),
+        format.name(),
         match s.what {
             What::Loop => "loop".to_string(),
             What::Stream => format!("stream of {} loops", s.loops),
         },
-        frames as f64 * clip.frame_time_secs()
     );
     app.status = text.clone();
     app.toast = Some(Toast { text, until: None });
     Ok(frames)
 }
 
-/// The Export button: asks before replacing an existing file.
+/// The Export button: asks before replacing an existing file (a `.gltf` or its `.bin`).
 pub fn start_export(app: &mut EditorApp) {
     let path = PathBuf::from(app.export.path.trim());
     if app.export.path.trim().is_empty() {
         app.export.problem = Some("choose where to write the file".into());
         return;
     }
-    if path.exists() {
+    if Format::of(&path).is_none() {
+        app.export.problem =
+            Some(format!("{}: name the file .bvh, .gltf or .glb (the format is the extension's)", path.display()));
+        return;
+    }
+    if output_files(&path).iter().any(|p| p.exists()) {
         app.export.confirm = Some(path);
         return;
     }
@@ -190,9 +284,17 @@ fn finish_export(app: &mut EditorApp, path: &Path) {
 pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
     if let Some(path) = app.export.confirm.clone() {
         let mut answer = None;
+        let existing: Vec<PathBuf> = output_files(&path).into_iter().filter(|p| p.exists()).collect();
         egui::Modal::new(egui::Id::unique("replace file")).show(ctx, |ui| {
-            ui.heading("Replace the file?");
-            ui.label(format!("{} already exists. Replace it?", path.display()));
+            if existing.len() > 1 {
+                ui.heading("Replace the files?");
+                let list: Vec<String> = existing.iter().map(|p| p.display().to_string()).collect();
+                ui.label(format!("{} already exist. Replace them?", list.join(" and ")));
+            } else {
+                ui.heading("Replace the file?");
+                let shown = existing.first().unwrap_or(&path);
+                ui.label(format!("{} already exists. Replace it?", shown.display()));
+            }
             ui.horizontal(|ui| {
                 if ui.button("Replace").clicked() {
                     answer = Some(true);
@@ -219,12 +321,20 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
     let mut open = true;
     let mut browse = false;
     let mut go = false;
-    let preview = output_clip(app, &app.export).map(|c| (c.frame_count(), c.duration_secs()));
+    let preview = output_clip(app, &app.export).map(|c| {
+        let n = c.frame_count();
+        if app.export.effective_format().closing_key() {
+            (format!("{n} keys"), (n - 1) as f64 * c.frame_time_secs())
+        } else {
+            (format!("{n} frames"), n as f64 * c.frame_time_secs())
+        }
+    });
     let full = {
         let mut s = app.export.clone();
         s.range = None;
         output_clip(app, &s).map(|c| c.frame_count()).unwrap_or(1)
     };
+    let doc = app.document.as_ref();
     let s = &mut app.export;
     egui::Window::new("Export As")
         .open(&mut open)
@@ -240,15 +350,25 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
                     browse = ui.button("Browse…").clicked();
                 });
                 ui.end_row();
+                // A typed extension chooses the format.
+                if let Some(f) = Format::of(Path::new(s.path.trim())) {
+                    s.format = f;
+                }
                 ui.label("Format");
-                ui.horizontal(|ui| {
-                    for f in Format::ALL {
-                        let r = ui.add_enabled(f.available().is_ok(), egui::RadioButton::new(s.format == f, f.name()));
-                        if let Err(why) = f.available() {
-                            r.clone().on_disabled_hover_text(why);
+                ui.vertical(|ui| {
+                    ui.horizontal(|ui| {
+                        for f in Format::ALL {
+                            if ui.radio(s.format == f, f.name()).on_hover_text(f.description()).clicked() {
+                                s.set_format(f);
+                            }
                         }
-                        if r.clicked() {
-                            s.set_format(f);
+                    });
+                    if let Some(doc) = doc {
+                        ui.small(contents(doc, s));
+                        if s.format.closing_key() && doc.file.gltf.is_some() {
+                            let name = doc.file.gltf.as_ref().map(|g| g.animation_name()).unwrap_or_default();
+                            ui.checkbox(&mut s.replace_animation, format!("Replace the animation '{name}'"))
+                                .on_hover_text("Write the loop in place of the animation it was made from instead of beside it");
                         }
                     }
                 });
@@ -265,8 +385,15 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
                             egui::DragValue::new(&mut s.loops).range(1..=1000).suffix(" loops"),
                         );
                     });
-                    ui.add_enabled(s.what == What::Loop, egui::Checkbox::new(&mut s.closing_frame, "Closing frame"))
-                        .on_hover_text("Repeat the first pose at the end (for engines that want the closing frame)");
+                    if s.format.closing_key() {
+                        let mut on = true;
+                        ui.add_enabled(false, egui::Checkbox::new(&mut on, "Closing key")).on_disabled_hover_text(
+                            "glTF is played by time: the last key, at the loop's length, is the pose the next loop starts from",
+                        );
+                    } else {
+                        ui.add_enabled(s.what == What::Loop, egui::Checkbox::new(&mut s.closing_frame, "Closing frame"))
+                            .on_hover_text("Repeat the first pose at the end (for engines that want the closing frame)");
+                    }
                 });
                 ui.end_row();
                 ui.label("Root");
@@ -293,7 +420,7 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
                 ui.end_row();
             });
             match &preview {
-                Ok((n, secs)) => ui.small(format!("{n} frames, {secs:.2} s")),
+                Ok((n, secs)) => ui.small(format!("{n}, {secs:.2} s")),
                 Err(e) => ui.colored_label(egui::Color32::LIGHT_RED, format!("{e:#}")),
             };
             if let Some(p) = &s.problem {

@@ -2,6 +2,10 @@
 //! pointer events, with the core computed in place (no worker thread) so every step settles.
 #![cfg(feature = "gui")]
 
+mod common;
+#[path = "support/validator.rs"]
+mod validator;
+
 use cyclify::app::playback::{Source, Timing, frames};
 use cyclify::app::{BUNDLED_CLIP, EditorApp, Pending, figures};
 use egui::{Key, Modifiers, Pos2};
@@ -424,6 +428,132 @@ fn export_as_writes_the_chosen_format_to_the_chosen_place_and_asks_before_replac
     }
     assert_eq!(std::fs::read(&path).unwrap(), before);
     assert!(h.state().export.problem.as_ref().is_some_and(|p| p.contains("refusing")));
+}
+
+/// The largest distance between the joints' rotations of two clips of the same skeleton, as
+/// unit quaternions (either sign; about half the angle, without `acos`'s rounding near zero),
+/// frame by frame over the shorter one.
+fn worst_angle(a: &cyclify::model::Clip, b: &cyclify::model::Clip) -> f32 {
+    a.rotations()
+        .iter()
+        .zip(b.rotations())
+        .map(|(x, y)| (*x - *y).length().min((*x + *y).length()))
+        .fold(0f32, f32::max)
+}
+
+#[test]
+fn export_as_writes_glb_and_gltf_that_read_back_and_pass_the_validator() {
+    use cyclify::cyclify::{RootMode, stream};
+    use cyclify::formats::{AnimationChoice, SceneReadOptions};
+    // A BVH to GLB: chosen by the format button; the loop with its closing key and the box body.
+    let path = bundled_copy("export-glb");
+    let mut h = harness(&path);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::E);
+    h.run();
+    h.get_by_label("GLB").click();
+    h.run();
+    let glb = path.with_file_name("walk.loop.glb");
+    assert_eq!(PathBuf::from(h.state().export.path.trim()), glb);
+    h.get_by_label("Export").click();
+    h.run();
+    assert!(glb.is_file(), "no GLB at {}", glb.display());
+    assert!(h.state().toast.as_ref().is_some_and(|t| t.text.contains("walk.loop.glb") && t.text.contains("GLB loop")));
+    let c = h.state().computed.as_ref().unwrap();
+    let l = c.report.result.clip.frame_count();
+    let expected = stream(&c.rig, &c.report.result, 2, RootMode::Travel).unwrap().slice(0, l + 1);
+    let back = cyclify::io::read_clip(&glb).unwrap();
+    assert_eq!(back.format, cyclify::io::Format::Glb);
+    assert_eq!(back.clip.frame_count(), l + 1, "a loop of {l} frames and its closing key");
+    let names = |c: &cyclify::model::Clip| c.skeleton().joints().iter().map(|j| j.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&back.clip), names(&expected));
+    let err = worst_angle(&back.clip, &expected);
+    assert!(err < 1e-4, "the GLB's keys are {err} rad from the loop's frames");
+    let doc = h.state().document.as_ref().unwrap();
+    let triangles = |m: &[cyclify::model::SkinnedMesh]| m.iter().map(|m| m.triangle_count()).sum::<usize>();
+    assert_eq!(triangles(&back.meshes), triangles(&doc.meshes), "the GLB's mesh is not the view's box body");
+
+    // A glTF (with its .bin) written back: the source document whole, the loop added beside
+    // its animation; then, asked to, in its place.
+    let dir = path.parent().unwrap().join("gltf");
+    std::fs::create_dir_all(&dir).unwrap();
+    let clips = common::shared_clips().join("gltf");
+    for f in ["cmu-131_03.gltf", "cmu-131_03.bin"] {
+        std::fs::copy(clips.join(f), dir.join(f)).unwrap();
+    }
+    let source = dir.join("cmu-131_03.gltf");
+    let mut h = harness(&source);
+    let doc = h.state().document.as_ref().unwrap();
+    assert!(doc.meshes_from_file);
+    let (source_triangles, source_animations) = (triangles(&doc.meshes), doc.file.animations.len());
+    h.key_press_modifiers(Modifiers::COMMAND, Key::E);
+    h.run();
+    let gltf = dir.join("cmu-131_03.loop.gltf");
+    assert_eq!(PathBuf::from(h.state().export.path.trim()), gltf, "the export starts in the input's format");
+    h.get_by_label("Export").click();
+    h.run();
+    let bin = dir.join("cmu-131_03.loop.bin");
+    assert!(gltf.is_file() && bin.is_file(), "no .gltf and .bin in {}", dir.display());
+    let text = &h.state().toast.as_ref().unwrap().text;
+    assert!(text.contains("cmu-131_03.loop.gltf and cmu-131_03.loop.bin"), "{text}");
+    let c = h.state().computed.as_ref().unwrap();
+    let l = c.report.result.clip.frame_count();
+    let expected = stream(&c.rig, &c.report.result, 2, RootMode::Travel).unwrap().slice(0, l + 1);
+    let original = cyclify::io::read_clip(&source).unwrap().clip;
+    let read = |file: &Path, animation: &str| {
+        let options = SceneReadOptions { animation: Some(AnimationChoice::Name(animation.into())), fps: None };
+        cyclify::io::read_clip_with(file, &options).unwrap()
+    };
+    let looped = read(&gltf, "131_03_loop");
+    assert_eq!(looped.animations.len(), source_animations + 1, "the loop is added beside the source animation");
+    assert_eq!(triangles(&looped.meshes), source_triangles, "the source's mesh is written back");
+    assert_eq!(looped.clip.frame_count(), l + 1);
+    let err = worst_angle(&looped.clip, &expected);
+    assert!(err < 1e-4, "the glTF loop's keys are {err} rad from the loop's frames");
+    let travel = looped
+        .clip
+        .translations()
+        .iter()
+        .zip(expected.translations())
+        .map(|(a, b)| a.distance(*b))
+        .fold(0f32, f32::max);
+    assert!(travel < 1e-4, "the glTF loop's root is {travel} m from the loop's");
+    // The source animation is kept as it was.
+    let kept = read(&gltf, "131_03");
+    assert_eq!(kept.clip.frame_count(), original.frame_count());
+    assert!(worst_angle(&kept.clip, &original) < 1e-5, "the source animation changed");
+
+    // Replacing the animation: one animation, the loop.
+    let replaced = dir.join("replaced.gltf");
+    h.state_mut().export.path = replaced.display().to_string();
+    h.state_mut().export.open = true;
+    h.run();
+    h.get_by_label("Replace the animation '131_03'").click();
+    h.run();
+    h.get_by_label("Export").click();
+    h.run();
+    let back = cyclify::io::read_clip(&replaced).unwrap();
+    assert_eq!(back.animations.len(), source_animations);
+    assert_eq!(back.animations[0].name, "131_03_loop");
+    assert_eq!(back.clip.frame_count(), l + 1);
+    // Never over the files the clip was read from, its .bin included.
+    let before = std::fs::read(dir.join("cmu-131_03.bin")).unwrap();
+    h.state_mut().export.path = source.display().to_string();
+    h.state_mut().export.open = true;
+    h.run();
+    h.get_by_label("Export").click();
+    h.run();
+    if h.query_by_label("Replace").is_some() {
+        h.get_by_label("Replace").click();
+        h.run();
+    }
+    assert_eq!(std::fs::read(dir.join("cmu-131_03.bin")).unwrap(), before);
+    assert!(
+        h.state().export.problem.as_ref().is_some_and(|p| p.contains("refusing")),
+        "{:?}",
+        h.state().export.problem
+    );
+
+    validator::assert_clean(&[glb, gltf, replaced]);
 }
 
 #[test]

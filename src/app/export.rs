@@ -218,7 +218,10 @@ pub fn export_to(app: &mut EditorApp, path: &Path, s: &ExportState) -> Result<us
     // one of them, nor a folder or a device.
     let inputs = doc.file.files();
     let outputs = output_files(path);
-    check_outputs(&inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>())?;
+    check_outputs(
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+        &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )?;
     let clip = output_clip(app, s)?;
     let options = WriteOptions {
         source: Some(&doc.file),

@@ -53,7 +53,12 @@ fn file_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
     let has_doc = app.document.is_some();
     let sidecar = app.document.as_ref().map_or_else(
         || "NAME.bvh.cyclify.json".to_string(),
-        |d| super::state::sidecar_path(&d.path).file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        |d| {
+            super::state::sidecar_path(&d.path)
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        },
     );
     let save = ui
         .add_enabled(has_doc, egui::Button::new("Save Events and Settings  (Ctrl+S)"))

@@ -19,13 +19,14 @@ pub fn bone_mesh(clip: &Clip, bind_frame: usize, body_height: f32) -> Result<Ski
     let sk = clip.skeleton();
     let frame = bind_frame.min(clip.frame_count() - 1);
     let (p, r) = pose_to_model(sk, &clip.pose(frame));
-    let above_pelvis: Vec<bool> = match find_feet(sk, &forward_kinematics(&clip.slice(frame, frame + 1)), &FootChoice::Auto) {
-        Ok(feet) => {
-            let pelvis = sk.common_ancestor(feet.left, feet.right);
-            (0..sk.len()).map(|j| !sk.ancestors(JointId(j)).any(|a| a == pelvis)).collect()
-        }
-        Err(_) => vec![false; sk.len()],
-    };
+    let above_pelvis: Vec<bool> =
+        match find_feet(sk, &forward_kinematics(&clip.slice(frame, frame + 1)), &FootChoice::Auto) {
+            Ok(feet) => {
+                let pelvis = sk.common_ancestor(feet.left, feet.right);
+                (0..sk.len()).map(|j| !sk.ancestors(JointId(j)).any(|a| a == pelvis)).collect()
+            }
+            Err(_) => vec![false; sk.len()],
+        };
     let model_from_joint: Vec<Mat4> = (0..sk.len()).map(|j| Mat4::from_rotation_translation(r[j], p[j])).collect();
     let inverse_bind: Vec<Mat4> = model_from_joint.iter().map(|m| m.inverse()).collect();
     let mut mesh = MeshBuilder::default();

@@ -10,12 +10,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use cyclify::app::render::{Frame, MeshDraw, SkeletonRenderer};
 use cyclify::app::worker::{Cache, Job, compute_all, compute_shown};
 use cyclify::app::{EditorApp, pollster_block};
-use cyclify::kinematics::forward_kinematics;
+use cyclify::kinematics::{forward_kinematics, skinning_matrices};
 use cyclify::model::{Clip, JointId, SkinnedMesh};
 use egui_kittest::Harness;
 use glam::{Mat4, Quat, Vec3};
 use std::path::PathBuf;
-use std::sync::Arc;
 
 /// Writes the slow walk three times over (62 s at 120 fps) as a BVH file and returns its path.
 fn one_minute_file() -> PathBuf {
@@ -34,7 +33,7 @@ fn rerun_after_drag(c: &mut Criterion) {
     let i = doc.events.len() / 2;
     let t = doc.events[i].t_secs;
     let dt = doc.clip.frame_time_secs();
-    let clip = Arc::new(doc.clip.clone());
+    let clip = doc.clip.clone();
     let job_at = |offset: f64, doc: &mut cyclify::app::state::Document| {
         doc.move_event(i, t + offset);
         Job {
@@ -171,17 +170,10 @@ fn mesh_drawing(c: &mut Criterion) {
         let draws: Vec<MeshDraw> = avatars
             .iter()
             .map(|(shift, tint)| MeshDraw {
-                skinning: vec![
-                    (0..clip.skeleton().len())
-                        .map(|j| {
-                            let id = JointId(j);
-                            Mat4::from_rotation_translation(
-                                poses.rotation(frame_index, id),
-                                poses.position(frame_index, id) + Vec3::X * *shift,
-                            ) * mesh.inverse_bind_of(id)
-                        })
-                        .collect(),
-                ],
+                skinning: vec![{
+                    let shift = Mat4::from_translation(Vec3::X * *shift);
+                    skinning_matrices(&mesh, &poses, frame_index).into_iter().map(|m| shift * m).collect()
+                }],
                 tint: *tint,
             })
             .collect();

@@ -163,9 +163,10 @@ pub fn contents(doc: &Document, s: &ExportState) -> String {
             if s.replace_animation {
                 format!("The source document whole, with its animation '{name}' replaced by the loop '{name}_loop'.")
             } else {
+                let n = file.animations.len();
+                let animations = if n == 1 { "its animation".to_string() } else { format!("its {n} animations") };
                 format!(
-                    "The source document whole (meshes, materials, its {} animation(s)) with the loop added as '{name}_loop'.",
-                    file.animations.len()
+                    "The source document whole (meshes, materials, {animations}) with the loop added as '{name}_loop'."
                 )
             }
         }

@@ -808,14 +808,19 @@ fn push_fixed6(out: &mut Vec<u8>, v: f64) {
     if n < 0 {
         out.push(b'-');
     }
-    let n = n.unsigned_abs();
+    // All the digits at once, the point put in before the last six.
     let mut buf = itoa::Buffer::new();
-    out.extend_from_slice(buf.format(n / 1_000_000).as_bytes());
-    out.push(b'.');
-    let frac = n % 1_000_000;
-    let digits = buf.format(frac).as_bytes();
-    out.extend(std::iter::repeat_n(b'0', 6 - digits.len()));
-    out.extend_from_slice(digits);
+    let digits = buf.format(n.unsigned_abs()).as_bytes();
+    if digits.len() > 6 {
+        let (whole, frac) = digits.split_at(digits.len() - 6);
+        out.extend_from_slice(whole);
+        out.push(b'.');
+        out.extend_from_slice(frac);
+    } else {
+        out.extend_from_slice(b"0.");
+        out.extend(std::iter::repeat_n(b'0', 6 - digits.len()));
+        out.extend_from_slice(digits);
+    }
 }
 
 /// Angles (radians) for the joint's rotation channels, in their order; unused entries are 0.
@@ -886,6 +891,11 @@ mod tests {
             let fixed: f64 = String::from_utf8(fixed).unwrap().parse().unwrap();
             let std: f64 = format!("{d:.6}").parse().unwrap();
             assert!((fixed - std).abs() <= 1.01e-6, "{fixed} against {std}");
+        }
+        for (v, text) in [(0.0, "0.000000"), (0.5, "0.500000"), (-0.000123, "-0.000123"), (12.345678, "12.345678"), (-1.0, "-1.000000"), (123456.0000004, "123456.000000")] {
+            let mut fixed = Vec::new();
+            push_fixed6(&mut fixed, v);
+            assert_eq!(String::from_utf8(fixed).unwrap(), text);
         }
     }
 

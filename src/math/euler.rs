@@ -4,7 +4,7 @@
 //! first is the outermost factor, which is how BVH readers compose `CHANNELS ... Zrotation
 //! Xrotation Yrotation`.
 
-use glam::{DMat3, DQuat, DVec3, Quat};
+use glam::{DQuat, DVec3, Quat};
 use std::f64::consts::PI;
 
 /// A model axis.
@@ -81,10 +81,22 @@ impl EulerOrder {
     /// and their `2*pi` shifts as the one closest to `previous`; the principal solution
     /// (middle angle in `[-pi/2, pi/2]`) when there is no previous frame.
     pub fn from_quat(self, q: Quat, previous: Option<[f64; 3]>) -> [f64; 3] {
-        let q = DQuat::from_xyzw(q.x as f64, q.y as f64, q.z as f64, q.w as f64).normalize();
-        let m = DMat3::from_quat(q);
-        // r(row, col)
-        let r = |row: usize, col: usize| m.col(col)[row];
+        let q = DQuat::from_xyzw(q.x as f64, q.y as f64, q.z as f64, q.w as f64);
+        // r(row, col) of the rotation matrix of q / |q|, only the five entries used:
+        // (w^2 - |v|^2) I + 2 v v^T + 2 w [v]x, over |q|^2.
+        let v = [q.x, q.y, q.z];
+        let inv = 1.0 / q.length_squared();
+        let diag = (q.w * q.w - (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])) * inv;
+        let r = |row: usize, col: usize| {
+            if row == col {
+                diag + 2.0 * v[row] * v[row] * inv
+            } else {
+                // The third axis and the sign of the permutation (row, col, other).
+                let other = 3 - row - col;
+                let sign = if (row + 1) % 3 == col { 1.0 } else { -1.0 };
+                2.0 * (v[row] * v[col] - sign * q.w * v[other]) * inv
+            }
+        };
         let [i, j, k] = self.0.map(Axis::index);
         let s = self.parity();
         let sin_b = (s * r(i, k)).clamp(-1.0, 1.0);
@@ -99,7 +111,7 @@ impl EulerOrder {
             c = c_prev;
             let qc = DQuat::from_axis_angle(Axis::from_index(k).unit(), c);
             let qb = DQuat::from_axis_angle(Axis::from_index(j).unit(), b);
-            let qa = q * (qb * qc).inverse();
+            let qa = q.normalize() * (qb * qc).inverse();
             let (axis, angle) = qa.to_axis_angle();
             a = angle * axis.dot(Axis::from_index(i).unit()).signum();
         }
@@ -112,15 +124,28 @@ impl EulerOrder {
             [wrap_near(cand[0], prev[0]), wrap_near(cand[1], prev[1]), wrap_near(cand[2], prev[2])]
         };
         let cost = |v: [f64; 3]| (0..3).map(|n| (v[n] - prev[n]).powi(2)).sum::<f64>();
-        let (n1, n2) = (near(first), near(second));
-        if cost(n2) < cost(n1) { n2 } else { n1 }
+        let n1 = near(first);
+        let c1 = cost(n1);
+        // Wrapped near `prev`, the two solutions differ by exactly pi in their first and last
+        // angles, so they lie at least pi * sqrt(2) apart: the first is the closer whenever it
+        // lies within half that of `prev` (the common case, which skips the second).
+        if c1 < PI * PI / 2.0 {
+            return n1;
+        }
+        let n2 = near(second);
+        if cost(n2) < c1 { n2 } else { n1 }
     }
 }
 
 /// `x + 2*pi*n` for the integer `n` that brings it closest to `target`.
 fn wrap_near(x: f64, target: f64) -> f64 {
+    let d = target - x;
+    if d.abs() < PI {
+        // Already the closest (the common case: angles change little from frame to frame).
+        return x;
+    }
     let tau = 2.0 * PI;
-    x + tau * ((target - x) / tau).round()
+    x + tau * (d / tau).round()
 }
 
 #[cfg(test)]

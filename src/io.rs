@@ -424,7 +424,7 @@ pub struct WriteOptions<'a> {
     /// an animation; the meshes of a glTF or FBX one are written with the clip.
     pub source: Option<&'a LoadedClip>,
     /// The written animation's name (glTF); default `NAME_loop`, NAME the source animation's
-    /// name or the file's stem.
+    /// name (of an FBX take named `Armature|Action`, the action's) or the file's stem.
     pub animation_name: Option<&'a str>,
     /// Replace the source animation instead of adding one (glTF written back).
     pub replace_animation: bool,
@@ -472,7 +472,12 @@ pub fn write_clip(path: &Path, clip: &Clip, options: &WriteOptions) -> Result<()
     let source = options.source;
     let base_name = source
         .and_then(|s| s.gltf.as_ref().map(|g| g.animation_name().to_string()))
-        .or_else(|| source.and_then(|s| s.animation.and_then(|i| s.animations.get(i)).map(|a| a.name.clone())))
+        // An FBX take named the DCC way, "Armature|Action": the action's name.
+        .or_else(|| {
+            source
+                .and_then(|s| s.animation.and_then(|i| s.animations.get(i)))
+                .map(|a| a.name.rsplit('|').next().unwrap_or(&a.name).to_string())
+        })
         .or_else(|| source.and_then(|s| s.path.file_stem()).map(|s| s.to_string_lossy().into_owned()))
         .unwrap_or_else(|| stem.clone());
     let name = options.animation_name.map(str::to_string).unwrap_or_else(|| format!("{base_name}_loop"));

@@ -424,7 +424,7 @@ pub struct WriteOptions<'a> {
     /// an animation; the meshes of a glTF or FBX one are written with the clip.
     pub source: Option<&'a LoadedClip>,
     /// The written animation's name (glTF); default `NAME_loop`, NAME the source animation's
-    /// name or the file's stem.
+    /// name (of an FBX take named `Armature|Action`, the action's) or the file's stem.
     pub animation_name: Option<&'a str>,
     /// Replace the source animation instead of adding one (glTF written back).
     pub replace_animation: bool,
@@ -472,7 +472,12 @@ pub fn write_clip(path: &Path, clip: &Clip, options: &WriteOptions) -> Result<()
     let source = options.source;
     let base_name = source
         .and_then(|s| s.gltf.as_ref().map(|g| g.animation_name().to_string()))
-        .or_else(|| source.and_then(|s| s.animation.and_then(|i| s.animations.get(i)).map(|a| a.name.clone())))
+        // An FBX take named the DCC way, "Armature|Action": the action's name.
+        .or_else(|| {
+            source
+                .and_then(|s| s.animation.and_then(|i| s.animations.get(i)))
+                .map(|a| a.name.rsplit('|').next().unwrap_or(&a.name).to_string())
+        })
         .or_else(|| source.and_then(|s| s.path.file_stem()).map(|s| s.to_string_lossy().into_owned()))
         .unwrap_or_else(|| stem.clone());
     let name = options.animation_name.map(str::to_string).unwrap_or_else(|| format!("{base_name}_loop"));
@@ -528,6 +533,25 @@ fn rest_bone_mesh(clip: &Clip, body: Option<&Body>) -> Option<SkinnedMesh> {
         |b| b.height,
     );
     bone_mesh(&rest, 0, height).ok()
+}
+
+impl LoadedClip {
+    /// The files the clip was read from: the file itself and, for a `.gltf`, the buffers and
+    /// images it refers to beside it (an output must be none of them).
+    pub fn files(&self) -> Vec<PathBuf> {
+        let mut files = vec![self.path.clone()];
+        let Some(gltf) = self.gltf.as_ref().filter(|_| self.format == Format::Gltf) else { return files };
+        let dir = self.path.parent().map(Path::to_owned).unwrap_or_default();
+        for list in ["buffers", "images"] {
+            let uris = gltf.json.get(list).and_then(|v| v.as_array()).into_iter().flatten();
+            for uri in uris.filter_map(|x| x.get("uri").and_then(|u| u.as_str())) {
+                if !uri.starts_with("data:") {
+                    files.push(dir.join(file_name_of_uri(uri)));
+                }
+            }
+        }
+        files
+    }
 }
 
 /// The file formats cyclify reads.

@@ -9,12 +9,7 @@ use crate::cyclify::{FootLock, Method, RootMode, WeightCurve};
 /// The description `cyclify loop --help` gives a method.
 pub fn method_description(m: Method) -> String {
     use clap::ValueEnum;
-    let help = m.to_possible_value().and_then(|v| v.get_help().map(|h| h.to_string())).unwrap_or_default();
-    // The doc comment's pointer into the code means nothing in the window.
-    match help.find(" (see `") {
-        Some(i) => help[..i].to_string(),
-        None => help,
-    }
+    m.to_possible_value().and_then(|v| v.get_help().map(|h| h.to_string())).unwrap_or_default()
 }
 
 fn blend_description(b: WeightCurve) -> &'static str {

@@ -21,7 +21,8 @@ use std::sync::Arc;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
-    /// Every applicable technique, the best kept (see `MethodResult::score`).
+    /// Every method tried, baselines included; the best against the bar kept, with the reason.
+    // The rule is `choose` below (ALGORITHMS.md section 7).
     Auto,
     /// Guided by part of a neighbouring cycle.
     Guided,

@@ -132,7 +132,11 @@ fn height_above_floor(h: &[f32], dt: f64) -> Vec<f32> {
     let window = ((1.0 / dt).round() as usize).max(1);
     let glitch = ((0.025 / dt).round() as usize).max(1);
     // Closing (sliding maximum, then minimum): fills dips narrower than the glitch window.
-    sliding_min(&sliding_max(h, glitch), window + glitch).iter().zip(h).map(|(floor, h)| h - floor).collect()
+    sliding_min(&sliding_max(h, glitch), window.saturating_add(glitch))
+        .iter()
+        .zip(h)
+        .map(|(floor, h)| h - floor)
+        .collect()
 }
 
 /// Merges runs shorter than `min_run` frames into their surroundings (gaps first, then blips).

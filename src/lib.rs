@@ -2,10 +2,12 @@
 //!
 //! Module map (dependencies point down the list only):
 //! - [`math`]: quaternion, Euler and signal helpers;
-//! - [`model`]: `Skeleton`, `Clip`, validated constructors;
+//! - [`model`]: `Skeleton`, `Clip`, `SkinnedMesh`, validated constructors;
 //! - [`kinematics`]: forward kinematics, feet, body measures;
-//! - [`formats`]: BVH bytes to and from a `Clip`;
+//! - [`formats`]: BVH, glTF and FBX bytes to a `Clip` (and its meshes), BVH and glTF back;
 //! - [`events`]: foot distance, key events, cycles, contacts;
+//! - [`cyclify`]: the operations, techniques and baselines, `auto`, seam and fidelity figures,
+//!   foot lock, streams of loops;
 //! - [`io`]: the file-system edge (reading a clip with its path in errors, atomic writes);
 //! - [`cli`] and `app` (feature `gui`): the shells.
 

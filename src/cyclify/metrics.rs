@@ -513,9 +513,9 @@ pub fn foot_skate_with(rig: &Rig, piece: &Piece, poses: &crate::kinematics::Mode
     if count == 0 { 0.0 } else { total / count as f32 / rig.body.height }
 }
 
-/// Per joint, the rotation over the loop relative to the original cycle's mean rotation, in
-/// scaled-angle-axis components: the fraction of components within the original's range
-/// widened by 5 degrees, and the largest excess (degrees).
+/// Per joint, the rotation over the loop relative to the joint's rotation on frame 0 of the
+/// original cycle, in scaled-angle-axis components: the fraction of components within the
+/// original's range widened by 5 degrees, and the largest excess (degrees).
 fn joint_range(looped: &Clip, original: &Clip) -> (f32, f32) {
     let sk = looped.skeleton();
     let tol = 5f32.to_radians();

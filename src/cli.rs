@@ -152,7 +152,8 @@ pub struct LoopArgs {
     /// Pin planted feet with leg IK: auto (where it lowers foot skate), on or off.
     #[arg(long, value_enum, default_value_t = FootLock::Auto)]
     pub foot_lock: FootLock,
-    /// Repeat the first frame at the end (some engines want the closing frame).
+    /// End on the closing frame: the first pose again, moved on by the loop's travel (some
+    /// engines want it); with `--repeat N`, after the last repetition.
     #[arg(long)]
     pub closing_frame: bool,
     /// Allow the output to be the input file.
@@ -402,6 +403,10 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
     } else if args.closing_frame && args.repeat == 1 {
         with_closing_frame(&cyclifier.rig, &report.result, mode)?
+    } else if args.closing_frame {
+        // A stream ends on the pose the next repetition would start from.
+        let frames = repeats * report.result.clip.frame_count() + 1;
+        stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
     } else {
         stream(&cyclifier.rig, &report.result, repeats, mode)?
     };

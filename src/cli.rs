@@ -2,7 +2,7 @@
 
 use crate::cyclify::{
     CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, RootBlend, RootMode, SeamFigures,
-    WeightCurve, stream, with_closing_frame,
+    WeightCurve, stream,
 };
 use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
 use crate::formats::{AnimationChoice, SceneReadOptions};
@@ -396,15 +396,9 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         RootArg::InPlace => RootMode::InPlace,
     };
     let repeats = args.repeat as usize;
-    let out = if format.wants_closing_key() {
-        // Played by time: the last key, at repeats * L / fps, is the pose the next play
-        // starts from, so a player that wraps interpolates across the seam.
-        let frames = repeats * report.result.clip.frame_count() + 1;
-        stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
-    } else if args.closing_frame && args.repeat == 1 {
-        with_closing_frame(&cyclifier.rig, &report.result, mode)?
-    } else if args.closing_frame {
-        // A stream ends on the pose the next repetition would start from.
+    let out = if format.wants_closing_key() || args.closing_frame {
+        // Ends on the pose the next repetition would start from: played by time, the last key
+        // at repeats * L / fps, so a player that wraps interpolates across the seam.
         let frames = repeats * report.result.clip.frame_count() + 1;
         stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
     } else {

@@ -271,25 +271,8 @@ impl SeamFigures {
     pub fn csv_values(&self) -> Vec<String> {
         let opt = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());
         let mut out = vec![self.class.name().to_string()];
-        out.extend(
-            [
-                self.step_ratio,
-                self.accel_ratio,
-                self.max_joint_step_ratio,
-                self.deviation,
-                self.foot_skate,
-                self.foot_skate_original,
-                self.joint_range_ok,
-                self.joint_range_excess_deg,
-                self.loop_delta_distance,
-                self.loop_delta_yaw_deg,
-                self.interior_pop,
-                self.interior_accel,
-                self.turn_error_deg,
-            ]
-            .iter()
-            .map(|v| v.to_string()),
-        );
+        // The plain figures, up to the two lateralities (which may not apply).
+        out.extend(self.values()[..13].iter().map(|v| v.to_string()));
         out.push(opt(self.laterality));
         out.push(opt(self.laterality_original));
         out.push(self.pose_deviation.to_string());

@@ -110,23 +110,7 @@ mod tests {
     use std::sync::Arc;
 
     fn two_bone_clip() -> Clip {
-        let sk = Skeleton::new(vec![
-            Joint {
-                name: "Hips".into(),
-                parent: None,
-                offset: Vec3::ZERO,
-                channels: vec![Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Yrotation],
-                end_site: None,
-            },
-            Joint {
-                name: "Leg".into(),
-                parent: Some(JointId(0)),
-                offset: Vec3::new(0.0, -10.0, 0.0),
-                channels: vec![Channel::Xrotation],
-                end_site: Some(Vec3::new(0.0, -10.0, 0.0)),
-            },
-        ])
-        .unwrap();
+        let sk = super::super::test_rigs::hips_and_leg();
         let q = Quat::from_rotation_x(0.5);
         Clip::new(Arc::new(sk), 0.1, vec![Quat::IDENTITY, q], vec![Vec3::new(1.0, 20.0, 0.0)]).unwrap()
     }

@@ -11,3 +11,31 @@ pub use body::{Body, BodyError, Feet, FootChoice, LengthUnit};
 pub use bone_mesh::bone_mesh;
 pub use fk::{ModelPoses, forward_kinematics, pose_to_model};
 pub use skin::{skin_vertices, skinning_matrices};
+
+/// Skeletons the unit tests of this module share.
+#[cfg(test)]
+mod test_rigs {
+    use crate::model::{Channel, Joint, JointId, Skeleton};
+    use glam::Vec3;
+
+    /// Hips (position and yaw channels) over a 10-unit leg that bends about X.
+    pub fn hips_and_leg() -> Skeleton {
+        Skeleton::new(vec![
+            Joint {
+                name: "Hips".into(),
+                parent: None,
+                offset: Vec3::ZERO,
+                channels: vec![Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Yrotation],
+                end_site: None,
+            },
+            Joint {
+                name: "Leg".into(),
+                parent: Some(JointId(0)),
+                offset: Vec3::new(0.0, -10.0, 0.0),
+                channels: vec![Channel::Xrotation],
+                end_site: Some(Vec3::new(0.0, -10.0, 0.0)),
+            },
+        ])
+        .unwrap()
+    }
+}

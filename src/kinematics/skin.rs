@@ -39,29 +39,13 @@ pub fn skin_vertices(mesh: &SkinnedMesh, matrices: &[Mat4]) -> Vec<Vec3> {
 mod tests {
     use super::*;
     use crate::kinematics::{bone_mesh, forward_kinematics};
-    use crate::model::{Channel, Clip, Joint, Skeleton};
+    use crate::model::Clip;
     use glam::Quat;
     use std::sync::Arc;
 
     #[test]
     fn a_box_body_skinned_on_another_frame_moves_with_its_bones() {
-        let sk = Skeleton::new(vec![
-            Joint {
-                name: "Hips".into(),
-                parent: None,
-                offset: Vec3::ZERO,
-                channels: vec![Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Yrotation],
-                end_site: None,
-            },
-            Joint {
-                name: "Leg".into(),
-                parent: Some(JointId(0)),
-                offset: Vec3::new(0.0, -10.0, 0.0),
-                channels: vec![Channel::Xrotation],
-                end_site: Some(Vec3::new(0.0, -10.0, 0.0)),
-            },
-        ])
-        .unwrap();
+        let sk = super::super::test_rigs::hips_and_leg();
         let bent = Quat::from_rotation_x(1.0);
         let clip = Clip::new(
             Arc::new(sk),

@@ -69,14 +69,14 @@ fn check_stream(c: &Cyclifier, loop_piece: &cyclify::cyclify::Piece) -> StreamCh
     StreamCheck { pop: largest / p99, turns_deg: vec![turn(0, n), turn(n, 2 * n)] }
 }
 
-/// The standard of the fidelity work: on every shared clip, default settings, `auto`'s loop
-/// meets the whole bar (fidelity, seam and foot skate), and so does a stream of three loops
-/// read back as plain joint positions: no pop at any seam, every repetition turning like the
-/// raw cut. At least 95% of the clips, and every gait clip.
 /// One clip's outcome: its table line, whether it meets the whole bar (loop and stream), whether
 /// its loop is judged as gait, and what it misses.
 type ClipOutcome = (String, bool, bool, String);
 
+/// The standard of the fidelity work: on every shared clip, default settings, `auto`'s loop
+/// meets the whole bar (fidelity, seam and foot skate), and so does a stream of three loops
+/// read back as plain joint positions: no pop at any seam, every repetition turning like the
+/// raw cut. At least 95% of the clips, and every gait clip.
 #[test]
 fn auto_meets_the_whole_bar_on_the_shared_clips_in_a_loop_and_in_a_stream() {
     use rayon::prelude::*;
@@ -149,6 +149,37 @@ fn auto_meets_the_whole_bar_on_the_shared_clips_in_a_loop_and_in_a_stream() {
     assert!(gait_misses.is_empty(), "gait clips below the gait bar:\n{}", gait_misses.join("\n"));
     assert!(met >= needed, "{met} of {} clips meet the bar, fewer than 95%:\n{}", rows.len(), misses.join("\n"));
     assert_eq!(rows.iter().filter(|(rel, _)| is_gait_clip(rel)).count(), 70, "the gait clips of the shared set");
+}
+
+/// The category scores on the most typical cycle of every shared clip: every gait clip (walks,
+/// runs, dashes, walk-backs, side walks, walking turns) is closer to its mirror image than to
+/// its reversal and gets the mirrored technique's category; every one-handed raise or wave is
+/// closer to its reversal, found one-sided, and never gets it; kicks and punches neither.
+#[test]
+fn category_scores_call_gait_mirror_material_and_one_handed_actions_not() {
+    use rayon::prelude::*;
+    let dir = common::shared_clips();
+    let wrong: Vec<String> = common::all_shared_clips()
+        .par_iter()
+        .filter_map(|path| {
+            let rel = path.strip_prefix(&dir).unwrap().to_string_lossy().replace('\\', "/");
+            let clip = cyclify::io::read_clip(path).unwrap().clip;
+            let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
+            let (_, _, cycle) = c.cycle(&CycleChoice::Auto).unwrap();
+            let k = c.category(&cycle).unwrap();
+            let one_handed = rel.contains("-left-hand") || rel.contains("-right-hand");
+            let strikes = rel.contains("kick") || rel.contains("punch");
+            let ok = if is_gait_clip(&rel) {
+                k.gait && k.mirror <= k.reverse && k.best() == Method::Mirror
+            } else if one_handed {
+                k.reverse < k.mirror && k.one_sided.is_some() && k.best() == Method::Reverse
+            } else {
+                !strikes || k.best() == Method::Reverse
+            };
+            (!ok).then(|| format!("{rel}: {k:?}"))
+        })
+        .collect();
+    assert!(wrong.is_empty(), "category scores that contradict the motion:\n{}", wrong.join("\n"));
 }
 
 /// The loops that popped or spun: measured as plain joint positions in a stream, no repetition

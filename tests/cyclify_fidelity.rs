@@ -221,7 +221,11 @@ fn auto_never_mirrors_a_one_handed_wave_and_says_why() {
     let r = c.run(&CyclifyOptions::default()).unwrap();
     assert!(r.category.one_sided.is_some() && r.category.best() == Method::Reverse, "{:?}", r.category);
     assert_ne!(r.method, Method::Mirror);
-    assert!(r.reason.contains("mirror not used: one-sided motion"), "{}", r.reason);
+    assert!(
+        r.reason.contains("mirror not used: ") && r.reason.contains("one-sided motion (laterality"),
+        "{}",
+        r.reason
+    );
     assert!(r.after.laterality_kept(), "{:?}", r.after);
 }
 

@@ -77,7 +77,7 @@ pub const ROWS: &[FigureRow] = &[
     FigureRow {
         name: "foot skate",
         unit: "ht/s",
-        tip: "Mean horizontal speed of planted feet, in body heights per second, over the loop played twice (so the seam is inside). The bar: 1.25 times the original cycle's, plus 0.001 (feet a capture holds perfectly still).",
+        tip: "Mean horizontal speed of planted feet, in body heights per second, over the loop played twice (so the seam is inside). The bar: at most 1.25 times the original cycle's.",
         value: |f| f.foot_skate,
         better: Better::Lower,
         bar: Some(|f| foot_skate_allowed(f.foot_skate_original)),

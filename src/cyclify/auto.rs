@@ -4,10 +4,10 @@ use super::extract::{Candidate, candidate_cycles, choose_cycle};
 use super::fidelity::Take;
 use super::fidelity::{KEPT_RATIO, Limbs, one_sided};
 use super::metrics::{
-    FOOT_SKATE_LIMIT, FOOT_SKATE_SLACK, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
+    FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
     figures_but_pose_deviation, foot_skate_allowed, pose_deviation, seam_figures_against,
 };
-use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
+use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, root_at, sample_clip};
 use super::techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
 use super::{CyclifyError, Rig, baselines};
 use crate::events::{EventAnalysis, EventKind, EventOptions, KeyEvent, analyse};
@@ -198,13 +198,17 @@ pub fn choose(results: &[MethodResult], category: &CategoryScores) -> Option<(Me
             .collect();
         let mut why = if why.is_empty() { String::new() } else { format!("; ruled out: {}", why.join("; ")) };
         if !mirror_allowed && results.iter().any(|r| r.method == Method::Mirror) {
-            why.push_str(&match category.one_sided {
-                Some(r) => format!("; mirror not used: one-sided motion (laterality {r:.1})"),
-                None => format!(
-                    "; mirror not used: the motion is closer to its reversal ({:.3}) than to its mirror image ({:.3})",
+            let mut reasons = Vec::new();
+            if category.mirror > category.reverse {
+                reasons.push(format!(
+                    "the motion is closer to its reversal ({:.3}) than to its mirror image ({:.3})",
                     category.reverse, category.mirror
-                ),
-            });
+                ));
+            }
+            if let Some(r) = category.one_sided.filter(|_| !category.gait) {
+                reasons.push(format!("one-sided motion (laterality {r:.1})"));
+            }
+            why.push_str(&format!("; mirror not used: {}", reasons.join(", and ")));
         }
         why
     };
@@ -232,12 +236,19 @@ pub fn choose(results: &[MethodResult], category: &CategoryScores) -> Option<(Me
     Some((pick.0.method, format!("{}{}", why, ruled_out(pick.0.method))))
 }
 
+/// How much the mismatch of a half-cycle's travel (body heights) adds to a category score.
+/// Chosen on the shared clips: from 0.25 to 0.35 every gait clip (diagonal walks included, whose
+/// steps are not mirror images of each other but whose mirror image still travels forward) is
+/// mirror material and no other clip's verdict changes; 0.3 sits in the middle.
+pub const TRAVEL_WEIGHT: f32 = 0.3;
+
 /// Mean distance (body heights) of the second half-cycle B against the time-warped `Mirror(A)`
 /// and against `Reverse(A)`, compared as short pieces of motion (a pose and the pose an eighth
-/// of the half-cycle later, both in the first one's root frame, so that the direction of travel
-/// and of every limb's motion counts, not only the poses): the smaller says which technique
-/// suits the motion. Gait is mirror material (B is A with the sides swapped, moving the same
-/// way); a kick or a wave is reverse material (B is A played backwards).
+/// of the half-cycle later, both in the first one's root frame, so that the direction of every
+/// limb's motion counts, not only the poses), plus [`TRAVEL_WEIGHT`] times the mismatch of the
+/// travel over the whole half-cycle: the smaller says which technique suits the motion. Gait is
+/// mirror material (B is A with the sides swapped, moving the same way); a kick or a wave is
+/// reverse material (B is A played backwards).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct CategoryScores {
     pub mirror: f32,
@@ -246,14 +257,22 @@ pub struct CategoryScores {
     /// one-sided limb pair that counts as one-sided; see `SeamFigures::laterality`), `None` when
     /// every limb pair moves alike on both sides.
     pub one_sided: Option<f32>,
+    /// Whether the cycle runs between foot strikes (see [`Cyclifier::cycle_is_gait`]).
+    pub gait: bool,
 }
 
 impl CategoryScores {
-    /// The mirrored technique for motion that is symmetric over the cycle (closer to its
-    /// mirror image than to its reversal, and no one-sided limb: a left-hand wave stays a
-    /// left-hand wave), else the reversed one.
+    /// The mirrored technique for motion that is symmetric over the cycle: closer to its mirror
+    /// image than to its reversal, and either gait or with no one-sided limb (a left-hand wave
+    /// stays a left-hand wave; in a walk the legs make the category, and a hand busier on one
+    /// side is kept by the `laterality` figure, which a mirrored loop that swaps it fails).
+    /// Else the reversed one.
     pub fn best(&self) -> Method {
-        if self.one_sided.is_none() && self.mirror <= self.reverse { Method::Mirror } else { Method::Reverse }
+        if (self.gait || self.one_sided.is_none()) && self.mirror <= self.reverse {
+            Method::Mirror
+        } else {
+            Method::Reverse
+        }
     }
 }
 
@@ -636,13 +655,29 @@ impl Cyclifier {
             dm += d(&m);
             dr += d(&r);
         }
+        // The travel over the whole half-cycle (ground displacement in the heading frame at its
+        // start, body heights): the mirror image of a step still travels forward, its reversal
+        // travels back.
+        let travel = |c: &Clip, t0: f64, t1: f64| -> Vec3 {
+            let (a, b) = (root_at(rig, c, t0), root_at(rig, c, t1));
+            rig.yaw_rotation(a.yaw).inverse() * (b.ground - a.ground) / rig.body.height
+        };
+        let (end, mid) = (second[second.len() - 1], first[first.len() - 1]);
+        let tb = travel(clip, second[0], end);
+        let tm = travel(&mirrored_clip, first[0] - offset, mid - offset);
+        let tr = travel(clip, mid, first[0]);
         let raw = Piece::cut(rig, clip, cycle.start(), cycle.end())?;
         let limbs = Limbs::of(rig);
         let one_sided = one_sided(&limbs.speeds(&super::metrics::features(rig, &raw.clip), clip.frame_time_secs()))
             .iter()
             .map(|s| s.2)
             .reduce(f32::max);
-        Ok(CategoryScores { mirror: dm / SAMPLES as f32, reverse: dr / SAMPLES as f32, one_sided })
+        Ok(CategoryScores {
+            mirror: dm / SAMPLES as f32 + TRAVEL_WEIGHT * tb.distance(tm),
+            reverse: dr / SAMPLES as f32 + TRAVEL_WEIGHT * tb.distance(tr),
+            one_sided,
+            gait: self.cycle_is_gait(cycle),
+        })
     }
 
     /// Chooses the cycle, runs the requested method (or every one, for `auto`) and measures.
@@ -837,7 +872,7 @@ impl BarTally {
         let mut out = format!(
             "clips meeting the whole bar (pop <= {INTERIOR_POP_LIMIT}, |turn| <= {TURN_ERROR_LIMIT_DEG} deg, \
              laterality kept, pose deviation <= 3% gait / 5% other, step <= 1.3 / 1.6, accel <= 1.5 / 2.0, \
-             skate <= {FOOT_SKATE_LIMIT}x + {FOOT_SKATE_SLACK}):\n  {:<12} {:>4} of {}",
+             skate <= {FOOT_SKATE_LIMIT}x):\n  {:<12} {:>4} of {}",
             "auto", self.auto, self.clips
         );
         for (m, n) in Method::ALL.iter().zip(&self.methods) {

@@ -59,16 +59,12 @@ impl MotionClass {
 pub const INTERIOR_POP_LIMIT: f32 = 1.6;
 /// The largest `turn_error_deg` (either way) of a faithful loop.
 pub const TURN_ERROR_LIMIT_DEG: f32 = 25.0;
-/// The loop's foot skate may be at most this many times the original's ...
+/// The loop's foot skate may be at most this many times the original's.
 pub const FOOT_SKATE_LIMIT: f32 = 1.25;
-/// ... plus this much (body heights per second, under 2 mm/s for a body of 1.75 m): below what
-/// capture jitter and a viewer resolve, so that feet a capture holds perfectly still (skate 0)
-/// do not make any loop fail.
-pub const FOOT_SKATE_SLACK: f32 = 0.001;
 
 /// The most foot skate a loop may have given the original's.
 pub fn foot_skate_allowed(original: f32) -> f32 {
-    FOOT_SKATE_LIMIT * original + FOOT_SKATE_SLACK
+    FOOT_SKATE_LIMIT * original
 }
 
 /// The figures of one loop against the original cycle it was made from and the take it was
@@ -97,8 +93,9 @@ pub struct SeamFigures {
     /// loop played twice (so the seam is inside), and the original cycle.
     pub foot_skate: f32,
     pub foot_skate_original: f32,
-    /// Fraction of rotation channels whose range over the loop stays within the original
-    /// cycle's range widened by 5 degrees, and the largest excess in degrees.
+    /// Fraction of joint rotation components (each joint's rotation relative to its pose in the
+    /// original cycle's first frame, as a scaled axis, per axis) whose range over the loop stays
+    /// within the original cycle's range widened by 5 degrees, and the largest excess in degrees.
     pub joint_range_ok: f32,
     pub joint_range_excess_deg: f32,
     /// Displacement (body heights, in the loop's start heading frame) and heading change
@@ -144,8 +141,8 @@ impl SeamFigures {
     }
 
     /// Whether the seam is invisible and the feet do not slide more than in the original:
-    /// `step_ratio` and `accel_ratio` within the class's limits, `foot_skate` at most 1.25
-    /// times the original's (plus [`FOOT_SKATE_SLACK`]).
+    /// `step_ratio` and `accel_ratio` within the class's limits, `foot_skate` at most
+    /// [`FOOT_SKATE_LIMIT`] times the original's.
     pub fn meets_seam(&self) -> bool {
         self.step_ratio <= self.class.step_limit()
             && self.accel_ratio <= self.class.accel_limit()
@@ -180,10 +177,7 @@ impl SeamFigures {
             out.push(format!("accel {:.2} > {}", self.accel_ratio, self.class.accel_limit()));
         }
         if self.foot_skate > foot_skate_allowed(self.foot_skate_original) {
-            out.push(format!(
-                "skate {:.3} > {FOOT_SKATE_LIMIT}x {:.3} + {FOOT_SKATE_SLACK}",
-                self.foot_skate, self.foot_skate_original
-            ));
+            out.push(format!("skate {:.4} > {FOOT_SKATE_LIMIT}x {:.4}", self.foot_skate, self.foot_skate_original));
         }
         out
     }

@@ -182,6 +182,20 @@ fn category_scores_call_gait_mirror_material_and_one_handed_actions_not() {
     assert!(wrong.is_empty(), "category scores that contradict the motion:\n{}", wrong.join("\n"));
 }
 
+/// A standing bow (legs nearly straight, feet still in the capture): with its feet locked, the
+/// rest method's loop holds them where they stand, the seam included (the hip turns a leg by
+/// well under a milliradian to do it).
+#[test]
+fn locked_feet_of_a_standing_bow_do_not_slide() {
+    let clip = load("bandai-namco/dataset-1/dataset-1_bow_normal_001.bvh");
+    let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
+    let options =
+        CyclifyOptions { method: Method::Rest, foot_lock: cyclify::cyclify::FootLock::On, ..CyclifyOptions::default() };
+    let r = c.run(&options).unwrap();
+    println!("skate {} (original {})", r.after.foot_skate, r.after.foot_skate_original);
+    assert!(r.after.foot_skate < 0.05 * r.after.foot_skate_original, "{:?}", r.after);
+}
+
 /// The loops that popped or spun: measured as plain joint positions in a stream, no repetition
 /// pops or turns more than the raw cut. The guided technique popped where its neighbour data
 /// reached across the seam of a clip taken as a loop, or across travel carried by a moving

@@ -133,10 +133,42 @@ fn solve_two_bone(
     let rk1 = bend * rk;
     let a1 = k + bend * (a - k);
     // Hip: turn the whole leg so the ankle points at the target.
-    let turn = Quat::from_rotation_arc((a1 - h).normalize(), (target - h).normalize());
+    let turn = rotation_arc((a1 - h).normalize(), (target - h).normalize());
     let rh2 = turn * rh;
     let rk2 = turn * rk1;
     pose.rotations[hip.0] = (parent_rot.inverse() * rh2).normalize();
     pose.rotations[knee.0] = (rh2.inverse() * rk2).normalize();
     pose.rotations[foot.0] = (rk2.inverse() * ra).normalize();
+}
+
+/// The shortest rotation taking unit vector `from` onto unit vector `to`, exact for small
+/// angles too (`Quat::from_rotation_arc` returns the identity below about 0.7 milliradians,
+/// which leaves an ankle up to half a millimetre off its target at the end of a leg).
+fn rotation_arc(from: Vec3, to: Vec3) -> Quat {
+    let c = from.cross(to);
+    let w = 1.0 + from.dot(to);
+    if w < 1e-6 {
+        return Quat::from_axis_angle(from.any_orthonormal_vector(), std::f32::consts::PI);
+    }
+    Quat::from_xyzw(c.x, c.y, c.z, w).normalize()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_arc_is_exact_for_small_and_large_angles() {
+        let from = Vec3::new(0.3, -0.9, 0.2).normalize();
+        for angle in [1e-5f32, 1e-4, 6e-4, 1e-2, 1.0, 3.0] {
+            let axis = from.any_orthonormal_vector();
+            let to = Quat::from_axis_angle(axis, angle) * from;
+            let got = rotation_arc(from, to) * from;
+            // On an 80 cm leg, an ankle error of at most 4 micrometres (`from_rotation_arc`
+            // misses by the whole angle below 7e-4 radians).
+            assert!((got - to).length() < 5e-6, "angle {angle}: off by {}", (got - to).length());
+        }
+        let back = rotation_arc(from, -from) * from;
+        assert!((back + from).length() < 1e-5);
+    }
 }

@@ -14,7 +14,8 @@
 //!   ±[`MAX_ABS_DEGREES`] degrees (10,000 turns);
 //! - at most [`MAX_JOINTS`] joints, [`MAX_FRAMES`] frames and [`MAX_JOINT_FRAMES`] joint
 //!   rotations in all (a 120 fps take of 31 joints for 2.5 hours), and at most
-//!   [`MAX_HEADER_WORDS`] words before the frame data.
+//!   [`MAX_HEADER_WORDS`] words before the frame data, joint names of at most
+//!   [`MAX_NAME_BYTES`] bytes.
 
 use crate::math::{Axis, EulerOrder};
 use crate::model::{Channel, Clip, Joint, JointId, ModelError, Skeleton};
@@ -102,6 +103,8 @@ pub enum BvhErrorKind {
     HeaderTooLong,
     #[error("the joint name '{0}' holds a control character")]
     ControlInName(String),
+    #[error("the joint name '{0}' is longer than {MAX_NAME_BYTES} bytes, the limit")]
+    NameTooLong(String),
     #[error("{0}")]
     Model(ModelError),
 }
@@ -125,6 +128,8 @@ pub const MAX_FRAMES: usize = 2_000_000;
 pub const MAX_JOINT_FRAMES: usize = 1 << 25;
 /// The most words in the header (the hierarchy up to the frame time).
 pub const MAX_HEADER_WORDS: usize = 1_000_000;
+/// The longest joint name read, in bytes.
+pub const MAX_NAME_BYTES: usize = 1024;
 
 fn err(line: usize, kind: BvhErrorKind) -> BvhError {
     BvhError { line, kind }
@@ -469,6 +474,9 @@ fn parse_joint(
     }
     if name.chars().any(is_hidden) {
         return Err(err(line, BvhErrorKind::ControlInName(shorten(&name))));
+    }
+    if name.len() > MAX_NAME_BYTES {
+        return Err(err(line, BvhErrorKind::NameTooLong(shorten(&name))));
     }
     if joints.len() == MAX_JOINTS {
         return Err(err(line, BvhErrorKind::TooManyJoints));
@@ -917,5 +925,21 @@ mod tests {
             let v: Vec<&str> = f.split(' ').collect();
             assert_eq!((v[0], v[6], v[7], v[8]), (expected_x, "0.5", "1.25", "-7"), "{f}");
         }
+    }
+
+    #[test]
+    fn joint_names_are_read_up_to_the_limit_and_refused_beyond_it() {
+        let file = |name: &str| {
+            format!(
+                "HIERARCHY\nROOT A\n{{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nJOINT {name}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n}}\n}}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 0 0 0\n"
+            )
+        };
+        let longest = "n".repeat(MAX_NAME_BYTES);
+        let clip = read_bvh(file(&longest).as_bytes()).unwrap().clip;
+        assert_eq!(clip.skeleton().joints()[1].name, longest);
+        let e = read_bvh(file(&"n".repeat(MAX_NAME_BYTES + 1)).as_bytes()).unwrap_err();
+        assert_eq!(e.line, 6, "{e}");
+        assert!(matches!(e.kind, BvhErrorKind::NameTooLong(_)), "{e}");
+        assert!(e.to_string().contains("longer than 1024 bytes"), "{e}");
     }
 }

@@ -196,6 +196,25 @@ fn locked_feet_of_a_standing_bow_do_not_slide() {
     assert!(r.after.foot_skate < 0.05 * r.after.foot_skate_original, "{:?}", r.after);
 }
 
+/// The feet of auto's walks ease onto their pins: no kink inside the loop where the foot lock
+/// stops a foot dead (these loops had interior accelerations of 3.9 to 7.7 times the take's
+/// 99th percentile with the feet locked).
+#[test]
+fn auto_walks_have_no_kink_where_the_feet_are_planted() {
+    for rel in [
+        "cmu-bvh11/131_01.bvh",
+        "cmu-bvh11/131_03.bvh",
+        "deep-motion-editing/xia_test/old_13_000.bvh",
+        "deep-motion-editing/xia_test/angry_13_000.bvh",
+    ] {
+        let clip = load(rel);
+        let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
+        let r = c.run(&CyclifyOptions::default()).unwrap();
+        println!("{rel}: {} interior accel {:.2}", r.method.name(), r.after.interior_accel);
+        assert!(r.after.interior_accel <= 1.7 && r.after.meets_bar(), "{rel}: {:?}", r.after);
+    }
+}
+
 /// The loops that popped or spun: measured as plain joint positions in a stream, no repetition
 /// pops or turns more than the raw cut. The guided technique popped where its neighbour data
 /// reached across the seam of a clip taken as a loop, or across travel carried by a moving

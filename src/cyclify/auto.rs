@@ -87,7 +87,8 @@ pub enum CycleChoice {
 #[serde(rename_all = "lowercase")]
 pub enum FootLock {
     /// Where it lowers foot skate without raising the seam's step or acceleration ratio
-    /// above the targets.
+    /// above the targets, nor the loop's `interior_accel` above 1.6 (a foot stopped dead on its
+    /// pin is a kink inside the loop), nor losing fidelity.
     #[default]
     Auto,
     On,
@@ -778,6 +779,7 @@ impl Cyclifier {
                                         let helps = fl.foot_skate < f.foot_skate
                                             && fl.step_ratio <= f.step_ratio.max(f.class.step_limit())
                                             && fl.accel_ratio <= f.accel_ratio.max(f.class.accel_limit())
+                                            && fl.interior_accel <= f.interior_accel.max(INTERIOR_POP_LIMIT)
                                             && (fl.keeps_fidelity() || !f.keeps_fidelity());
                                         if options.foot_lock == FootLock::On || helps {
                                             (locked, fl, locked_features)

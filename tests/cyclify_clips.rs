@@ -151,10 +151,24 @@ fn auto_meets_the_whole_bar_on_the_shared_clips_in_a_loop_and_in_a_stream() {
     assert_eq!(rows.iter().filter(|(rel, _)| is_gait_clip(rel)).count(), 70, "the gait clips of the shared set");
 }
 
+/// How far (degrees) a cycle's direction of travel turns from the body's facing: about 0 for a
+/// walk or run, 180 for a walk-back, 90 for a pure side-step; `None` for a cycle that travels
+/// less than a tenth of body height.
+fn travel_off_facing_deg(c: &Cyclifier, cycle: &cyclify::cyclify::CycleEvents) -> Option<f32> {
+    let piece = cyclify::cyclify::Piece::cut(&c.rig, &c.clip, cycle.start(), cycle.end()).unwrap();
+    let (start, end) = (piece.root(&c.rig, 0), piece.next_root);
+    let travel = end.ground - start.ground;
+    let facing = c.rig.yaw_rotation(0.5 * (start.yaw + end.yaw)) * c.rig.reference_forward;
+    (travel.length() >= 0.1 * c.rig.body.height)
+        .then(|| travel.normalize().dot(facing).clamp(-1.0, 1.0).acos().to_degrees())
+}
+
 /// The category scores on the most typical cycle of every shared clip: every gait clip (walks,
-/// runs, dashes, walk-backs, side walks, walking turns) is closer to its mirror image than to
-/// its reversal and gets the mirrored technique's category; every one-handed raise or wave is
-/// closer to its reversal, found one-sided, and never gets it; kicks and punches neither.
+/// runs, dashes, walk-backs, walking turns) whose body faces along its travel (or straight
+/// back, within 30 degrees) is closer to its mirror image than to its reversal and gets the
+/// mirrored technique's category; every one-handed raise or wave is closer to its reversal,
+/// found one-sided, and never gets it; kicks and punches neither. Side walks turned further
+/// from their travel are not mirror images of themselves and are left to the scores.
 #[test]
 fn category_scores_call_gait_mirror_material_and_one_handed_actions_not() {
     use rayon::prelude::*;
@@ -169,8 +183,11 @@ fn category_scores_call_gait_mirror_material_and_one_handed_actions_not() {
             let k = c.category(&cycle).unwrap();
             let one_handed = rel.contains("-left-hand") || rel.contains("-right-hand");
             let strikes = rel.contains("kick") || rel.contains("punch");
+            let off = travel_off_facing_deg(&c, &cycle);
+            let sideways = off.is_some_and(|a| a > 30.0 && a < 150.0);
+            println!("{rel}: travel {off:?} degrees off facing, {k:?}");
             let ok = if is_gait_clip(&rel) {
-                k.gait && k.mirror <= k.reverse && k.best() == Method::Mirror
+                sideways || k.gait && k.mirror <= k.reverse && k.best() == Method::Mirror
             } else if one_handed {
                 k.reverse < k.mirror && k.one_sided.is_some() && k.best() == Method::Reverse
             } else {
@@ -196,22 +213,40 @@ fn locked_feet_of_a_standing_bow_do_not_slide() {
     assert!(r.after.foot_skate < 0.05 * r.after.foot_skate_original, "{:?}", r.after);
 }
 
-/// The feet of auto's walks ease onto their pins: no kink inside the loop where the foot lock
-/// stops a foot dead (these loops had interior accelerations of 3.9 to 7.7 times the take's
-/// 99th percentile with the feet locked).
+/// The feet of auto's walks ease onto their pins: where the foot lock plants them, no kink
+/// inside the loop (these loops had interior accelerations of 3.9 to 7.7 times the take's 99th
+/// percentile when a 3-frame ramp stopped the feet dead), and where it would kink a loop
+/// (xia angry_13: 2.7 locked, 1.6 unlocked) the feet are left as blended.
 #[test]
 fn auto_walks_have_no_kink_where_the_feet_are_planted() {
-    for rel in [
-        "cmu-bvh11/131_01.bvh",
-        "cmu-bvh11/131_03.bvh",
-        "deep-motion-editing/xia_test/old_13_000.bvh",
-        "deep-motion-editing/xia_test/angry_13_000.bvh",
+    use cyclify::cyclify::{FootLock, LOCK_INTERIOR_ACCEL_LIMIT};
+    for (rel, planted) in [
+        ("cmu-bvh11/131_01.bvh", true),
+        ("cmu-bvh11/131_03.bvh", true),
+        ("deep-motion-editing/xia_test/old_13_000.bvh", true),
+        ("deep-motion-editing/xia_test/angry_13_000.bvh", false),
     ] {
         let clip = load(rel);
         let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
         let r = c.run(&CyclifyOptions::default()).unwrap();
-        println!("{rel}: {} interior accel {:.2}", r.method.name(), r.after.interior_accel);
-        assert!(r.after.interior_accel <= 1.7 && r.after.meets_bar(), "{rel}: {:?}", r.after);
+        let off = CyclifyOptions { method: r.method, foot_lock: FootLock::Off, ..CyclifyOptions::default() };
+        let unlocked = c.run(&off).unwrap().after;
+        let f = &r.after;
+        println!(
+            "{rel}: {} interior accel {:.2} (unlocked {:.2}), skate {:.3} (unlocked {:.3}, capture {:.3})",
+            r.method.name(),
+            f.interior_accel,
+            unlocked.interior_accel,
+            f.foot_skate,
+            unlocked.foot_skate,
+            f.foot_skate_original
+        );
+        assert!(f.meets_bar(), "{rel}: {f:?}");
+        assert!(f.interior_accel <= LOCK_INTERIOR_ACCEL_LIMIT.max(unlocked.interior_accel), "{rel}: {f:?}");
+        if planted {
+            assert!(f.interior_accel <= LOCK_INTERIOR_ACCEL_LIMIT, "{rel}: {f:?}");
+            assert!(f.foot_skate < 0.8 * unlocked.foot_skate.min(f.foot_skate_original), "{rel}: {f:?}");
+        }
     }
 }
 

@@ -284,6 +284,23 @@ fn a_clip_that_already_loops_comes_back_unchanged() {
     }
 }
 
+/// Feet held perfectly still (skate 0, as a clean-up leaves them): a loop whose feet move by
+/// rounding alone still meets the foot-skate bar, and the seam score stays finite.
+#[test]
+fn feet_held_perfectly_still_leave_an_allowance_for_rounding() {
+    let sk = humanoid(true, true);
+    let breathe = |f: usize| Quat::from_rotation_x(0.03 * (std::f32::consts::TAU * f as f32 / 60.0).sin());
+    let clip = clip_of(&sk, 30.0, 120, |_| (Vec3::new(0.0, 0.95, 0.0), Quat::IDENTITY), &[("Chest", &breathe)]);
+    let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
+    let mut f = c.run(&CyclifyOptions::default()).unwrap().after;
+    f.foot_skate_original = 0.0;
+    f.foot_skate = 1e-6;
+    assert!(f.meets_seam(), "{f:?}");
+    assert!(cyclify::cyclify::seam_score(&f).is_finite());
+    f.foot_skate = 10.0 * cyclify::cyclify::FOOT_SKATE_FLOOR;
+    assert!(!f.meets_seam(), "{f:?}");
+}
+
 #[test]
 fn auto_is_never_worse_on_every_figure_than_another_method() {
     for w in [Walker { fps: 30.0, frames: 150, harmonic: 0.3, ..Walker::default() }, Walker::default()] {
@@ -376,4 +393,29 @@ fn a_skeleton_without_legs_says_so_instead_of_taking_the_arms_for_legs() {
         Rig::new(&clip_of(&humanoid(true, true), 30.0, 10, |_| (Vec3::Y, Quat::IDENTITY), &[]), &FootChoice::Auto)
             .is_ok()
     );
+}
+
+/// The bundled walk swings one hand more than the other: its legs make it mirror material, the
+/// mirrored loop is measured, and it evens the hands out, so `auto` never keeps it, not even
+/// as the least bad of loops that all pop.
+#[test]
+fn a_walk_with_a_busier_hand_is_never_looped_by_mirroring() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/131_01.bvh");
+    let clip = cyclify::io::read_clip(&path).unwrap().clip;
+    let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
+    let r = c.run(&CyclifyOptions::default()).unwrap();
+    assert!(r.category.gait && r.category.one_sided.is_some(), "{:?}", r.category);
+    assert_eq!(r.category.best(), Method::Mirror, "{:?}", r.category);
+    let mirror = r.results.iter().find(|m| m.method == Method::Mirror).and_then(|m| m.figures()).unwrap();
+    assert!(!mirror.laterality_kept(), "{mirror:?}");
+    assert_ne!(r.method, Method::Mirror);
+    let mut popping = r.results.clone();
+    for m in &mut popping {
+        if let (Ok((_, f)), false) = (&mut m.outcome, m.method == Method::Mirror) {
+            f.interior_pop = 2.4;
+        }
+    }
+    let (picked, why) = cyclify::cyclify::choose(&popping, &r.category).unwrap();
+    assert_ne!(picked, Method::Mirror, "{why}");
+    assert!(why.contains("no method keeps fidelity"), "{why}");
 }

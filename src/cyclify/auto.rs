@@ -7,7 +7,7 @@ use super::metrics::{
     FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
     figures_but_pose_deviation, foot_skate_allowed, pose_deviation, seam_figures_against,
 };
-use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, root_at, sample_clip};
+use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
 use super::techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
 use super::{CyclifyError, Rig, baselines};
 use crate::events::{EventAnalysis, EventKind, EventOptions, KeyEvent, analyse};
@@ -82,13 +82,19 @@ pub enum CycleChoice {
     Span { start_secs: f64, end_secs: f64 },
 }
 
+/// The largest `interior_accel` the automatic foot lock may leave in a loop (unless the loop
+/// has more without it): a foot stopped on its pin too abruptly shows as a kink, a second
+/// difference far above any the take has; 1.6 times the take's 99th percentile, the threshold
+/// section 7 sets for a visible pop.
+pub const LOCK_INTERIOR_ACCEL_LIMIT: f32 = 1.6;
+
 /// Whether planted feet are pinned by leg IK after blending.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum FootLock {
     /// Where it lowers foot skate without raising the seam's step or acceleration ratio
-    /// above the targets, nor the loop's `interior_accel` above 1.6 (a foot stopped dead on its
-    /// pin is a kink inside the loop), nor losing fidelity.
+    /// above the targets, nor the loop's `interior_accel` above [`LOCK_INTERIOR_ACCEL_LIMIT`]
+    /// (or above the loop's own without the lock), nor losing fidelity.
     #[default]
     Auto,
     On,
@@ -183,7 +189,8 @@ fn worse_everywhere(a: &SeamFigures, b: &SeamFigures) -> bool {
 /// smallest deviation from the original among them; failing that, the methods that keep
 /// fidelity, the best seam (lowest [`seam_score`]) among them; failing that, the lowest
 /// [`bar_score`]. A method worse on every figure than another is never kept. The mirrored
-/// technique is a candidate only for motion the category scores call symmetric.
+/// technique is a candidate only for motion the category scores call symmetric, and never once
+/// its loop has swapped a one-sided limb (laterality not kept).
 pub fn choose(results: &[MethodResult], category: &CategoryScores) -> Option<(Method, String)> {
     let mirror_allowed = category.best() == Method::Mirror;
     let ok: Vec<(&MethodResult, &SeamFigures)> = results
@@ -191,6 +198,9 @@ pub fn choose(results: &[MethodResult], category: &CategoryScores) -> Option<(Me
         .filter(|r| r.method != Method::Mirror || mirror_allowed)
         .filter_map(|r| r.figures().map(|f| (r, f)))
         .collect();
+    // Measured, so listed among the ruled out with their reasons, but never kept.
+    let candidates: Vec<(&MethodResult, &SeamFigures)> =
+        ok.iter().copied().filter(|(r, f)| r.method != Method::Mirror || f.laterality_kept()).collect();
     let ruled_out = |keep: Method| -> String {
         let why: Vec<String> = ok
             .iter()
@@ -209,47 +219,45 @@ pub fn choose(results: &[MethodResult], category: &CategoryScores) -> Option<(Me
             if let Some(r) = category.one_sided.filter(|_| !category.gait) {
                 reasons.push(format!("one-sided motion (laterality {r:.1})"));
             }
+            if reasons.is_empty() {
+                reasons.push("the category scores do not call the motion symmetric".to_string());
+            }
             why.push_str(&format!("; mirror not used: {}", reasons.join(", and ")));
         }
         why
     };
-    if let Some((r, _)) = ok.iter().find(|(r, f)| r.method == Method::Raw && f.meets_bar()) {
+    if let Some((r, _)) = candidates.iter().find(|(r, f)| r.method == Method::Raw && f.meets_bar()) {
         return Some((r.method, "the raw cut is already a clean loop (every figure within the bar)".into()));
     }
     let by = |key: fn(&SeamFigures) -> f32| {
         move |a: &&(&MethodResult, &SeamFigures), b: &&(&MethodResult, &SeamFigures)| key(a.1).total_cmp(&key(b.1))
     };
-    let passing: Vec<_> = ok.iter().filter(|(_, f)| f.meets_bar()).collect();
-    let faithful: Vec<_> = ok.iter().filter(|(_, f)| f.keeps_fidelity()).collect();
+    let passing: Vec<_> = candidates.iter().filter(|(_, f)| f.meets_bar()).collect();
+    let faithful: Vec<_> = candidates.iter().filter(|(_, f)| f.keeps_fidelity()).collect();
     let (pick, why) = if let Some(p) = passing.iter().copied().min_by(by(|f| f.deviation)) {
         (p, format!("meets the whole bar with the smallest deviation ({:.2}%)", p.1.deviation))
     } else if let Some(p) = faithful.iter().copied().min_by(by(seam_score)) {
         (p, format!("keeps fidelity with the best seam, but misses {}", p.1.misses().join(", ")))
     } else {
-        let p = ok.iter().min_by(by(bar_score))?;
+        let p = candidates.iter().min_by(by(bar_score))?;
         (p, format!("no method keeps fidelity; the least bad misses {}", p.1.misses().join(", ")))
     };
     // Never a method worse on every figure than another one.
     let mut pick = pick;
-    while let Some(better) = ok.iter().find(|(_, f)| worse_everywhere(pick.1, f)) {
+    while let Some(better) = candidates.iter().find(|(_, f)| worse_everywhere(pick.1, f)) {
         pick = better;
     }
     Some((pick.0.method, format!("{}{}", why, ruled_out(pick.0.method))))
 }
 
-/// How much the mismatch of a half-cycle's travel (body heights) adds to a category score.
-/// Chosen on the shared clips: from 0.25 to 0.35 every gait clip (diagonal walks included, whose
-/// steps are not mirror images of each other but whose mirror image still travels forward) is
-/// mirror material and no other clip's verdict changes; 0.3 sits in the middle.
-pub const TRAVEL_WEIGHT: f32 = 0.3;
-
 /// Mean distance (body heights) of the second half-cycle B against the time-warped `Mirror(A)`
 /// and against `Reverse(A)`, compared as short pieces of motion (a pose and the pose an eighth
-/// of the half-cycle later, both in the first one's root frame, so that the direction of every
-/// limb's motion counts, not only the poses), plus [`TRAVEL_WEIGHT`] times the mismatch of the
-/// travel over the whole half-cycle: the smaller says which technique suits the motion. Gait is
-/// mirror material (B is A with the sides swapped, moving the same way); a kick or a wave is
-/// reverse material (B is A played backwards).
+/// of the half-cycle later, both in the first one's root frame, so that the direction of travel
+/// and of every limb's motion counts, not only the poses): the smaller says which technique
+/// suits the motion. Gait is mirror material (B is A with the sides swapped, moving the same
+/// way); a kick or a wave is reverse material (B is A played backwards). A walk whose body is
+/// turned well away from its direction of travel (a side walk) is neither: its steps are not
+/// mirror images of each other, and its mirror image walks straighter than it does.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct CategoryScores {
     pub mirror: f32,
@@ -656,17 +664,6 @@ impl Cyclifier {
             dm += d(&m);
             dr += d(&r);
         }
-        // The travel over the whole half-cycle (ground displacement in the heading frame at its
-        // start, body heights): the mirror image of a step still travels forward, its reversal
-        // travels back.
-        let travel = |c: &Clip, t0: f64, t1: f64| -> Vec3 {
-            let (a, b) = (root_at(rig, c, t0), root_at(rig, c, t1));
-            rig.yaw_rotation(a.yaw).inverse() * (b.ground - a.ground) / rig.body.height
-        };
-        let (end, mid) = (second[second.len() - 1], first[first.len() - 1]);
-        let tb = travel(clip, second[0], end);
-        let tm = travel(&mirrored_clip, first[0] - offset, mid - offset);
-        let tr = travel(clip, mid, first[0]);
         let raw = Piece::cut(rig, clip, cycle.start(), cycle.end())?;
         let limbs = Limbs::of(rig);
         let one_sided = one_sided(&limbs.speeds(&super::metrics::features(rig, &raw.clip), clip.frame_time_secs()))
@@ -674,8 +671,8 @@ impl Cyclifier {
             .map(|s| s.2)
             .reduce(f32::max);
         Ok(CategoryScores {
-            mirror: dm / SAMPLES as f32 + TRAVEL_WEIGHT * tb.distance(tm),
-            reverse: dr / SAMPLES as f32 + TRAVEL_WEIGHT * tb.distance(tr),
+            mirror: dm / SAMPLES as f32,
+            reverse: dr / SAMPLES as f32,
             one_sided,
             gait: self.cycle_is_gait(cycle),
         })
@@ -779,7 +776,7 @@ impl Cyclifier {
                                         let helps = fl.foot_skate < f.foot_skate
                                             && fl.step_ratio <= f.step_ratio.max(f.class.step_limit())
                                             && fl.accel_ratio <= f.accel_ratio.max(f.class.accel_limit())
-                                            && fl.interior_accel <= f.interior_accel.max(INTERIOR_POP_LIMIT)
+                                            && fl.interior_accel <= f.interior_accel.max(LOCK_INTERIOR_ACCEL_LIMIT)
                                             && (fl.keeps_fidelity() || !f.keeps_fidelity());
                                         if options.foot_lock == FootLock::On || helps {
                                             (locked, fl, locked_features)

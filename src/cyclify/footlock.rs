@@ -9,8 +9,11 @@ use crate::kinematics::forward_kinematics;
 use crate::model::{Clip, JointId, LocalPose};
 use glam::{Quat, Vec3};
 
-/// Frames over which a pin fades in and out at the ends of a contact.
-const RAMP_FRAMES: usize = 3;
+/// How long a pin takes to fade in and out at the ends of a contact (seconds; at least
+/// [`MIN_RAMP_FRAMES`]), along a smoothstep, so that the foot eases onto its pin instead of
+/// changing speed from one frame to the next.
+const RAMP_SECS: f64 = 0.1;
+const MIN_RAMP_FRAMES: usize = 3;
 
 /// The loop with its feet pinned during contacts. Contacts are found on three plays of the
 /// loop (so the ones that cross the seam are whole), and each contact's ground position is
@@ -32,6 +35,7 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
     let at = |f: usize, j: JointId| turns[f / n] * poses.position(f % n, j) + moves[f / n].shift;
     let track = |j: JointId| -> Vec<Vec3> { (0..3 * n).map(|f| at(f, j)).collect() };
     let contacts = detect_contacts_of(3 * n, &track, &rig.body, piece.clip.frame_time_secs());
+    let ramp_frames = ((RAMP_SECS / piece.clip.frame_time_secs()).round() as usize).max(MIN_RAMP_FRAMES);
     let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
     for (foot, flags) in [(rig.body.feet.left, &contacts.left), (rig.body.feet.right, &contacts.right)] {
         let Some(knee) = sk.parent(foot) else {
@@ -56,7 +60,8 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
             let mid = (start + end) / 2;
             let target_ground = rig.ground(at(mid, foot));
             for f in start.max(n)..end.min(2 * n) {
-                let ramp = ((f - start + 1).min(end - f) as f32 / RAMP_FRAMES as f32).min(1.0);
+                let u = ((f - start + 1).min(end - f) as f32 / ramp_frames as f32).min(1.0);
+                let ramp = u * u * (3.0 - 2.0 * u);
                 // The pin in the middle play's frame, carried back onto the loop's own.
                 let pull = turns[1].inverse() * (target_ground - rig.ground(at(f, foot)));
                 let target = poses.position(f - n, foot) + pull * ramp;

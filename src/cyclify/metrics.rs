@@ -61,10 +61,15 @@ pub const INTERIOR_POP_LIMIT: f32 = 1.6;
 pub const TURN_ERROR_LIMIT_DEG: f32 = 25.0;
 /// The loop's foot skate may be at most this many times the original's.
 pub const FOOT_SKATE_LIMIT: f32 = 1.25;
+/// Below this foot skate (body heights per second; 0.035 mm/s on a body of 1.75 m) feet are
+/// held still to within the rounding of their positions: an original cycle that skates less
+/// is taken as skating this much, so that feet a capture or a clean-up holds perfectly still
+/// (skate 0) do not leave no allowance at all. Every shared clip skates ten times more.
+pub const FOOT_SKATE_FLOOR: f32 = 2e-5;
 
 /// The most foot skate a loop may have given the original's.
 pub fn foot_skate_allowed(original: f32) -> f32 {
-    FOOT_SKATE_LIMIT * original
+    FOOT_SKATE_LIMIT * original.max(FOOT_SKATE_FLOOR)
 }
 
 /// The figures of one loop against the original cycle it was made from and the take it was

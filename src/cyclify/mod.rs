@@ -14,16 +14,17 @@ mod root;
 mod techniques;
 
 pub use auto::{
-    BarTally, CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, MAX_WHOLE_CLIP_SECS,
-    Method, MethodResult, bar_score, choose, fidelity_score, seam_score,
+    BarTally, CategoryScores, CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock,
+    LOCK_INTERIOR_ACCEL_LIMIT, MAX_WHOLE_CLIP_SECS, Method, MethodResult, bar_score, choose, fidelity_score,
+    seam_score,
 };
 pub use baselines::{crossfade, inertialize, offset_linear, raw_cut, rest_spread};
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
 pub use fidelity::{KEPT_RATIO, Limbs, NEAREST_TOLERANCE, POSE_SAMPLES, Take};
 pub use footlock::lock_feet;
 pub use metrics::{
-    FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG, features,
-    features_with, foot_skate, foot_skate_allowed, seam_figures, seam_figures_against,
+    FOOT_SKATE_FLOOR, FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
+    features, features_with, foot_skate, foot_skate_allowed, seam_figures, seam_figures_against,
 };
 pub use ops::{
     Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, mirror_frames, resample,

@@ -73,9 +73,13 @@ fn to_f32(q: DQuat) -> Quat {
 }
 
 /// Makes a joint name safe to write into a BVH file (no whitespace runs, line breaks or
-/// braces) and unique among `taken`.
+/// braces; cut to 1,000 bytes, so that with a suffix it stays within the BVH reader's
+/// [`super::bvh::MAX_NAME_BYTES`]) and unique among `taken`.
 pub(crate) fn joint_name(raw: Option<&str>, fallback: &str, taken: &mut std::collections::HashSet<String>) -> String {
-    let cleaned: String = raw
+    const KEPT_BYTES: usize = 1000;
+    // Room for a `_k` suffix of any count of names.
+    const _: () = assert!(KEPT_BYTES + 21 <= super::bvh::MAX_NAME_BYTES);
+    let mut cleaned: String = raw
         .unwrap_or("")
         .split_whitespace()
         .collect::<Vec<_>>()
@@ -83,6 +87,10 @@ pub(crate) fn joint_name(raw: Option<&str>, fallback: &str, taken: &mut std::col
         .chars()
         .map(|c| if c == '{' || c == '}' || c.is_control() { '_' } else { c })
         .collect();
+    if cleaned.len() > KEPT_BYTES {
+        let cut = (0..=KEPT_BYTES).rev().find(|&i| cleaned.is_char_boundary(i)).unwrap_or(0);
+        cleaned.truncate(cut);
+    }
     let base = if cleaned.is_empty() { fallback.to_string() } else { cleaned };
     let mut name = base.clone();
     let mut k = 1;
@@ -244,4 +252,21 @@ pub(crate) fn tip_of(joint_p: DVec3, vertices: &[DVec3]) -> Option<DVec3> {
 /// whose largest weight is on that joint.
 pub(crate) fn leaf_tips(rest: &[DMat4], per_joint: &[Vec<DVec3>]) -> Vec<Option<DVec3>> {
     rest.iter().zip(per_joint).map(|(m, vs)| tip_of(m.w_axis.truncate(), vs)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_names_are_cut_to_what_a_bvh_file_can_hold() {
+        let mut taken = std::collections::HashSet::new();
+        let long = "é".repeat(1500);
+        let a = joint_name(Some(&long), "joint", &mut taken);
+        let b = joint_name(Some(&long), "joint", &mut taken);
+        assert!(a.len() <= 1000 && a.chars().all(|c| c == 'é'), "{} bytes", a.len());
+        assert_eq!(b, format!("{a}_2"));
+        assert!(b.len() <= super::super::bvh::MAX_NAME_BYTES);
+        assert_eq!(joint_name(Some("Left Arm {x}"), "joint", &mut taken), "Left_Arm__x_");
+    }
 }

@@ -1,5 +1,6 @@
 use crate::model::{Clip, JointId, LocalPose, Skeleton};
 use glam::{Quat, Vec3};
+use rayon::prelude::*;
 
 /// Model-space joint transforms of every frame of a clip.
 ///
@@ -48,31 +49,57 @@ impl ModelPoses {
     }
 }
 
+/// Frames per block of [`forward_kinematics`]; a clip of more than two blocks is posed on all
+/// cores (a shorter one costs less than handing it out).
+const FK_BLOCK: usize = 256;
+
 /// Model-space positions and rotations of every joint on every frame.
 pub fn forward_kinematics(clip: &Clip) -> ModelPoses {
     let skeleton = clip.skeleton();
     let joints = skeleton.len();
     let frames = clip.frame_count();
+    // Per joint, its parent and where its translation comes from (a stored slot, else its
+    // rest offset), looked up once rather than on every frame.
+    let plan: Vec<(Option<usize>, Result<usize, Vec3>)> = skeleton
+        .joints()
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| (joint.parent.map(|p| p.0), skeleton.translation_slot(JointId(j)).ok_or(joint.offset)))
+        .collect();
     let mut positions = vec![Vec3::ZERO; frames * joints];
     let mut rotations = vec![Quat::IDENTITY; frames * joints];
-    let parents: Vec<Option<usize>> = skeleton.joints().iter().map(|j| j.parent.map(|p| p.0)).collect();
-    for f in 0..frames {
-        let local_r = clip.frame_rotations(f);
-        let base = f * joints;
-        for j in 0..joints {
-            let t = clip.translation(f, JointId(j));
-            match parents[j] {
-                None => {
-                    positions[base + j] = t;
-                    rotations[base + j] = local_r[j];
-                }
-                Some(p) => {
-                    let pr = rotations[base + p];
-                    positions[base + j] = positions[base + p] + pr * t;
-                    rotations[base + j] = pr * local_r[j];
+    // Frames `first..` posed into `positions` and `rotations` (whole frames, `[frame][joint]`).
+    let pose_block = |first: usize, positions: &mut [Vec3], rotations: &mut [Quat]| {
+        let frame_positions = positions.chunks_exact_mut(joints.max(1));
+        for (f, (p, r)) in (first..).zip(frame_positions.zip(rotations.chunks_exact_mut(joints.max(1)))) {
+            let (local_r, local_t) = (clip.frame_rotations(f), clip.frame_translations(f));
+            for (j, (parent, source)) in plan.iter().enumerate() {
+                let t = match source {
+                    Ok(slot) => local_t[*slot],
+                    Err(offset) => *offset,
+                };
+                // Parents precede their children (a `Skeleton` invariant): already posed.
+                match parent {
+                    None => {
+                        p[j] = t;
+                        r[j] = local_r[j];
+                    }
+                    Some(q) => {
+                        let pr = r[*q];
+                        p[j] = p[*q] + pr * t;
+                        r[j] = pr * local_r[j];
+                    }
                 }
             }
         }
+    };
+    let block = FK_BLOCK * joints.max(1);
+    if frames > 2 * FK_BLOCK {
+        positions.par_chunks_mut(block).zip(rotations.par_chunks_mut(block)).enumerate().for_each(|(b, (p, r))| {
+            pose_block(b * FK_BLOCK, p, r);
+        });
+    } else {
+        pose_block(0, &mut positions, &mut rotations);
     }
     ModelPoses { frames, joints, positions, rotations }
 }

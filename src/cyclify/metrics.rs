@@ -309,6 +309,7 @@ pub struct Reference {
     pub class: MotionClass,
     pub take: Arc<Take>,
     features: Vec<Vec<Vec3>>,
+    ranges: JointRanges,
     skate: f32,
     yaw_deg: f32,
     limbs: Limbs,
@@ -338,6 +339,7 @@ impl Reference {
             class,
             take,
             features,
+            ranges: JointRanges::of(&original.clip),
             yaw_deg,
             limbs,
             one_sided,
@@ -375,7 +377,6 @@ pub(crate) fn figures_but_pose_deviation(
     looped: &Piece,
     reference: &Reference,
 ) -> (SeamFigures, Vec<Vec<Vec3>>) {
-    let original = &reference.piece;
     let poses = forward_kinematics(&looped.clip);
     let fa = features_with(rig, &looped.clip, &poses);
     let fo = &reference.features;
@@ -414,7 +415,7 @@ pub(crate) fn figures_but_pose_deviation(
             })
             .sum::<f32>()
         / n as f32;
-    let (range_ok, excess) = joint_range(&looped.clip, &original.clip);
+    let (range_ok, excess) = joint_range(&looped.clip, &reference.ranges);
     let start = looped.root(rig, 0);
     let (d, dy) = start.step_to(rig, &looped.next_root);
     // Fidelity (spec section 7).
@@ -496,25 +497,47 @@ pub fn foot_skate_with(rig: &Rig, piece: &Piece, poses: &crate::kinematics::Mode
     if count == 0 { 0.0 } else { total / count as f32 / rig.body.height }
 }
 
+/// Per joint, the rotation over the original cycle relative to its rotation on the cycle's
+/// frame 0, in scaled-angle-axis components: that reference rotation's inverse and each
+/// component's range widened by 5 degrees (radians), what [`joint_range`] holds a loop to.
+#[derive(Clone, Debug)]
+struct JointRanges {
+    joints: Vec<(glam::Quat, [(f32, f32); 3])>,
+}
+
+impl JointRanges {
+    fn of(original: &Clip) -> JointRanges {
+        let tol = 5f32.to_radians();
+        let joints = (0..original.skeleton().len())
+            .map(|j| {
+                let id = JointId(j);
+                let inverse = original.rotation(0, id).inverse();
+                let o: Vec<Vec3> =
+                    (0..original.frame_count()).map(|f| to_scaled_axis(inverse * original.rotation(f, id))).collect();
+                let range = std::array::from_fn(|axis| {
+                    let lo = o.iter().map(|v| v[axis]).fold(f32::INFINITY, f32::min) - tol;
+                    let hi = o.iter().map(|v| v[axis]).fold(f32::NEG_INFINITY, f32::max) + tol;
+                    (lo, hi)
+                });
+                (inverse, range)
+            })
+            .collect();
+        JointRanges { joints }
+    }
+}
+
 /// Per joint, the rotation over the loop relative to the joint's rotation on frame 0 of the
 /// original cycle, in scaled-angle-axis components: the fraction of components within the
 /// original's range widened by 5 degrees, and the largest excess (degrees).
-fn joint_range(looped: &Clip, original: &Clip) -> (f32, f32) {
-    let sk = looped.skeleton();
-    let tol = 5f32.to_radians();
+fn joint_range(looped: &Clip, original: &JointRanges) -> (f32, f32) {
     let mut ok = 0usize;
     let mut total = 0usize;
     let mut worst = 0f32;
-    for j in 0..sk.len() {
+    for (j, (inverse, range)) in original.joints.iter().enumerate() {
         let id = JointId(j);
-        let reference = original.rotation(0, id);
-        let comps = |clip: &Clip| -> Vec<Vec3> {
-            (0..clip.frame_count()).map(|f| to_scaled_axis(reference.inverse() * clip.rotation(f, id))).collect()
-        };
-        let (a, o) = (comps(looped), comps(original));
-        for axis in 0..3 {
-            let lo = o.iter().map(|v| v[axis]).fold(f32::INFINITY, f32::min) - tol;
-            let hi = o.iter().map(|v| v[axis]).fold(f32::NEG_INFINITY, f32::max) + tol;
+        let a: Vec<Vec3> =
+            (0..looped.frame_count()).map(|f| to_scaled_axis(*inverse * looped.rotation(f, id))).collect();
+        for (axis, &(lo, hi)) in range.iter().enumerate() {
             let excess = a.iter().map(|v| (lo - v[axis]).max(v[axis] - hi).max(0.0)).fold(0f32, f32::max);
             total += 1;
             if excess <= 0.0 {

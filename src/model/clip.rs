@@ -18,13 +18,16 @@ pub struct LocalPose {
 /// - `rotations` holds `frames * joints` unit quaternions, `[frame][joint]`, each in the same
 ///   hemisphere as the same joint's on the frame before (sign-continuous);
 /// - `translations` holds `frames * translated_joints` finite vectors, `[frame][slot]`.
+///
+/// A clip never changes once made, so its frames are shared: a clone is cheap (a long take
+/// kept beside its analysis is not copied).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clip {
     skeleton: Arc<Skeleton>,
     frame_time_secs: f64,
     frames: usize,
-    rotations: Vec<Quat>,
-    translations: Vec<Vec3>,
+    rotations: Arc<Vec<Quat>>,
+    translations: Arc<Vec<Vec3>>,
 }
 
 impl Clip {
@@ -79,7 +82,13 @@ impl Clip {
             });
         }
         make_sign_continuous(&mut rotations, joints);
-        Ok(Clip { skeleton, frame_time_secs, frames, rotations, translations })
+        Ok(Clip {
+            skeleton,
+            frame_time_secs,
+            frames,
+            rotations: Arc::new(rotations),
+            translations: Arc::new(translations),
+        })
     }
 
     /// A clip derived from valid clips by operations that keep rotations unit and every value
@@ -136,7 +145,13 @@ impl Clip {
         } else {
             make_sign_continuous(&mut rotations, joints);
         }
-        Ok(Clip { skeleton, frame_time_secs, frames, rotations, translations })
+        Ok(Clip {
+            skeleton,
+            frame_time_secs,
+            frames,
+            rotations: Arc::new(rotations),
+            translations: Arc::new(translations),
+        })
     }
 
     /// Builds a clip from poses, one per frame.
@@ -257,8 +272,8 @@ impl Clip {
             skeleton: self.skeleton.clone(),
             frame_time_secs: self.frame_time_secs,
             frames: end - start,
-            rotations: self.rotations[start * j..end * j].to_vec(),
-            translations: self.translations[start * n..end * n].to_vec(),
+            rotations: Arc::new(self.rotations[start * j..end * j].to_vec()),
+            translations: Arc::new(self.translations[start * n..end * n].to_vec()),
         }
     }
 }

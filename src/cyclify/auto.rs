@@ -319,10 +319,10 @@ impl Cyclifier {
         }
         let clip = folded.as_ref().unwrap_or(clip);
         let given = events.is_some();
-        // The take is measured while the key events are found: neither needs the other.
+        // The usable span and the take are measured while the key events are found: neither
+        // needs the other.
         let mut c = Cyclifier::unmeasured(clip.clone(), rig, Vec::new(), false);
-        c.data = c.usable_span_with(&poses);
-        let (found, (take, take_first)) = rayon::join(
+        let (found, (data, (take, take_first))) = rayon::join(
             || -> Result<(Vec<KeyEvent>, bool), CyclifyError> {
                 Ok(match events {
                     Some(e) => {
@@ -335,8 +335,12 @@ impl Cyclifier {
                     }
                 })
             },
-            || c.take_of(&poses),
+            || {
+                let data = c.usable_span_with(&poses);
+                (data, c.take_of(data, &poses))
+            },
         );
+        c.data = data;
         (c.events, c.is_gait) = found?;
         (c.take, c.take_first) = (take, take_first);
         let is_gait = c.is_gait;
@@ -402,15 +406,15 @@ impl Cyclifier {
     }
 
     fn measure_take(&mut self, poses: &ModelPoses) {
-        (self.take, self.take_first) = self.take_of(poses);
+        (self.take, self.take_first) = self.take_of(self.data, poses);
     }
 
-    /// The pose features of the usable span, measured, and its first frame.
-    fn take_of(&self, poses: &ModelPoses) -> (Arc<Take>, usize) {
+    /// The pose features of the usable span `data` (seconds), measured, and its first frame.
+    fn take_of(&self, data: (f64, f64), poses: &ModelPoses) -> (Arc<Take>, usize) {
         let dt = self.clip.frame_time_secs();
         let last = self.clip.frame_count() - 1;
-        let first = ((self.data.0 / dt - 1e-6).ceil().max(0.0) as usize).min(last);
-        let end = ((self.data.1 / dt + 1e-6).floor() as usize).clamp(first, last);
+        let first = ((data.0 / dt - 1e-6).ceil().max(0.0) as usize).min(last);
+        let end = ((data.1 / dt + 1e-6).floor() as usize).clamp(first, last);
         (Arc::new(Take::of_poses(&self.rig, &self.clip, poses, first..end + 1)), first)
     }
 
@@ -708,56 +712,28 @@ impl Cyclifier {
         let class = if self.cycle_is_gait(&cycle) { MotionClass::Gait } else { MotionClass::Other };
         let take_start =
             ((cycle.start() / self.clip.frame_time_secs()).round() as usize).saturating_sub(self.take_first);
-        let reference = Reference::with_take(&self.rig, &raw, self.take.clone(), take_start, class);
-        let before = seam_figures_against(&self.rig, &raw, &reference);
-        let category = self.category(&cycle)?;
+        let (reference, standing) = rayon::join(
+            || Reference::with_take(&self.rig, &raw, self.take.clone(), take_start, class),
+            || stands_in_place(&self.rig, &raw),
+        );
         let methods: Vec<Method> =
             if options.method == Method::Auto { Method::ALL.to_vec() } else { vec![options.method] };
-        // Our techniques plant the feet (leg IK during contacts; for a cycle that stands in
-        // place, the loop's drift is removed first, since planted feet can stay planted from
-        // one repetition to the next only if the body comes back to where it started). The
-        // baselines are left as game tools make them.
-        let is_technique = |m: Method| matches!(m, Method::Guided | Method::Mirror | Method::Reverse | Method::Rest);
-        let standing = stands_in_place(&self.rig, &raw);
+        // The category scores and the raw cut's figures are measured while the methods run (the
+        // raw cut's result is filled in from its figures once they are known).
+        let ((category, before), measured) = rayon::join(
+            || rayon::join(|| self.category(&cycle), || seam_figures_against(&self.rig, &raw, &reference)),
+            || {
+                methods
+                    .par_iter()
+                    .map(|&m| (m != Method::Raw).then(|| self.measure_method(m, &cycle, options, &reference, standing)))
+                    .collect::<Vec<_>>()
+            },
+        );
+        let category = category?;
         let results: Vec<MethodResult> = methods
-            .par_iter()
-            .map(|&m| MethodResult {
-                method: m,
-                outcome: if m == Method::Raw {
-                    Ok((raw.clone(), before.clone()))
-                } else {
-                    self.run_method(m, &cycle, options)
-                        .map(|p| {
-                            let (f, features) = figures_but_pose_deviation(&self.rig, &p, &reference);
-                            let (p, mut f, features) = if !is_technique(m) || options.foot_lock == FootLock::Off {
-                                (p, f, features)
-                            } else {
-                                let planted = if standing { p.in_place(&self.rig) } else { Ok(p.clone()) };
-                                match planted.and_then(|q| super::lock_feet(&self.rig, &q)) {
-                                    Err(_) => (p, f, features),
-                                    Ok(locked) => {
-                                        let (fl, locked_features) =
-                                            figures_but_pose_deviation(&self.rig, &locked, &reference);
-                                        // Decided before the nearest-pose search, which leg IK
-                                        // hardly changes.
-                                        let helps = fl.foot_skate < f.foot_skate
-                                            && fl.step_ratio <= f.step_ratio.max(f.class.step_limit())
-                                            && fl.accel_ratio <= f.accel_ratio.max(f.class.accel_limit())
-                                            && (fl.keeps_fidelity() || !f.keeps_fidelity());
-                                        if options.foot_lock == FootLock::On || helps {
-                                            (locked, fl, locked_features)
-                                        } else {
-                                            (p, f, features)
-                                        }
-                                    }
-                                }
-                            };
-                            f.pose_deviation = pose_deviation(&features, &reference);
-                            (p, f)
-                        })
-                        .map_err(|e| e.to_string())
-                },
-            })
+            .iter()
+            .zip(measured)
+            .map(|(&m, r)| r.unwrap_or_else(|| MethodResult { method: m, outcome: Ok((raw.clone(), before.clone())) }))
             .collect();
         let (pick, reason) = if options.method == Method::Auto {
             choose(&results, &category).map_or((None, String::new()), |(m, why)| (Some(m), why))
@@ -784,6 +760,49 @@ impl Cyclifier {
             result,
             after,
         })
+    }
+    /// One method's loop of `cycle` and its figures against `reference` (for our techniques,
+    /// with the feet planted by leg IK where that helps, see [`FootLock`]).
+    fn measure_method(
+        &self,
+        m: Method,
+        cycle: &CycleEvents,
+        options: &CyclifyOptions,
+        reference: &Reference,
+        standing: bool,
+    ) -> MethodResult {
+        // Our techniques plant the feet (leg IK during contacts; for a cycle that stands in
+        // place, the loop's drift is removed first, since planted feet can stay planted from
+        // one repetition to the next only if the body comes back to where it started). The
+        // baselines are left as game tools make them.
+        let is_technique = matches!(m, Method::Guided | Method::Mirror | Method::Reverse | Method::Rest);
+        let outcome = self.run_method(m, cycle, options).map(|p| {
+            let (f, features) = figures_but_pose_deviation(&self.rig, &p, reference);
+            let (p, mut f, features) = if !is_technique || options.foot_lock == FootLock::Off {
+                (p, f, features)
+            } else {
+                let planted = if standing { p.in_place(&self.rig) } else { Ok(p.clone()) };
+                match planted.and_then(|q| super::lock_feet(&self.rig, &q)) {
+                    Err(_) => (p, f, features),
+                    Ok(locked) => {
+                        let (fl, locked_features) = figures_but_pose_deviation(&self.rig, &locked, reference);
+                        // Decided before the nearest-pose search, which leg IK hardly changes.
+                        let helps = fl.foot_skate < f.foot_skate
+                            && fl.step_ratio <= f.step_ratio.max(f.class.step_limit())
+                            && fl.accel_ratio <= f.accel_ratio.max(f.class.accel_limit())
+                            && (fl.keeps_fidelity() || !f.keeps_fidelity());
+                        if options.foot_lock == FootLock::On || helps {
+                            (locked, fl, locked_features)
+                        } else {
+                            (p, f, features)
+                        }
+                    }
+                }
+            };
+            f.pose_deviation = pose_deviation(&features, reference);
+            (p, f)
+        });
+        MethodResult { method: m, outcome: outcome.map_err(|e| e.to_string()) }
     }
 }
 

@@ -197,13 +197,12 @@ impl Take {
         }
         let every = n.div_ceil(INDEXED).max(1);
         let indexed = features_of(&frames.step_by(every).collect::<Vec<_>>());
-        Take::indexing(
-            &indexed,
-            joints,
-            every,
-            percentile(&steps, 0.99).max(1e-9),
-            percentile(&seconds, 0.99).max(1e-9),
-        )
+        let poses: Vec<&[Vec3]> = indexed.chunks_exact(joints.max(1)).collect();
+        Take {
+            step_p99: percentile(&steps, 0.99).max(1e-9),
+            accel_p99: percentile(&seconds, 0.99).max(1e-9),
+            ..Take::indexing(&poses, joints, every)
+        }
     }
 
     /// The take of pose features `[frame][joint]` (at least one frame).
@@ -237,22 +236,27 @@ impl Take {
             ((step * scale).sqrt(), second)
         };
         let changes: Vec<(f32, f32)> = (1..count.max(1)).into_par_iter().with_min_len(512).map(measure).collect();
-        let steps: Vec<f32> = changes.iter().map(|c| c.0).collect();
-        let seconds: Vec<f32> = changes.iter().map(|c| c.1).filter(|s| !s.is_nan()).collect();
-        let step_p99 = percentile(&steps, 0.99).max(1e-9);
-        let accel_p99 = percentile(&seconds, 0.99).max(1e-9);
         // The index holds at most `INDEXED` poses: every `every`-th frame of a longer take (the
-        // motion between them stands in for the frames in between).
+        // motion between them stands in for the frames in between). It is built while the
+        // percentiles are taken.
         let every = count.div_ceil(INDEXED).max(1);
-        let indexed: Vec<Vec3> = (0..count).step_by(every).flat_map(|f| at(f).iter().copied()).collect();
-        Take::indexing(&indexed, joints, every, step_p99, accel_p99)
+        let indexed: Vec<&[Vec3]> = (0..count).step_by(every).map(at).collect();
+        let ((step_p99, accel_p99), take) = rayon::join(
+            || {
+                let steps: Vec<f32> = changes.iter().map(|c| c.0).collect();
+                let seconds: Vec<f32> = changes.iter().map(|c| c.1).filter(|s| !s.is_nan()).collect();
+                (percentile(&steps, 0.99).max(1e-9), percentile(&seconds, 0.99).max(1e-9))
+            },
+            || Take::indexing(&indexed, joints, every),
+        );
+        Take { step_p99, accel_p99, ..take }
     }
 
-    /// The take of the poses `indexed` (flat, `[pose][joint]`), every `every`-th frame of it,
-    /// with the 99th percentiles of its frame-to-frame changes and second differences.
-    fn indexing(indexed: &[Vec3], joints: usize, every: usize, step_p99: f32, accel_p99: f32) -> Take {
-        let count = indexed.len().checked_div(joints).unwrap_or(0);
-        let at = |f: usize| &indexed[f * joints..(f + 1) * joints];
+    /// The take of the poses `indexed` (`joints` joints each), every `every`-th frame of it,
+    /// indexed; its percentiles are left at 1 for the caller to set.
+    fn indexing(indexed: &[&[Vec3]], joints: usize, every: usize) -> Take {
+        let count = if joints == 0 { 0 } else { indexed.len() };
+        let at = |f: usize| indexed[f];
         // A sample of the poses, centred.
         let stride = (count / 256).max(1);
         let sample: Vec<&[Vec3]> = (0..count).step_by(stride).map(at).collect();
@@ -287,14 +291,15 @@ impl Take {
                 e
             })
             .collect();
-        // Every frame's joints projected on their axes, `[frame][joint]` in `joint_order` order.
+        // Every frame's joints projected on their axes, `[frame][joint]` in `joint_order` order,
+        // on all cores.
         let mut projected = vec![0.0f32; count * joints];
-        for f in 0..count {
+        projected.par_chunks_mut(joints.max(1)).enumerate().with_min_len(256).for_each(|(f, out)| {
             let x = at(f);
-            for (k, (&j, e)) in joint_order.iter().zip(&axes).enumerate() {
-                projected[f * joints + k] = x[j].dot(*e);
+            for (p, (&j, e)) in out.iter_mut().zip(joint_order.iter().zip(&axes)) {
+                *p = x[j].dot(*e);
             }
-        }
+        });
         let prow = |f: usize| &projected[f * joints..(f + 1) * joints];
         // Principal directions of the projected poses (power iteration, each new direction kept
         // orthogonal to those before). A key weighs each joint's projection by the sign of its
@@ -307,9 +312,10 @@ impl Take {
             let mut v: Vec<f32> =
                 (0..joints).map(|j| 1.0 + 0.37 * ((j * 7 + d * 3) % 5) as f32 - 0.6 * (j % 2) as f32).collect();
             for _ in 0..16 {
+                // Each row's weight first: independent sums, which the processor overlaps.
+                let weights: Vec<f32> = s_rows.iter().map(|x| sdot(x, &v)).collect();
                 let mut next = vec![0.0f32; joints];
-                for x in &s_rows {
-                    let c = sdot(x, &v);
+                for (x, c) in s_rows.iter().zip(weights) {
                     next.iter_mut().zip(x.iter()).for_each(|(a, b)| *a += *b * c);
                 }
                 for u in &directions {
@@ -327,8 +333,11 @@ impl Take {
         let signs: [Vec<f32>; KEYS] =
             std::array::from_fn(|d| directions[d].iter().map(|c| if *c < 0.0 { -1.0 } else { 1.0 }).collect());
         let inv_joints = 1.0 / joints.max(1) as f32;
-        let frame_keys: Vec<[f32; KEYS]> =
-            (0..count).map(|f| std::array::from_fn(|d| sdot(&signs[d], prow(f)) * inv_joints)).collect();
+        let frame_keys: Vec<[f32; KEYS]> = (0..count)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|f| std::array::from_fn(|d| sdot(&signs[d], prow(f)) * inv_joints))
+            .collect();
         // A k-d tree over the keys: frames in leaf order, each node with its keys' box.
         let mut sorted: Vec<u32> = (0..count as u32).collect();
         let mut nodes = Vec::with_capacity(2 * count / LEAF + 2);
@@ -342,21 +351,22 @@ impl Take {
         let lanes = joints.div_ceil(LANES) * LANES;
         let mut rows = vec![0.0f32; count * 3 * lanes];
         let mut projections = vec![0.0f32; count * lanes];
-        let mut keys = vec![[0.0f32; KEYS]; count];
-        // Read in frame order (the features lie that way), written where the tree puts them.
-        for f in 0..count {
-            let p = position[f] as usize;
-            let x = at(f);
-            let row = &mut rows[p * 3 * lanes..(p + 1) * 3 * lanes];
-            for (k, &j) in joint_order.iter().enumerate() {
-                let v = x[j];
-                row[k] = v.x;
-                row[lanes + k] = v.y;
-                row[2 * lanes + k] = v.z;
-            }
-            projections[p * lanes..p * lanes + joints].copy_from_slice(prow(f));
-            keys[p] = frame_keys[f];
-        }
+        // Written in the tree's order, on all cores.
+        rows.par_chunks_mut((3 * lanes).max(1))
+            .zip(projections.par_chunks_mut(lanes.max(1)))
+            .zip(&sorted)
+            .with_min_len(256)
+            .for_each(|((row, projection), &f)| {
+                let x = at(f as usize);
+                for (k, &j) in joint_order.iter().enumerate() {
+                    let v = x[j];
+                    row[k] = v.x;
+                    row[lanes + k] = v.y;
+                    row[2 * lanes + k] = v.z;
+                }
+                projection[..joints].copy_from_slice(prow(f as usize));
+            });
+        let keys: Vec<[f32; KEYS]> = sorted.iter().map(|&f| frame_keys[f as usize]).collect();
         Take {
             joints,
             frames: count,
@@ -371,8 +381,8 @@ impl Take {
             signs,
             axes,
             projections,
-            step_p99,
-            accel_p99,
+            step_p99: 1.0,
+            accel_p99: 1.0,
         }
     }
 

@@ -1,13 +1,15 @@
 //! Cyclification benchmarks: one technique on a 120-frame, 31-joint cycle; `auto` on a
-//! one-minute 120 fps take including cycle extraction; the fidelity figures' own cost on that
-//! take, and what measuring the take adds to the key-event step it runs beside; `cyclify report` over every shared clip (reading, detection, every method, in
+//! one-minute 120 fps take including cycle extraction; the fidelity figures' own work in that
+//! `auto` (their share of it), and what measuring the take adds to the key-event step it runs
+//! beside; `cyclify report` over every shared clip (reading, detection, every method, in
 //! parallel). They read `../shared/clips`.
 
 mod common;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use cyclify::cyclify::{
-    CycleEvents, Cyclifier, CyclifyOptions, Limbs, Neighbours, Rig, Take, WeightCurve, features, guided, mirrored,
+    CycleEvents, Cyclifier, CyclifyOptions, Limbs, Method, Neighbours, Rig, Take, WeightCurve, features, guided,
+    mirrored,
 };
 use cyclify::events::EventOptions;
 use cyclify::kinematics::FootChoice;
@@ -56,43 +58,78 @@ fn auto(c: &mut Criterion) {
     g.finish();
 }
 
-/// What the fidelity figures cost on their own, measured on the one-minute take: the take's
-/// pose features and nearest-pose index, and the figures of every method's loop of `auto`.
-/// In `auto` the take is measured while the key events are found and the loops' figures on
-/// all cores, so this (done serially) is the most they add to it.
+/// The fidelity figures' share of `auto`, measured: exactly the fidelity work `auto` does on the
+/// one-minute take, to set beside `auto_one_minute_120fps` (share = this / that, both measured
+/// in the same run). That work is: the take's pose features and nearest-pose index built once
+/// (`Take::of_poses` over the frames `auto` measures); the raw cut's limb speeds (twice: for the
+/// reference's laterality and for the category's one-sided test); interior pop and
+/// acceleration, turn error and laterality (`Reference::fidelity`) of each loop `auto` weighs:
+/// the eight methods' loops, and the four techniques' a second time (each is measured with and
+/// without leg IK before one is kept; both are as long, and this work does not depend on the
+/// poses); and the pose deviation (`Reference::pose_deviation`) of the eight loops kept. The
+/// functions are the ones `auto` calls, on the same data; the pose features they take are the
+/// seam figures' and are computed outside the timing.
+///
+/// Measuring `auto` with the figures switched off instead would change what it measures: the
+/// figures take part in its choice (a different method, or the next cycles tried), so the
+/// difference would not be their cost. Here the take is built on all cores and the loops'
+/// figures one after another, while in `auto` the take is built beside the key events and the
+/// loops are measured on all cores: this is the most they add to `auto`. What building the
+/// take beside the key events adds to that step is measured too (`key_events_alone` and
+/// `key_events_with_take_index_alongside`).
 fn fidelity(c: &mut Criterion) {
     let take = common::one_minute_take();
+    let options = CyclifyOptions::default();
     let cy = Cyclifier::new(&take, &EventOptions::default(), None).unwrap();
-    let report = cy.run(&CyclifyOptions::default()).unwrap();
-    let poses = forward_kinematics(&take);
+    let report = cy.run(&options).unwrap();
+    // A report whose most typical cycle met the bar: `auto` measured that one cycle only.
+    assert!(report.after.meets_bar(), "auto tried more than one cycle of the take");
+    let poses = forward_kinematics(&cy.clip);
+    let reference = cy.reference(&report.raw, &report.cycle);
+    let dt = cy.clip.frame_time_secs();
+    let raw_features = features(&cy.rig, &report.raw.clip);
+    let limbs = Limbs::of(&cy.rig);
+    let is_technique = |m: Method| matches!(m, Method::Guided | Method::Mirror | Method::Reverse | Method::Rest);
+    // Each kept loop with its pose features, and how many times `auto` measured its like.
     let loops: Vec<_> = report
         .results
         .iter()
-        .filter_map(|m| m.outcome.as_ref().ok())
-        .map(|(p, _)| features(&cy.rig, &p.clip))
+        .filter_map(|r| {
+            r.outcome.as_ref().ok().map(|(p, _)| (p, features(&cy.rig, &p.clip), 1 + is_technique(r.method) as usize))
+        })
         .collect();
     let mut g = c.benchmark_group("fidelity_figures_one_minute_120fps");
     g.sample_size(10);
+    g.bench_function("all_of_auto", |b| {
+        b.iter(|| {
+            let take = Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone());
+            let raw_speeds = [limbs.speeds(&raw_features, dt), limbs.speeds(&raw_features, dt)];
+            let mut deviation = 0.0;
+            for (piece, f, times) in &loops {
+                for _ in 0..*times {
+                    black_box(reference.fidelity(&cy.rig, piece, black_box(f)));
+                }
+                deviation += reference.pose_deviation(black_box(f));
+            }
+            (take, raw_speeds, deviation)
+        })
+    });
     g.bench_function("take_index", |b| {
-        b.iter(|| Take::of_poses(&cy.rig, black_box(&take), &poses, 0..take.frame_count()))
+        b.iter(|| Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()))
     });
     g.bench_function(format!("pose_deviation_of_{}_loops", loops.len()), |b| {
-        b.iter(|| loops.iter().map(|f| cy.take.pose_deviation(black_box(f), cy.take_first)).sum::<f32>())
-    });
-    let limbs = Limbs::of(&cy.rig);
-    g.bench_function(format!("laterality_of_{}_loops", loops.len()), |b| {
-        b.iter(|| loops.iter().map(|f| limbs.speeds(black_box(f), take.frame_time_secs()).len()).sum::<usize>())
+        b.iter(|| loops.iter().map(|(_, f, _)| reference.pose_deviation(black_box(f))).sum::<f32>())
     });
     // As `auto` runs it: the take measured on a second core while the key events are found.
     // The difference between these two is what the take's measurement adds to auto's time.
     g.bench_function("key_events_alone", |b| {
-        b.iter(|| cyclify::events::analyse(black_box(&take), &poses, &EventOptions::default()).unwrap())
+        b.iter(|| cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap())
     });
     g.bench_function("key_events_with_take_index_alongside", |b| {
         b.iter(|| {
             rayon::join(
-                || cyclify::events::analyse(black_box(&take), &poses, &EventOptions::default()).unwrap(),
-                || Take::of_poses(&cy.rig, black_box(&take), &poses, 0..take.frame_count()),
+                || cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap(),
+                || Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()),
             )
         })
     });

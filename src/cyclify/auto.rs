@@ -5,7 +5,7 @@ use super::fidelity::Take;
 use super::fidelity::{KEPT_RATIO, Limbs, one_sided};
 use super::metrics::{
     FOOT_SKATE_LIMIT, FOOT_SKATE_SLACK, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
-    figures_but_pose_deviation, foot_skate_allowed, pose_deviation, seam_figures_against,
+    figures_but_pose_deviation, foot_skate_allowed, seam_figures_against,
 };
 use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
 use super::techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
@@ -300,9 +300,9 @@ pub struct Cyclifier {
     /// begins (seconds): the clip's own seam, which no neighbour data may cross.
     pub junction: Option<f64>,
     /// The usable capture's pose features, measured once for the fidelity figures of every
-    /// method (starting at frame `take_first` of the clip).
+    /// method: the frames `take_frames` of the clip.
     pub take: Arc<Take>,
-    pub take_first: usize,
+    pub take_frames: std::ops::Range<usize>,
 }
 
 impl Cyclifier {
@@ -322,7 +322,7 @@ impl Cyclifier {
         // The usable span and the take are measured while the key events are found: neither
         // needs the other.
         let mut c = Cyclifier::unmeasured(clip.clone(), rig, Vec::new(), false);
-        let (found, (data, (take, take_first))) = rayon::join(
+        let (found, (data, (take, take_frames))) = rayon::join(
             || -> Result<(Vec<KeyEvent>, bool), CyclifyError> {
                 Ok(match events {
                     Some(e) => {
@@ -342,7 +342,7 @@ impl Cyclifier {
         );
         c.data = data;
         (c.events, c.is_gait) = found?;
-        (c.take, c.take_first) = (take, take_first);
+        (c.take, c.take_frames) = (take, take_frames);
         let is_gait = c.is_gait;
         if !given && is_gait && candidate_cycles(&c.events).is_empty() {
             let (a, b, _) = c.whole_clip_span_with(&poses);
@@ -401,21 +401,21 @@ impl Cyclifier {
             data: (0.0, 0.0),
             junction: None,
             take: Arc::new(Take::new(&[])),
-            take_first: 0,
+            take_frames: 0..0,
         }
     }
 
     fn measure_take(&mut self, poses: &ModelPoses) {
-        (self.take, self.take_first) = self.take_of(self.data, poses);
+        (self.take, self.take_frames) = self.take_of(self.data, poses);
     }
 
-    /// The pose features of the usable span `data` (seconds), measured, and its first frame.
-    fn take_of(&self, data: (f64, f64), poses: &ModelPoses) -> (Arc<Take>, usize) {
+    /// The pose features of the usable span `data` (seconds), measured, and its frames.
+    fn take_of(&self, data: (f64, f64), poses: &ModelPoses) -> (Arc<Take>, std::ops::Range<usize>) {
         let dt = self.clip.frame_time_secs();
         let last = self.clip.frame_count() - 1;
         let first = ((data.0 / dt - 1e-6).ceil().max(0.0) as usize).min(last);
         let end = ((data.1 / dt + 1e-6).floor() as usize).clamp(first, last);
-        (Arc::new(Take::of_poses(&self.rig, &self.clip, poses, first..end + 1)), first)
+        (Arc::new(Take::of_poses(&self.rig, &self.clip, poses, first..end + 1)), first..end + 1)
     }
 
     fn usable_span_with(&self, poses: &crate::kinematics::ModelPoses) -> (f64, f64) {
@@ -699,6 +699,15 @@ impl Cyclifier {
         Ok(first)
     }
 
+    /// What the figures of every loop of `cycle` are measured against: its raw cut `raw`
+    /// ([`Method::Raw`]), the take, and the bar of the cycle's class.
+    pub fn reference(&self, raw: &Piece, cycle: &CycleEvents) -> Reference {
+        let class = if self.cycle_is_gait(cycle) { MotionClass::Gait } else { MotionClass::Other };
+        let take_start =
+            ((cycle.start() / self.clip.frame_time_secs()).round() as usize).saturating_sub(self.take_frames.start);
+        Reference::with_take(&self.rig, raw, self.take.clone(), take_start, class)
+    }
+
     /// [`Cyclifier::run`] on one cycle.
     fn run_on(
         &self,
@@ -709,13 +718,7 @@ impl Cyclifier {
     ) -> Result<CyclifyReport, CyclifyError> {
         self.long_enough(cycle.start(), cycle.end())?;
         let raw = self.run_method(Method::Raw, &cycle, options)?;
-        let class = if self.cycle_is_gait(&cycle) { MotionClass::Gait } else { MotionClass::Other };
-        let take_start =
-            ((cycle.start() / self.clip.frame_time_secs()).round() as usize).saturating_sub(self.take_first);
-        let (reference, standing) = rayon::join(
-            || Reference::with_take(&self.rig, &raw, self.take.clone(), take_start, class),
-            || stands_in_place(&self.rig, &raw),
-        );
+        let (reference, standing) = rayon::join(|| self.reference(&raw, &cycle), || stands_in_place(&self.rig, &raw));
         let methods: Vec<Method> =
             if options.method == Method::Auto { Method::ALL.to_vec() } else { vec![options.method] };
         // The category scores and the raw cut's figures are measured while the methods run (the
@@ -799,7 +802,7 @@ impl Cyclifier {
                     }
                 }
             };
-            f.pose_deviation = pose_deviation(&features, reference);
+            f.pose_deviation = reference.pose_deviation(&features);
             (p, f)
         });
         MethodResult { method: m, outcome: outcome.map_err(|e| e.to_string()) }

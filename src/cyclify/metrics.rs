@@ -346,6 +346,61 @@ impl Reference {
             take_start,
         }
     }
+
+    /// The fidelity figures (spec section 7) of a loop whose pose features (as [`features`]
+    /// gives them, one per frame) are `features`, but `pose_deviation`
+    /// ([`Reference::pose_deviation`]): what `auto` measures of every loop it weighs, beside
+    /// the seam figures.
+    pub fn fidelity(&self, rig: &Rig, looped: &Piece, features: &[Vec<Vec3>]) -> Fidelity {
+        let fa = features;
+        let n = fa.len();
+        let (_, dy) = looped.root(rig, 0).step_to(rig, &looped.next_root);
+        let turn_error_deg = wrap_angle((dy.to_degrees() - self.yaw_deg).to_radians()).to_degrees();
+        let (largest_step, largest_second) = if n == 0 {
+            (0.0, 0.0)
+        } else {
+            // Frame to frame and across the seam; second differences, cyclic.
+            let seam_step = rms_distance(&fa[0], &fa[n - 1]);
+            let second = |k: usize| rms_second(&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]);
+            (
+                (0..n - 1).map(|k| rms_distance(&fa[k + 1], &fa[k])).fold(seam_step, f32::max),
+                (0..n).map(second).fold(0f32, f32::max),
+            )
+        };
+        let speeds = self.limbs.speeds(fa, looped.clip.frame_time_secs());
+        let ratios: Vec<(f32, f32)> = self
+            .one_sided
+            .iter()
+            .map(|&(i, left, original)| {
+                let (l, r) = speeds[i];
+                let (busy, other) = if left { (l, r) } else { (r, l) };
+                (busy / other.max(1e-6), original)
+            })
+            .collect();
+        Fidelity {
+            interior_pop: largest_step / self.take.step_p99,
+            interior_accel: largest_second / self.take.accel_p99,
+            turn_error_deg,
+            laterality: ratios.iter().map(|r| r.0).reduce(f32::min),
+            laterality_original: ratios.iter().map(|r| r.1).reduce(f32::min),
+        }
+    }
+
+    /// A loop's `pose_deviation` from its pose features (the nearest-pose search in the take:
+    /// the dearest of the figures, left for last when a choice can be made without it).
+    pub fn pose_deviation(&self, features: &[Vec<Vec3>]) -> f32 {
+        self.take.pose_deviation(features, self.take_start)
+    }
+}
+
+/// The fidelity figures of a loop but `pose_deviation`, as [`SeamFigures`] holds them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fidelity {
+    pub interior_pop: f32,
+    pub interior_accel: f32,
+    pub turn_error_deg: f32,
+    pub laterality: Option<f32>,
+    pub laterality_original: Option<f32>,
 }
 
 /// A pose change of a ten-thousandth of body height per frame: too small to see at any frame
@@ -361,14 +416,8 @@ fn seam_window(frames: usize, frame_time_secs: f64) -> usize {
 /// [`seam_figures`] against a prepared reference.
 pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) -> SeamFigures {
     let (mut f, fa) = figures_but_pose_deviation(rig, looped, reference);
-    f.pose_deviation = pose_deviation(&fa, reference);
+    f.pose_deviation = reference.pose_deviation(&fa);
     f
-}
-
-/// The loop's `pose_deviation` from its pose features (the nearest-pose search: the dearest
-/// of the figures, left for last when a choice can be made without it).
-pub(crate) fn pose_deviation(features: &[Vec<Vec3>], reference: &Reference) -> f32 {
-    reference.take.pose_deviation(features, reference.take_start)
 }
 
 /// Every figure but `pose_deviation` (left at 0), and the loop's pose features.
@@ -418,22 +467,7 @@ pub(crate) fn figures_but_pose_deviation(
     let (range_ok, excess) = joint_range(&looped.clip, &reference.ranges);
     let start = looped.root(rig, 0);
     let (d, dy) = start.step_to(rig, &looped.next_root);
-    // Fidelity (spec section 7).
-    let take = &reference.take;
-    let largest_step = steps.iter().copied().fold(seam_step, f32::max);
-    let largest_second = (0..n).map(second).fold(0f32, f32::max);
-    let speeds = reference.limbs.speeds(&fa, looped.clip.frame_time_secs());
-    let ratios: Vec<(f32, f32)> = reference
-        .one_sided
-        .iter()
-        .map(|&(i, left, original)| {
-            let (l, r) = speeds[i];
-            let (busy, other) = if left { (l, r) } else { (r, l) };
-            (busy / other.max(1e-6), original)
-        })
-        .collect();
-    let laterality = ratios.iter().map(|r| r.0).reduce(f32::min);
-    let laterality_original = ratios.iter().map(|r| r.1).reduce(f32::min);
+    let fidelity = reference.fidelity(rig, looped, &fa);
     let figures = SeamFigures {
         class: reference.class,
         step_ratio,
@@ -446,11 +480,11 @@ pub(crate) fn figures_but_pose_deviation(
         joint_range_excess_deg: excess,
         loop_delta_distance: d.length() / rig.body.height,
         loop_delta_yaw_deg: dy.to_degrees(),
-        interior_pop: largest_step / take.step_p99,
-        interior_accel: largest_second / take.accel_p99,
-        turn_error_deg: wrap_angle((dy.to_degrees() - reference.yaw_deg).to_radians()).to_degrees(),
-        laterality,
-        laterality_original,
+        interior_pop: fidelity.interior_pop,
+        interior_accel: fidelity.interior_accel,
+        turn_error_deg: fidelity.turn_error_deg,
+        laterality: fidelity.laterality,
+        laterality_original: fidelity.laterality_original,
         pose_deviation: 0.0,
     };
     (figures, fa)

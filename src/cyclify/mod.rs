@@ -22,8 +22,8 @@ pub use extract::{Candidate, candidate_cycles, choose_cycle};
 pub use fidelity::{KEPT_RATIO, Limbs, NEAREST_TOLERANCE, POSE_SAMPLES, Take};
 pub use footlock::lock_feet;
 pub use metrics::{
-    FOOT_SKATE_LIMIT, FOOT_SKATE_SLACK, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
-    features, features_with, foot_skate, foot_skate_allowed, seam_figures, seam_figures_against,
+    FOOT_SKATE_LIMIT, FOOT_SKATE_SLACK, Fidelity, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures,
+    TURN_ERROR_LIMIT_DEG, features, features_with, foot_skate, foot_skate_allowed, seam_figures, seam_figures_against,
 };
 pub use ops::{
     Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, mirror_frames, resample,

@@ -14,6 +14,7 @@ use cyclify::cyclify::{
 use cyclify::events::EventOptions;
 use cyclify::kinematics::FootChoice;
 use cyclify::kinematics::forward_kinematics;
+use rayon::prelude::*;
 use std::hint::black_box;
 
 fn technique(c: &mut Criterion) {
@@ -72,11 +73,11 @@ fn auto(c: &mut Criterion) {
 ///
 /// Measuring `auto` with the figures switched off instead would change what it measures: the
 /// figures take part in its choice (a different method, or the next cycles tried), so the
-/// difference would not be their cost. Here the take is built on all cores and the loops'
-/// figures one after another, while in `auto` the take is built beside the key events and the
-/// loops are measured on all cores: this is the most they add to `auto`. What building the
-/// take beside the key events adds to that step is measured too (`key_events_alone` and
-/// `key_events_with_take_index_alongside`).
+/// difference would not be their cost. Here, as in `auto`, the take is built on all cores and
+/// the loops are measured on all cores (there, beside the methods' other work); but in `auto`
+/// the take is built beside the key events, which it then shares the cores with, so this is
+/// the most the figures add to `auto`. What building the take beside the key events adds to
+/// that step is measured too (`key_events_alone` and `key_events_with_take_index_alongside`).
 fn fidelity(c: &mut Criterion) {
     let take = common::one_minute_take();
     let options = CyclifyOptions::default();
@@ -104,13 +105,15 @@ fn fidelity(c: &mut Criterion) {
         b.iter(|| {
             let take = Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone());
             let raw_speeds = [limbs.speeds(&raw_features, dt), limbs.speeds(&raw_features, dt)];
-            let mut deviation = 0.0;
-            for (piece, f, times) in &loops {
-                for _ in 0..*times {
-                    black_box(reference.fidelity(&cy.rig, piece, black_box(f)));
-                }
-                deviation += reference.pose_deviation(black_box(f));
-            }
+            let deviation: f32 = loops
+                .par_iter()
+                .map(|(piece, f, times)| {
+                    for _ in 0..*times {
+                        black_box(reference.fidelity(&cy.rig, piece, black_box(f)));
+                    }
+                    reference.pose_deviation(black_box(f))
+                })
+                .sum();
             (take, raw_speeds, deviation)
         })
     });

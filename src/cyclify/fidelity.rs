@@ -221,15 +221,14 @@ impl Take {
         let measure = |f: usize| -> (f32, f32) {
             let (a, b) = (at(f - 1), at(f));
             let mut step = 0.0;
-            for k in 0..joints {
-                step += (b[k] - a[k]).length_squared();
+            for (a, b) in a.iter().zip(b) {
+                step += (*b - *a).length_squared();
             }
             let mut second = f32::NAN;
             if f >= 2 {
-                let z = at(f - 2);
                 let mut sum = 0.0;
-                for k in 0..joints {
-                    sum += (z[k] - 2.0 * a[k] + b[k]).length_squared();
+                for ((z, a), b) in at(f - 2).iter().zip(a).zip(b) {
+                    sum += (*z - 2.0 * *a + *b).length_squared();
                 }
                 second = (sum * scale).sqrt();
             }

@@ -17,6 +17,8 @@ use rayon::prelude::*;
 const KEYS: usize = 6;
 /// Frames in a leaf of the k-d tree.
 const LEAF: usize = 16;
+/// Frames of a k-d tree node whose halves are built on all cores.
+const PARALLEL_NODE: usize = 1024;
 /// Joints summed at once in the scan.
 const LANES: usize = 8;
 
@@ -68,7 +70,9 @@ struct Node {
 }
 
 /// Builds the node over `frames` (take frames, reordered in place), stored from position
-/// `offset`, and its descendants; returns its index.
+/// `offset`, and its descendants, depth first (the node, its first half's nodes, its second
+/// half's); returns its index. The halves of a node of over [`PARALLEL_NODE`] frames are built
+/// on all cores, into the same places.
 fn build_node(frames: &mut [u32], offset: usize, keys: &[[f32; KEYS]], nodes: &mut Vec<Node>) -> u32 {
     let (mut low, mut high) = ([f32::INFINITY; KEYS], [f32::NEG_INFINITY; KEYS]);
     for &f in frames.iter() {
@@ -83,10 +87,30 @@ fn build_node(frames: &mut [u32], offset: usize, keys: &[[f32; KEYS]], nodes: &m
         let dim = (0..KEYS).max_by(|a, b| (high[*a] - low[*a]).total_cmp(&(high[*b] - low[*b]))).unwrap_or(0);
         let mid = frames.len() / 2;
         frames.select_nth_unstable_by(mid, |a, b| keys[*a as usize][dim].total_cmp(&keys[*b as usize][dim]));
+        let large = frames.len() > PARALLEL_NODE;
         let (left, right) = frames.split_at_mut(mid);
-        let l = build_node(left, offset, keys, nodes);
-        let r = build_node(right, offset + mid, keys, nodes);
-        nodes[index as usize].children = Some((l, r));
+        let children = if large {
+            let half = |frames: &mut [u32], offset: usize| {
+                let mut own = Vec::new();
+                build_node(frames, offset, keys, &mut own);
+                own
+            };
+            let (l, r) = rayon::join(|| half(left, offset), || half(right, offset + mid));
+            // Each half's node indices count from its own first node.
+            let mut place = |half: Vec<Node>| {
+                let base = nodes.len() as u32;
+                nodes.extend(half.into_iter().map(|mut n| {
+                    n.children = n.children.map(|(a, b)| (a + base, b + base));
+                    n
+                }));
+                base
+            };
+            (place(l), place(r))
+        } else {
+            let l = build_node(left, offset, keys, nodes);
+            (l, build_node(right, offset + mid, keys, nodes))
+        };
+        nodes[index as usize].children = Some(children);
     }
     index
 }
@@ -234,19 +258,20 @@ impl Take {
             }
             ((step * scale).sqrt(), second)
         };
-        let changes: Vec<(f32, f32)> = (1..count.max(1)).into_par_iter().with_min_len(512).map(measure).collect();
         // The index holds at most `INDEXED` poses: every `every`-th frame of a longer take (the
         // motion between them stands in for the frames in between). It is built while the
-        // percentiles are taken.
+        // changes are measured and their percentiles taken.
         let every = count.div_ceil(INDEXED).max(1);
         let indexed: Vec<&[Vec3]> = (0..count).step_by(every).map(at).collect();
-        let ((step_p99, accel_p99), take) = rayon::join(
+        let (take, (step_p99, accel_p99)) = rayon::join(
+            || Take::indexing(&indexed, joints, every),
             || {
+                let changes: Vec<(f32, f32)> =
+                    (1..count.max(1)).into_par_iter().with_min_len(512).map(measure).collect();
                 let steps: Vec<f32> = changes.iter().map(|c| c.0).collect();
                 let seconds: Vec<f32> = changes.iter().map(|c| c.1).filter(|s| !s.is_nan()).collect();
                 (percentile(&steps, 0.99).max(1e-9), percentile(&seconds, 0.99).max(1e-9))
             },
-            || Take::indexing(&indexed, joints, every),
         );
         Take { step_p99, accel_p99, ..take }
     }
@@ -290,45 +315,66 @@ impl Take {
                 e
             })
             .collect();
-        // Every frame's joints projected on their axes, `[frame][joint]` in `joint_order` order,
-        // on all cores.
-        let mut projected = vec![0.0f32; count * joints];
-        projected.par_chunks_mut(joints.max(1)).enumerate().with_min_len(256).for_each(|(f, out)| {
+        // A frame's joints projected on their axes, in `joint_order` order.
+        let project = |f: usize, out: &mut [f32]| {
             let x = at(f);
             for (p, (&j, e)) in out.iter_mut().zip(joint_order.iter().zip(&axes)) {
                 *p = x[j].dot(*e);
             }
-        });
-        let prow = |f: usize| &projected[f * joints..(f + 1) * joints];
-        // Principal directions of the projected poses (power iteration, each new direction kept
-        // orthogonal to those before). A key weighs each joint's projection by the sign of its
-        // component: never more than 1, so the key's difference over the joint count bounds the
-        // mean joint distance from below, and every joint counts fully.
+        };
         let sdot = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f32>();
-        let s_rows: Vec<&[f32]> = (0..count).step_by(stride).map(prow).collect();
-        let mut directions: Vec<Vec<f32>> = Vec::with_capacity(KEYS);
-        for d in 0..KEYS {
-            let mut v: Vec<f32> =
-                (0..joints).map(|j| 1.0 + 0.37 * ((j * 7 + d * 3) % 5) as f32 - 0.6 * (j % 2) as f32).collect();
-            for _ in 0..16 {
-                // Each row's weight first: independent sums, which the processor overlaps.
-                let weights: Vec<f32> = s_rows.iter().map(|x| sdot(x, &v)).collect();
-                let mut next = vec![0.0f32; joints];
-                for (x, c) in s_rows.iter().zip(weights) {
-                    next.iter_mut().zip(x.iter()).for_each(|(a, b)| *a += *b * c);
+        // Every frame projected (`[frame][joint]`, on all cores) while the keys' directions are
+        // found from the sample's projections.
+        let (projected, directions) = rayon::join(
+            || {
+                let mut projected = vec![0.0f32; count * joints];
+                projected
+                    .par_chunks_mut(joints.max(1))
+                    .enumerate()
+                    .with_min_len(256)
+                    .for_each(|(f, out)| project(f, out));
+                projected
+            },
+            || {
+                // Principal directions of the projected poses (power iteration, each new direction
+                // kept orthogonal to those before). A key weighs each joint's projection by the
+                // sign of its component: never more than 1, so the key's difference over the joint
+                // count bounds the mean joint distance from below, and every joint counts fully.
+                let s_rows: Vec<Vec<f32>> = (0..count)
+                    .step_by(stride)
+                    .map(|f| {
+                        let mut row = vec![0.0f32; joints];
+                        project(f, &mut row);
+                        row
+                    })
+                    .collect();
+                let mut directions: Vec<Vec<f32>> = Vec::with_capacity(KEYS);
+                for d in 0..KEYS {
+                    let mut v: Vec<f32> =
+                        (0..joints).map(|j| 1.0 + 0.37 * ((j * 7 + d * 3) % 5) as f32 - 0.6 * (j % 2) as f32).collect();
+                    for _ in 0..16 {
+                        // Each row's weight first: independent sums, which the processor overlaps.
+                        let weights: Vec<f32> = s_rows.iter().map(|x| sdot(x, &v)).collect();
+                        let mut next = vec![0.0f32; joints];
+                        for (x, c) in s_rows.iter().zip(weights) {
+                            next.iter_mut().zip(x.iter()).for_each(|(a, b)| *a += *b * c);
+                        }
+                        for u in &directions {
+                            let c = sdot(&next, u);
+                            next.iter_mut().zip(u).for_each(|(a, b)| *a -= *b * c);
+                        }
+                        let len = sdot(&next, &next).sqrt();
+                        if len.is_nan() || len <= 1e-20 {
+                            break;
+                        }
+                        v = next.into_iter().map(|a| a / len).collect();
+                    }
+                    directions.push(v);
                 }
-                for u in &directions {
-                    let c = sdot(&next, u);
-                    next.iter_mut().zip(u).for_each(|(a, b)| *a -= *b * c);
-                }
-                let len = sdot(&next, &next).sqrt();
-                if len.is_nan() || len <= 1e-20 {
-                    break;
-                }
-                v = next.into_iter().map(|a| a / len).collect();
-            }
-            directions.push(v);
-        }
+                directions
+            },
+        );
+        let prow = |f: usize| &projected[f * joints..(f + 1) * joints];
         let signs: [Vec<f32>; KEYS] =
             std::array::from_fn(|d| directions[d].iter().map(|c| if *c < 0.0 { -1.0 } else { 1.0 }).collect());
         let inv_joints = 1.0 / joints.max(1) as f32;

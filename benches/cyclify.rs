@@ -60,8 +60,8 @@ fn auto(c: &mut Criterion) {
 }
 
 /// The fidelity figures' share of `auto`, measured: exactly the fidelity work `auto` does on the
-/// one-minute take, to set beside `auto_one_minute_120fps` (share = this / that, both measured
-/// in the same run). That work is: the take's pose features and nearest-pose index built once
+/// one-minute take (`all_of_auto`), to set beside `auto_one_minute_120fps` (share = the one over
+/// the other, both measured in the same run). That work is: the take's pose features and nearest-pose index built once
 /// (`Take::of_poses` over the frames `auto` measures); the raw cut's limb speeds (twice: for the
 /// reference's laterality and for the category's one-sided test); interior pop and
 /// acceleration, turn error and laterality (`Reference::fidelity`) of each loop `auto` weighs:
@@ -77,7 +77,9 @@ fn auto(c: &mut Criterion) {
 /// the loops are measured on all cores (there, beside the methods' other work); but in `auto`
 /// the take is built beside the key events, which it then shares the cores with, so this is
 /// the most the figures add to `auto`. What building the take beside the key events adds to
-/// that step is measured too (`key_events_alone` and `key_events_with_take_index_alongside`).
+/// that step is measured too (`key_events_alone` and `key_events_with_take_index_alongside`),
+/// and the loops' part alone (`loops_of_auto`): what the figures add to `auto` is about that
+/// difference plus `loops_of_auto`, and at most `all_of_auto`.
 fn fidelity(c: &mut Criterion) {
     let take = common::one_minute_take();
     let options = CyclifyOptions::default();
@@ -101,22 +103,24 @@ fn fidelity(c: &mut Criterion) {
         .collect();
     let mut g = c.benchmark_group("fidelity_figures_one_minute_120fps");
     g.sample_size(10);
+    // The loops' part: the raw cut's limb speeds, then every loop's figures on all cores.
+    let loops_part = || {
+        let raw_speeds = [limbs.speeds(&raw_features, dt), limbs.speeds(&raw_features, dt)];
+        let deviation: f32 = loops
+            .par_iter()
+            .map(|(piece, f, times)| {
+                for _ in 0..*times {
+                    black_box(reference.fidelity(&cy.rig, piece, black_box(f)));
+                }
+                reference.pose_deviation(black_box(f))
+            })
+            .sum();
+        (raw_speeds, deviation)
+    };
     g.bench_function("all_of_auto", |b| {
-        b.iter(|| {
-            let take = Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone());
-            let raw_speeds = [limbs.speeds(&raw_features, dt), limbs.speeds(&raw_features, dt)];
-            let deviation: f32 = loops
-                .par_iter()
-                .map(|(piece, f, times)| {
-                    for _ in 0..*times {
-                        black_box(reference.fidelity(&cy.rig, piece, black_box(f)));
-                    }
-                    reference.pose_deviation(black_box(f))
-                })
-                .sum();
-            (take, raw_speeds, deviation)
-        })
+        b.iter(|| (Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()), loops_part()))
     });
+    g.bench_function("loops_of_auto", |b| b.iter(loops_part));
     g.bench_function("take_index", |b| {
         b.iter(|| Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()))
     });

@@ -8,7 +8,7 @@
 
 use crate::kinematics::{Body, BodyError, FootChoice, forward_kinematics};
 use crate::model::{Clip, JointId, Skeleton};
-use glam::{Mat3, Quat, Vec3};
+use glam::{Mat3, Quat, Vec3, Vec3A};
 
 /// Per-skeleton facts used by every operation.
 ///
@@ -124,9 +124,10 @@ impl Rig {
     /// [`Rig::features_at`] appended to `out`.
     pub fn features_into(&self, positions: &[Vec3], root_rotation: Quat, root_position: Vec3, out: &mut Vec<Vec3>) {
         let scale = self.body.height.recip();
-        let turn = glam::Mat3::from_quat(self.heading_rotation(root_rotation).inverse()) * scale;
-        let ground = self.ground(root_position);
-        out.extend(self.body_joints.iter().map(|j| turn * (positions[j.0] - ground)));
+        // In SIMD registers: the same products and sums, lane by lane.
+        let turn = glam::Mat3A::from_quat(self.heading_rotation(root_rotation).inverse()) * scale;
+        let ground = Vec3A::from(self.ground(root_position));
+        out.extend(self.body_joints.iter().map(|j| Vec3::from(turn * (Vec3A::from(positions[j.0]) - ground))));
     }
 
     /// The facing direction of a root rotation: `cross(lateral, up)` in the ground plane.

@@ -308,6 +308,7 @@ pub struct Reference {
     pub class: MotionClass,
     pub take: Arc<Take>,
     features: Vec<Vec<Vec3>>,
+    ranges: JointRanges,
     skate: f32,
     yaw_deg: f32,
     limbs: Limbs,
@@ -337,12 +338,68 @@ impl Reference {
             class,
             take,
             features,
+            ranges: JointRanges::of(&original.clip),
             yaw_deg,
             limbs,
             one_sided,
             take_start,
         }
     }
+
+    /// The fidelity figures (spec section 7) of a loop whose pose features (as [`features`]
+    /// gives them, one per frame) are `features`, but `pose_deviation`
+    /// ([`Reference::pose_deviation`]): what `auto` measures of every loop it weighs, beside
+    /// the seam figures.
+    pub fn fidelity(&self, rig: &Rig, looped: &Piece, features: &[Vec<Vec3>]) -> Fidelity {
+        let fa = features;
+        let n = fa.len();
+        let (_, dy) = looped.root(rig, 0).step_to(rig, &looped.next_root);
+        let turn_error_deg = wrap_angle((dy.to_degrees() - self.yaw_deg).to_radians()).to_degrees();
+        let (largest_step, largest_second) = if n == 0 {
+            (0.0, 0.0)
+        } else {
+            // Frame to frame and across the seam; second differences, cyclic.
+            let seam_step = rms_distance(&fa[0], &fa[n - 1]);
+            let second = |k: usize| rms_second(&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]);
+            (
+                (0..n - 1).map(|k| rms_distance(&fa[k + 1], &fa[k])).fold(seam_step, f32::max),
+                (0..n).map(second).fold(0f32, f32::max),
+            )
+        };
+        let speeds = self.limbs.speeds(fa, looped.clip.frame_time_secs());
+        let ratios: Vec<(f32, f32)> = self
+            .one_sided
+            .iter()
+            .map(|&(i, left, original)| {
+                let (l, r) = speeds[i];
+                let (busy, other) = if left { (l, r) } else { (r, l) };
+                (busy / other.max(1e-6), original)
+            })
+            .collect();
+        Fidelity {
+            interior_pop: largest_step / self.take.step_p99,
+            interior_accel: largest_second / self.take.accel_p99,
+            turn_error_deg,
+            laterality: ratios.iter().map(|r| r.0).reduce(f32::min),
+            laterality_original: ratios.iter().map(|r| r.1).reduce(f32::min),
+        }
+    }
+
+    /// A loop's `pose_deviation` from its pose features (the nearest-pose search in the take:
+    /// the dearest of the figures, left for last when a choice can be made without it).
+    pub fn pose_deviation(&self, features: &[Vec<Vec3>]) -> f32 {
+        self.take.pose_deviation(features, self.take_start)
+    }
+}
+
+/// The fidelity figures of a loop but `pose_deviation`, as [`SeamFigures`] holds them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fidelity {
+    pub interior_pop: f32,
+    pub interior_accel: f32,
+    pub turn_error_deg: f32,
+    pub laterality: Option<f32>,
+    pub laterality_original: Option<f32>,
 }
 
 /// A pose change of a ten-thousandth of body height per frame: too small to see at any frame
@@ -358,14 +415,8 @@ fn seam_window(frames: usize, frame_time_secs: f64) -> usize {
 /// [`seam_figures`] against a prepared reference.
 pub fn seam_figures_against(rig: &Rig, looped: &Piece, reference: &Reference) -> SeamFigures {
     let (mut f, fa) = figures_but_pose_deviation(rig, looped, reference);
-    f.pose_deviation = pose_deviation(&fa, reference);
+    f.pose_deviation = reference.pose_deviation(&fa);
     f
-}
-
-/// The loop's `pose_deviation` from its pose features (the nearest-pose search: the dearest
-/// of the figures, left for last when a choice can be made without it).
-pub(crate) fn pose_deviation(features: &[Vec<Vec3>], reference: &Reference) -> f32 {
-    reference.take.pose_deviation(features, reference.take_start)
 }
 
 /// Every figure but `pose_deviation` (left at 0), and the loop's pose features.
@@ -374,7 +425,6 @@ pub(crate) fn figures_but_pose_deviation(
     looped: &Piece,
     reference: &Reference,
 ) -> (SeamFigures, Vec<Vec<Vec3>>) {
-    let original = &reference.piece;
     let poses = forward_kinematics(&looped.clip);
     let fa = features_with(rig, &looped.clip, &poses);
     let fo = &reference.features;
@@ -413,25 +463,10 @@ pub(crate) fn figures_but_pose_deviation(
             })
             .sum::<f32>()
         / n as f32;
-    let (range_ok, excess) = joint_range(&looped.clip, &original.clip);
+    let (range_ok, excess) = joint_range(&looped.clip, &reference.ranges);
     let start = looped.root(rig, 0);
     let (d, dy) = start.step_to(rig, &looped.next_root);
-    // Fidelity (spec section 7).
-    let take = &reference.take;
-    let largest_step = steps.iter().copied().fold(seam_step, f32::max);
-    let largest_second = (0..n).map(second).fold(0f32, f32::max);
-    let speeds = reference.limbs.speeds(&fa, looped.clip.frame_time_secs());
-    let ratios: Vec<(f32, f32)> = reference
-        .one_sided
-        .iter()
-        .map(|&(i, left, original)| {
-            let (l, r) = speeds[i];
-            let (busy, other) = if left { (l, r) } else { (r, l) };
-            (busy / other.max(1e-6), original)
-        })
-        .collect();
-    let laterality = ratios.iter().map(|r| r.0).reduce(f32::min);
-    let laterality_original = ratios.iter().map(|r| r.1).reduce(f32::min);
+    let fidelity = reference.fidelity(rig, looped, &fa);
     let figures = SeamFigures {
         class: reference.class,
         step_ratio,
@@ -444,11 +479,11 @@ pub(crate) fn figures_but_pose_deviation(
         joint_range_excess_deg: excess,
         loop_delta_distance: d.length() / rig.body.height,
         loop_delta_yaw_deg: dy.to_degrees(),
-        interior_pop: largest_step / take.step_p99,
-        interior_accel: largest_second / take.accel_p99,
-        turn_error_deg: wrap_angle((dy.to_degrees() - reference.yaw_deg).to_radians()).to_degrees(),
-        laterality,
-        laterality_original,
+        interior_pop: fidelity.interior_pop,
+        interior_accel: fidelity.interior_accel,
+        turn_error_deg: fidelity.turn_error_deg,
+        laterality: fidelity.laterality,
+        laterality_original: fidelity.laterality_original,
         pose_deviation: 0.0,
     };
     (figures, fa)
@@ -495,25 +530,47 @@ pub fn foot_skate_with(rig: &Rig, piece: &Piece, poses: &crate::kinematics::Mode
     if count == 0 { 0.0 } else { total / count as f32 / rig.body.height }
 }
 
+/// Per joint, the rotation over the original cycle relative to its rotation on the cycle's
+/// frame 0, in scaled-angle-axis components: that reference rotation's inverse and each
+/// component's range widened by 5 degrees (radians), what [`joint_range`] holds a loop to.
+#[derive(Clone, Debug)]
+struct JointRanges {
+    joints: Vec<(glam::Quat, [(f32, f32); 3])>,
+}
+
+impl JointRanges {
+    fn of(original: &Clip) -> JointRanges {
+        let tol = 5f32.to_radians();
+        let joints = (0..original.skeleton().len())
+            .map(|j| {
+                let id = JointId(j);
+                let inverse = original.rotation(0, id).inverse();
+                let o: Vec<Vec3> =
+                    (0..original.frame_count()).map(|f| to_scaled_axis(inverse * original.rotation(f, id))).collect();
+                let range = std::array::from_fn(|axis| {
+                    let lo = o.iter().map(|v| v[axis]).fold(f32::INFINITY, f32::min) - tol;
+                    let hi = o.iter().map(|v| v[axis]).fold(f32::NEG_INFINITY, f32::max) + tol;
+                    (lo, hi)
+                });
+                (inverse, range)
+            })
+            .collect();
+        JointRanges { joints }
+    }
+}
+
 /// Per joint, the rotation over the loop relative to the joint's rotation on frame 0 of the
 /// original cycle, in scaled-angle-axis components: the fraction of components within the
 /// original's range widened by 5 degrees, and the largest excess (degrees).
-fn joint_range(looped: &Clip, original: &Clip) -> (f32, f32) {
-    let sk = looped.skeleton();
-    let tol = 5f32.to_radians();
+fn joint_range(looped: &Clip, original: &JointRanges) -> (f32, f32) {
     let mut ok = 0usize;
     let mut total = 0usize;
     let mut worst = 0f32;
-    for j in 0..sk.len() {
+    for (j, (inverse, range)) in original.joints.iter().enumerate() {
         let id = JointId(j);
-        let reference = original.rotation(0, id);
-        let comps = |clip: &Clip| -> Vec<Vec3> {
-            (0..clip.frame_count()).map(|f| to_scaled_axis(reference.inverse() * clip.rotation(f, id))).collect()
-        };
-        let (a, o) = (comps(looped), comps(original));
-        for axis in 0..3 {
-            let lo = o.iter().map(|v| v[axis]).fold(f32::INFINITY, f32::min) - tol;
-            let hi = o.iter().map(|v| v[axis]).fold(f32::NEG_INFINITY, f32::max) + tol;
+        let a: Vec<Vec3> =
+            (0..looped.frame_count()).map(|f| to_scaled_axis(*inverse * looped.rotation(f, id))).collect();
+        for (axis, &(lo, hi)) in range.iter().enumerate() {
             let excess = a.iter().map(|v| (lo - v[axis]).max(v[axis] - hi).max(0.0)).fold(0f32, f32::max);
             total += 1;
             if excess <= 0.0 {

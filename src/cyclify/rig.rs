@@ -79,6 +79,19 @@ impl Rig {
     /// rotation about up by that yaw (as `yaw_rotation`), from half-angle formulas rather than
     /// a sine and cosine.
     pub fn heading(&self, root_rotation: Quat) -> (f32, Quat) {
+        let (c, s, rotation) = self.heading_parts(root_rotation);
+        (s.atan2(c), rotation)
+    }
+
+    /// The heading rotation of a root rotation alone (as `heading(q).1`, without the yaw
+    /// angle's arctangent).
+    pub fn heading_rotation(&self, root_rotation: Quat) -> Quat {
+        self.heading_parts(root_rotation).2
+    }
+
+    /// The facing's components along `reference_forward` and its left (`c`, `s`, both scaled
+    /// by the facing's length) and the heading rotation.
+    fn heading_parts(&self, root_rotation: Quat) -> (f32, f32, Quat) {
         // The facing direction, not normalised: its length `len` scales both (c, s) below.
         let facing = self.facing_unnormalised(root_rotation);
         let len = facing.length();
@@ -87,30 +100,13 @@ impl Rig {
         } else {
             (1.0, 0.0, 1.0)
         };
-        let yaw = s.atan2(c);
         // (cos, sin) of half the yaw is proportional to (len + c, s) and to (s, len - c); the
         // first is well conditioned for |yaw| <= pi/2, the second beyond. The scalar part is
         // kept non-negative, as `yaw_rotation` gives it for yaws in [-pi, pi].
         let (hc, hs) = if c >= 0.0 { (len + c, s) } else { (s, len - c) };
         let norm = (hc * hc + hs * hs).sqrt().recip();
         let (hc, hs) = if hc < 0.0 { (-hc * norm, -hs * norm) } else { (hc * norm, hs * norm) };
-        (yaw, Quat::from_xyzw(self.up.x * hs, self.up.y * hs, self.up.z * hs, hc))
-    }
-
-    /// The heading rotation of a root rotation alone (as `heading(q).1`, without the yaw
-    /// angle's arctangent).
-    pub fn heading_rotation(&self, root_rotation: Quat) -> Quat {
-        let facing = self.facing_unnormalised(root_rotation);
-        let len = facing.length();
-        let (c, s, len) = if len > 1e-12 && len.is_finite() {
-            (facing.dot(self.reference_forward), self.reference_forward.cross(facing).dot(self.up), len)
-        } else {
-            (1.0, 0.0, 1.0)
-        };
-        let (hc, hs) = if c >= 0.0 { (len + c, s) } else { (s, len - c) };
-        let norm = (hc * hc + hs * hs).sqrt().recip();
-        let (hc, hs) = if hc < 0.0 { (-hc * norm, -hs * norm) } else { (hc * norm, hs * norm) };
-        Quat::from_xyzw(self.up.x * hs, self.up.y * hs, self.up.z * hs, hc)
+        (c, s, Quat::from_xyzw(self.up.x * hs, self.up.y * hs, self.up.z * hs, hc))
     }
 
     /// Pose features (as [`Rig::features_of`]) of model-space positions whose root joint has

@@ -10,7 +10,7 @@
 
 use super::Rig;
 use crate::math::percentile;
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 /// How many projections [`Take::nearest`] orders and prunes its candidates by.
@@ -69,30 +69,37 @@ struct Node {
     children: Option<(u32, u32)>,
 }
 
-/// Builds the node over `frames` (take frames, reordered in place), stored from position
-/// `offset`, and its descendants, depth first (the node, its first half's nodes, its second
-/// half's); returns its index. The halves of a node of over [`PARALLEL_NODE`] frames are built
-/// on all cores, into the same places.
-fn build_node(frames: &mut [u32], offset: usize, keys: &[[f32; KEYS]], nodes: &mut Vec<Node>) -> u32 {
+/// A take frame and its keys, as the k-d tree orders them.
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    key: [f32; KEYS],
+    frame: u32,
+}
+
+/// Builds the node over `entries` (reordered in place), stored from position `offset`, and its
+/// descendants, depth first (the node, its first half's nodes, its second half's); returns its
+/// index. The halves of a node of over [`PARALLEL_NODE`] frames are built on all cores, into
+/// the same places.
+fn build_node(entries: &mut [Entry], offset: usize, nodes: &mut Vec<Node>) -> u32 {
     let (mut low, mut high) = ([f32::INFINITY; KEYS], [f32::NEG_INFINITY; KEYS]);
-    for &f in frames.iter() {
+    for e in entries.iter() {
         for d in 0..KEYS {
-            low[d] = low[d].min(keys[f as usize][d]);
-            high[d] = high[d].max(keys[f as usize][d]);
+            low[d] = low[d].min(e.key[d]);
+            high[d] = high[d].max(e.key[d]);
         }
     }
     let index = nodes.len() as u32;
-    nodes.push(Node { start: offset as u32, end: (offset + frames.len()) as u32, low, high, children: None });
-    if frames.len() > LEAF {
+    nodes.push(Node { start: offset as u32, end: (offset + entries.len()) as u32, low, high, children: None });
+    if entries.len() > LEAF {
         let dim = (0..KEYS).max_by(|a, b| (high[*a] - low[*a]).total_cmp(&(high[*b] - low[*b]))).unwrap_or(0);
-        let mid = frames.len() / 2;
-        frames.select_nth_unstable_by(mid, |a, b| keys[*a as usize][dim].total_cmp(&keys[*b as usize][dim]));
-        let large = frames.len() > PARALLEL_NODE;
-        let (left, right) = frames.split_at_mut(mid);
+        let mid = entries.len() / 2;
+        entries.select_nth_unstable_by(mid, |a, b| a.key[dim].total_cmp(&b.key[dim]));
+        let large = entries.len() > PARALLEL_NODE;
+        let (left, right) = entries.split_at_mut(mid);
         let children = if large {
-            let half = |frames: &mut [u32], offset: usize| {
+            let half = |entries: &mut [Entry], offset: usize| {
                 let mut own = Vec::new();
-                build_node(frames, offset, keys, &mut own);
+                build_node(entries, offset, &mut own);
                 own
             };
             let (l, r) = rayon::join(|| half(left, offset), || half(right, offset + mid));
@@ -107,8 +114,8 @@ fn build_node(frames: &mut [u32], offset: usize, keys: &[[f32; KEYS]], nodes: &m
             };
             (place(l), place(r))
         } else {
-            let l = build_node(left, offset, keys, nodes);
-            (l, build_node(right, offset + mid, keys, nodes))
+            let l = build_node(left, offset, nodes);
+            (l, build_node(right, offset + mid, nodes))
         };
         nodes[index as usize].children = Some(children);
     }
@@ -139,14 +146,14 @@ pub struct Take {
     joint_order: Vec<usize>,
     /// Keys: the joints' projections (below) weighed by the signs of a principal direction of
     /// them and averaged over the joints: the difference of two poses' keys never exceeds their
-    /// mean joint distance. `keys[k][position]`; signs in `joint_order` order.
+    /// mean joint distance. `keys[position][k]`; signs `[joint][k]`, in `joint_order` order.
     keys: Vec<[f32; KEYS]>,
     nodes: Vec<Node>,
-    signs: [Vec<f32>; KEYS],
+    signs: Vec<[f32; KEYS]>,
     /// Each joint's principal direction of motion, and every stored pose's joints projected on
     /// it (`[position][joint]`): the mean over the joints of the projections' differences is
     /// a tighter lower bound of the mean joint distance.
-    axes: Vec<Vec3>,
+    axes: Vec<Vec3A>,
     projections: Vec<f32>,
     /// The 99th percentile of the pose change between neighbouring frames (body heights per
     /// frame) and of the second differences.
@@ -166,6 +173,121 @@ pub(crate) fn rms_second(a: &[Vec3], b: &[Vec3], c: &[Vec3]) -> f32 {
         .sqrt()
 }
 
+/// `sum a_i b_i`, summed eight lanes at a time (the lanes' order of summation, not the
+/// slices').
+fn lane_dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; LANES];
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for ((s, x), y) in acc.iter_mut().zip(x).zip(y) {
+            *s += x * y;
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+/// The keys of a pose's projections `projected` (`[joint]`): each the sum of the projections
+/// weighed by the signs `[joint][key]`, times `scale`.
+fn keys_of(projected: &[f32], signs: &[[f32; KEYS]], scale: f32) -> [f32; KEYS] {
+    let mut keys = [0.0f32; KEYS];
+    for (p, s) in projected.iter().zip(signs) {
+        for (k, s) in keys.iter_mut().zip(s) {
+            *k += p * s;
+        }
+    }
+    keys.map(|k| k * scale)
+}
+
+/// The sums over a frame's joints of the squared displacement from the frame before
+/// (`sum |b - a|^2`) and of the squared second difference (`sum |z - 2a + b|^2`, `None` without
+/// a frame `z` before `a`), in SIMD registers.
+fn squared_changes(z: Option<&[Vec3A]>, a: &[Vec3A], b: &[Vec3A]) -> (f32, Option<f32>) {
+    let mut step = Vec3A::ZERO;
+    for (a, b) in a.iter().zip(b) {
+        let d = *b - *a;
+        step += d * d;
+    }
+    let second = z.map(|z| {
+        let mut sum = Vec3A::ZERO;
+        for ((z, a), b) in z.iter().zip(a).zip(b) {
+            let d = *z - 2.0 * *a + *b;
+            sum += d * d;
+        }
+        sum.element_sum()
+    });
+    (step.element_sum(), second)
+}
+
+/// Frames in a block of [`Blocks`].
+const BLOCK: usize = 256;
+
+/// Pose features of `count` frames of `joints` joints, `[frame][joint]`, in blocks of
+/// [`BLOCK`] frames (each computed on a core of its own).
+struct Blocks {
+    joints: usize,
+    count: usize,
+    blocks: Vec<Vec<Vec3A>>,
+}
+
+impl Blocks {
+    /// The features of frame `f` (none past the last frame).
+    fn frame(&self, f: usize) -> &[Vec3A] {
+        if f >= self.count {
+            return &[];
+        }
+        let start = (f % BLOCK) * self.joints;
+        &self.blocks[f / BLOCK][start..start + self.joints]
+    }
+}
+
+/// A frame's pose features appended to a list: `(frame, out)`.
+type FeatureFn<'a> = dyn Fn(usize, &mut Vec<Vec3A>) + Sync + 'a;
+
+/// The pose features of frames `0..count` (`feature` gives them), measured in one pass on all
+/// cores, in runs of frames: each frame's change from the one before and its second
+/// difference (root mean square over the joints, in frame order: `count - 1` and `count - 2`
+/// of them), and the features of every `every`-th frame, kept.
+fn measure_frames(count: usize, joints: usize, every: usize, feature: &FeatureFn) -> (Blocks, Vec<f32>, Vec<f32>) {
+    let run = BLOCK * every;
+    let scale = 1.0 / joints.max(1) as f32;
+    let parts: Vec<(Vec<Vec3A>, Vec<f32>, Vec<f32>)> = (0..count.div_ceil(run))
+        .into_par_iter()
+        .map(|b| {
+            let (start, end) = (b * run, ((b + 1) * run).min(count));
+            // The run's frames and the two before it, whose features stay in cache while the
+            // changes are measured.
+            let first = start.saturating_sub(2);
+            let mut scratch = Vec::with_capacity((end - first) * joints);
+            for f in first..end {
+                feature(f, &mut scratch);
+            }
+            let at = |f: usize| &scratch[(f - first) * joints..(f - first + 1) * joints];
+            let mut kept = Vec::with_capacity(BLOCK * joints);
+            let (mut steps, mut seconds) = (Vec::with_capacity(end - start), Vec::with_capacity(end - start));
+            for f in start..end {
+                if f % every == 0 {
+                    kept.extend_from_slice(at(f));
+                }
+                if f >= 1 {
+                    let (step, second) = squared_changes((f >= 2).then(|| at(f - 2)), at(f - 1), at(f));
+                    steps.push((step * scale).sqrt());
+                    seconds.extend(second.map(|s| (s * scale).sqrt()));
+                }
+            }
+            (kept, steps, seconds)
+        })
+        .collect();
+    let (mut steps, mut seconds) = (Vec::with_capacity(count), Vec::with_capacity(count));
+    let mut blocks = Vec::with_capacity(parts.len());
+    for (kept, s, a) in parts {
+        blocks.push(kept);
+        steps.extend(s);
+        seconds.extend(a);
+    }
+    (Blocks { joints, count: count.div_ceil(every), blocks }, steps, seconds)
+}
+
 impl Take {
     /// The take of frames `frames` of a clip whose model-space poses are `poses` (its pose
     /// features computed on all cores).
@@ -176,52 +298,35 @@ impl Take {
         frames: std::ops::Range<usize>,
     ) -> Take {
         let joints = rig.body_joints.len();
-        let feature = |f: usize, out: &mut Vec<Vec3>| {
+        let (first, n) = (frames.start, frames.len());
+        let feature = |f: usize, out: &mut Vec<Vec3A>| {
             rig.features_into(poses.frame_positions(f), clip.rotation(f, rig.root), clip.translation(f, rig.root), out)
         };
-        // The features of frames `list` (take frames), flat, computed on all cores.
-        let features_of = |list: &[usize]| -> Vec<Vec3> {
-            let mut features = vec![Vec3::ZERO; list.len() * joints];
-            features.par_chunks_mut(joints.max(1) * 256).zip(list.par_chunks(256)).for_each(|(chunk, fs)| {
-                let mut frame = Vec::with_capacity(joints);
-                for (out, &f) in chunk.chunks_mut(joints.max(1)).zip(fs) {
-                    frame.clear();
-                    feature(f, &mut frame);
-                    out.copy_from_slice(&frame);
-                }
-            });
-            features
-        };
-        if frames.len() <= LONG_TAKE {
-            return Take::from_flat(&features_of(&frames.collect::<Vec<_>>()), joints);
+        if n <= LONG_TAKE {
+            return Take::measured(n, joints, &|f, out| feature(first + f, out));
         }
         // A long take (over nine minutes at 120 fps): its percentiles from `LONG_TAKE / 3`
         // evenly spread runs of three frames, its index from every `every`-th frame.
-        let n = frames.len();
         let runs = LONG_TAKE / 3;
-        let triples: Vec<usize> = (0..runs)
-            .flat_map(|k| {
-                let f = frames.start + k * (n - 3) / runs;
-                [f, f + 1, f + 2]
+        let scale = 1.0 / joints.max(1) as f32;
+        let changes: Vec<(f32, f32, f32)> = (0..runs)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|k| {
+                let f = first + k * (n - 3) / runs;
+                let mut t = Vec::with_capacity(3 * joints);
+                (f..f + 3).for_each(|f| feature(f, &mut t));
+                let (z, a, b) = (&t[..joints], &t[joints..2 * joints], &t[2 * joints..]);
+                let (s1, _) = squared_changes(None, z, a);
+                let (s2, s3) = squared_changes(Some(z), a, b);
+                ((s1 * scale).sqrt(), (s2 * scale).sqrt(), (s3.unwrap_or(0.0) * scale).sqrt())
             })
             .collect();
-        let sampled = features_of(&triples);
-        let scale = 1.0 / joints.max(1) as f32;
-        let (mut steps, mut seconds) = (Vec::with_capacity(2 * runs), Vec::with_capacity(runs));
-        for t in sampled.chunks(3 * joints.max(1)) {
-            let (z, a, b) = (&t[..joints], &t[joints..2 * joints], &t[2 * joints..]);
-            let (mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0);
-            for k in 0..joints {
-                s1 += (a[k] - z[k]).length_squared();
-                s2 += (b[k] - a[k]).length_squared();
-                s3 += (z[k] - 2.0 * a[k] + b[k]).length_squared();
-            }
-            steps.extend([(s1 * scale).sqrt(), (s2 * scale).sqrt()]);
-            seconds.push((s3 * scale).sqrt());
-        }
+        let steps: Vec<f32> = changes.iter().flat_map(|c| [c.0, c.1]).collect();
+        let seconds: Vec<f32> = changes.iter().map(|c| c.2).collect();
         let every = n.div_ceil(INDEXED).max(1);
-        let indexed = features_of(&frames.step_by(every).collect::<Vec<_>>());
-        let poses: Vec<&[Vec3]> = indexed.chunks_exact(joints.max(1)).collect();
+        let (indexed, _, _) = measure_frames(n.div_ceil(every), joints, 1, &|i, out| feature(first + i * every, out));
+        let poses: Vec<&[Vec3A]> = (0..indexed.count).map(|f| indexed.frame(f)).collect();
         Take {
             step_p99: percentile(&steps, 0.99).max(1e-9),
             accel_p99: percentile(&seconds, 0.99).max(1e-9),
@@ -232,64 +337,40 @@ impl Take {
     /// The take of pose features `[frame][joint]` (at least one frame).
     pub fn new(features: &[Vec<Vec3>]) -> Take {
         let joints = features.first().map_or(0, Vec::len);
-        let flat: Vec<Vec3> = features.iter().flat_map(|f| f.iter().copied()).collect();
-        Take::from_flat(&flat, joints)
+        let count = if joints == 0 { 0 } else { features.len() };
+        Take::measured(count, joints, &|f, out| out.extend(features[f].iter().map(|v| Vec3A::from(*v))))
     }
 
-    /// The take of pose features given flat, `[frame][joint]` with `joints` joints a frame.
-    pub fn from_flat(features: &[Vec3], joints: usize) -> Take {
-        let count = features.len().checked_div(joints).unwrap_or(0);
-        let at = |f: usize| if f < count { &features[f * joints..(f + 1) * joints] } else { &[][..] };
-        // Frame-to-frame changes and second differences, in blocks on all cores.
-        let scale = 1.0 / joints.max(1) as f32;
-        let measure = |f: usize| -> (f32, f32) {
-            let (a, b) = (at(f - 1), at(f));
-            let mut step = 0.0;
-            for (a, b) in a.iter().zip(b) {
-                step += (*b - *a).length_squared();
-            }
-            let mut second = f32::NAN;
-            if f >= 2 {
-                let mut sum = 0.0;
-                for ((z, a), b) in at(f - 2).iter().zip(a).zip(b) {
-                    sum += (*z - 2.0 * *a + *b).length_squared();
-                }
-                second = (sum * scale).sqrt();
-            }
-            ((step * scale).sqrt(), second)
-        };
+    /// The take of `count` frames whose pose features `feature` gives: the frames' changes
+    /// measured and the index built from them in one pass, then the changes' percentiles taken
+    /// while the index is finished.
+    fn measured(count: usize, joints: usize, feature: &FeatureFn) -> Take {
         // The index holds at most `INDEXED` poses: every `every`-th frame of a longer take (the
-        // motion between them stands in for the frames in between). It is built while the
-        // changes are measured and their percentiles taken.
+        // motion between them stands in for the frames in between).
         let every = count.div_ceil(INDEXED).max(1);
-        let indexed: Vec<&[Vec3]> = (0..count).step_by(every).map(at).collect();
+        let (kept, steps, seconds) = measure_frames(count, joints, every, feature);
+        let indexed: Vec<&[Vec3A]> = (0..kept.count).map(|f| kept.frame(f)).collect();
         let (take, (step_p99, accel_p99)) = rayon::join(
             || Take::indexing(&indexed, joints, every),
-            || {
-                let changes: Vec<(f32, f32)> =
-                    (1..count.max(1)).into_par_iter().with_min_len(512).map(measure).collect();
-                let steps: Vec<f32> = changes.iter().map(|c| c.0).collect();
-                let seconds: Vec<f32> = changes.iter().map(|c| c.1).filter(|s| !s.is_nan()).collect();
-                (percentile(&steps, 0.99).max(1e-9), percentile(&seconds, 0.99).max(1e-9))
-            },
+            || (percentile(&steps, 0.99).max(1e-9), percentile(&seconds, 0.99).max(1e-9)),
         );
         Take { step_p99, accel_p99, ..take }
     }
 
     /// The take of the poses `indexed` (`joints` joints each), every `every`-th frame of it,
     /// indexed; its percentiles are left at 1 for the caller to set.
-    fn indexing(indexed: &[&[Vec3]], joints: usize, every: usize) -> Take {
+    fn indexing(indexed: &[&[Vec3A]], joints: usize, every: usize) -> Take {
         let count = if joints == 0 { 0 } else { indexed.len() };
         let at = |f: usize| indexed[f];
         // A sample of the poses, centred.
         let stride = (count / 256).max(1);
-        let sample: Vec<&[Vec3]> = (0..count).step_by(stride).map(at).collect();
-        let mut mean = vec![Vec3::ZERO; joints];
+        let sample: Vec<&[Vec3A]> = (0..count).step_by(stride).map(at).collect();
+        let mut mean = vec![Vec3A::ZERO; joints];
         for x in &sample {
             mean.iter_mut().zip(x.iter()).for_each(|(m, v)| *m += *v);
         }
         mean.iter_mut().for_each(|m| *m /= sample.len().max(1) as f32);
-        let centred: Vec<Vec3> = sample.iter().flat_map(|x| x.iter().zip(&mean).map(|(v, m)| *v - *m)).collect();
+        let centred: Vec<Vec3A> = sample.iter().flat_map(|x| x.iter().zip(&mean).map(|(v, m)| *v - *m)).collect();
         let sample_rows = || centred.chunks(joints.max(1));
         // Joints that move most first, so that a far candidate is abandoned early.
         let mut spread: Vec<(f32, usize)> =
@@ -297,14 +378,14 @@ impl Take {
         spread.sort_by(|a, b| b.0.total_cmp(&a.0));
         let joint_order: Vec<usize> = spread.into_iter().map(|(_, j)| j).collect();
         // Each joint's principal direction of motion (power iteration on its 3x3 covariance).
-        let axes: Vec<Vec3> = joint_order
+        let axes: Vec<Vec3A> = joint_order
             .iter()
             .map(|&j| {
-                let cov = sample_rows().fold(glam::Mat3::ZERO, |m, x| {
+                let cov = sample_rows().fold(glam::Mat3A::ZERO, |m, x| {
                     let v = x[j];
-                    m + glam::Mat3::from_cols(v * v.x, v * v.y, v * v.z)
+                    m + glam::Mat3A::from_cols(v * v.x, v * v.y, v * v.z)
                 });
-                let mut e = Vec3::new(0.577, 0.577, 0.577);
+                let mut e = Vec3A::new(0.577, 0.577, 0.577);
                 for _ in 0..24 {
                     let next = cov * e;
                     if next.length_squared() < 1e-30 {
@@ -322,7 +403,6 @@ impl Take {
                 *p = x[j].dot(*e);
             }
         };
-        let sdot = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f32>();
         // Every frame projected (`[frame][joint]`, on all cores) while the keys' directions are
         // found from the sample's projections.
         let (projected, directions) = rayon::join(
@@ -336,34 +416,30 @@ impl Take {
                 projected
             },
             || {
-                // Principal directions of the projected poses (power iteration, each new direction
-                // kept orthogonal to those before). A key weighs each joint's projection by the
-                // sign of its component: never more than 1, so the key's difference over the joint
-                // count bounds the mean joint distance from below, and every joint counts fully.
-                let s_rows: Vec<Vec<f32>> = (0..count)
-                    .step_by(stride)
-                    .map(|f| {
-                        let mut row = vec![0.0f32; joints];
-                        project(f, &mut row);
-                        row
-                    })
-                    .collect();
+                // Principal directions of the projected poses (power iteration on their
+                // covariance, each new direction kept orthogonal to those before). A key weighs
+                // each joint's projection by the sign of its component: never more than 1, so the
+                // key's difference over the joint count bounds the mean joint distance from
+                // below, and every joint counts fully.
+                let mut cov = vec![0.0f32; joints * joints];
+                let mut row = vec![0.0f32; joints];
+                for f in (0..count).step_by(stride) {
+                    project(f, &mut row);
+                    for (c, &x) in cov.chunks_exact_mut(joints.max(1)).zip(&row) {
+                        c.iter_mut().zip(&row).for_each(|(c, y)| *c += x * y);
+                    }
+                }
                 let mut directions: Vec<Vec<f32>> = Vec::with_capacity(KEYS);
                 for d in 0..KEYS {
                     let mut v: Vec<f32> =
                         (0..joints).map(|j| 1.0 + 0.37 * ((j * 7 + d * 3) % 5) as f32 - 0.6 * (j % 2) as f32).collect();
                     for _ in 0..16 {
-                        // Each row's weight first: independent sums, which the processor overlaps.
-                        let weights: Vec<f32> = s_rows.iter().map(|x| sdot(x, &v)).collect();
-                        let mut next = vec![0.0f32; joints];
-                        for (x, c) in s_rows.iter().zip(weights) {
-                            next.iter_mut().zip(x.iter()).for_each(|(a, b)| *a += *b * c);
-                        }
+                        let mut next: Vec<f32> = cov.chunks_exact(joints.max(1)).map(|c| lane_dot(c, &v)).collect();
                         for u in &directions {
-                            let c = sdot(&next, u);
+                            let c = lane_dot(&next, u);
                             next.iter_mut().zip(u).for_each(|(a, b)| *a -= *b * c);
                         }
-                        let len = sdot(&next, &next).sqrt();
+                        let len = lane_dot(&next, &next).sqrt();
                         if len.is_nan() || len <= 1e-20 {
                             break;
                         }
@@ -375,18 +451,18 @@ impl Take {
             },
         );
         let prow = |f: usize| &projected[f * joints..(f + 1) * joints];
-        let signs: [Vec<f32>; KEYS] =
-            std::array::from_fn(|d| directions[d].iter().map(|c| if *c < 0.0 { -1.0 } else { 1.0 }).collect());
+        let signs: Vec<[f32; KEYS]> =
+            (0..joints).map(|j| std::array::from_fn(|d| if directions[d][j] < 0.0 { -1.0 } else { 1.0 })).collect();
         let inv_joints = 1.0 / joints.max(1) as f32;
-        let frame_keys: Vec<[f32; KEYS]> = (0..count)
+        let mut entries: Vec<Entry> = (0..count)
             .into_par_iter()
             .with_min_len(256)
-            .map(|f| std::array::from_fn(|d| sdot(&signs[d], prow(f)) * inv_joints))
+            .map(|f| Entry { key: keys_of(prow(f), &signs, inv_joints), frame: f as u32 })
             .collect();
         // A k-d tree over the keys: frames in leaf order, each node with its keys' box.
-        let mut sorted: Vec<u32> = (0..count as u32).collect();
         let mut nodes = Vec::with_capacity(2 * count / LEAF + 2);
-        build_node(&mut sorted, 0, &frame_keys, &mut nodes);
+        build_node(&mut entries, 0, &mut nodes);
+        let sorted: Vec<u32> = entries.iter().map(|e| e.frame).collect();
         let mut position = vec![0u32; count];
         for (p, f) in sorted.iter().enumerate() {
             position[*f as usize] = p as u32;
@@ -403,15 +479,16 @@ impl Take {
             .with_min_len(256)
             .for_each(|((row, projection), &f)| {
                 let x = at(f as usize);
-                for (k, &j) in joint_order.iter().enumerate() {
+                let (xs, rest) = row.split_at_mut(lanes);
+                let (ys, zs) = rest.split_at_mut(lanes);
+                for ((&j, (x_, y_)), z_) in joint_order.iter().zip(xs.iter_mut().zip(ys.iter_mut())).zip(zs.iter_mut())
+                {
                     let v = x[j];
-                    row[k] = v.x;
-                    row[lanes + k] = v.y;
-                    row[2 * lanes + k] = v.z;
+                    (*x_, *y_, *z_) = (v.x, v.y, v.z);
                 }
                 projection[..joints].copy_from_slice(prow(f as usize));
             });
-        let keys: Vec<[f32; KEYS]> = sorted.iter().map(|&f| frame_keys[f as usize]).collect();
+        let keys: Vec<[f32; KEYS]> = entries.iter().map(|e| e.key).collect();
         Take {
             joints,
             frames: count,
@@ -457,9 +534,8 @@ impl Take {
         }
         let jf = j as f32;
         let q: Vec<Vec3> = self.joint_order.iter().map(|&k| pose[k]).collect();
-        let qs: Vec<f32> = q.iter().zip(&self.axes).map(|(p, e)| p.dot(*e)).collect();
-        let qk: [f32; KEYS] =
-            std::array::from_fn(|d| qs.iter().zip(&self.signs[d]).map(|(a, b)| a * b).sum::<f32>() / jf);
+        let qs: Vec<f32> = q.iter().zip(&self.axes).map(|(p, e)| Vec3A::from(*p).dot(*e)).collect();
+        let qk = keys_of(&qs, &self.signs, 1.0 / jf);
         let slack = NEAREST_TOLERANCE * jf;
         let lanes = self.lanes;
         let mut q_rows = vec![0.0f32; 3 * lanes];

@@ -117,13 +117,19 @@ impl Rig {
         out
     }
 
-    /// [`Rig::features_at`] appended to `out`.
-    pub fn features_into(&self, positions: &[Vec3], root_rotation: Quat, root_position: Vec3, out: &mut Vec<Vec3>) {
+    /// [`Rig::features_at`] appended to `out`, as `Vec3` or as `Vec3A` (the same values).
+    pub fn features_into<T: From<Vec3A>>(
+        &self,
+        positions: &[Vec3],
+        root_rotation: Quat,
+        root_position: Vec3,
+        out: &mut Vec<T>,
+    ) {
         let scale = self.body.height.recip();
         // In SIMD registers: the same products and sums, lane by lane.
         let turn = glam::Mat3A::from_quat(self.heading_rotation(root_rotation).inverse()) * scale;
         let ground = Vec3A::from(self.ground(root_position));
-        out.extend(self.body_joints.iter().map(|j| Vec3::from(turn * (Vec3A::from(positions[j.0]) - ground))));
+        out.extend(self.body_joints.iter().map(|j| T::from(turn * (Vec3A::from(positions[j.0]) - ground))));
     }
 
     /// The facing direction of a root rotation: `cross(lateral, up)` in the ground plane.
@@ -132,7 +138,7 @@ impl Rig {
     }
 
     fn facing_unnormalised(&self, root_rotation: Quat) -> Vec3 {
-        let lateral = root_rotation * self.rest_lateral;
+        let lateral = crate::math::rotate(root_rotation, self.rest_lateral);
         (lateral - self.up * lateral.dot(self.up)).cross(self.up)
     }
 

@@ -59,9 +59,32 @@ pub fn from_scaled_axis(v: Vec3) -> Quat {
     if angle < 1e-12 { Quat::IDENTITY } else { Quat::from_axis_angle(v / angle, angle) }
 }
 
+/// `q * v` for a unit quaternion, in scalar arithmetic: the same operations in the same order
+/// as glam's, so the same result to the bit, but about three times as fast on the root
+/// rotations of a capture on x86-64, where glam's SIMD form slows down (with subnormals
+/// flushed to zero both take the same time).
+pub fn rotate(q: Quat, v: Vec3) -> Vec3 {
+    let (w, b) = (q.w, Vec3::new(q.x, q.y, q.z));
+    v * (w * w - b.dot(b)) + b * (v.dot(b) * 2.0) + b.cross(v) * (w * 2.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rotate_is_glams_rotation_to_the_bit() {
+        let mut seed = 3u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        for _ in 0..10_000 {
+            let q = Quat::from_xyzw(next(), next(), next(), next()).normalize();
+            let v = Vec3::new(next(), next(), next()) * 10.0;
+            assert_eq!(rotate(q, v).to_array().map(f32::to_bits), (q * v).to_array().map(f32::to_bits), "{q:?} {v:?}");
+        }
+    }
 
     #[test]
     fn sign_continuity_flips_only_opposite_hemisphere() {

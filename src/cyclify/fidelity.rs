@@ -533,28 +533,27 @@ impl Take {
             return (0.0, 0);
         }
         let jf = j as f32;
-        let q: Vec<Vec3> = self.joint_order.iter().map(|&k| pose[k]).collect();
-        let qs: Vec<f32> = q.iter().zip(&self.axes).map(|(p, e)| Vec3A::from(*p).dot(*e)).collect();
-        let qk = keys_of(&qs, &self.signs, 1.0 / jf);
         let slack = NEAREST_TOLERANCE * jf;
         let lanes = self.lanes;
-        let mut q_rows = vec![0.0f32; 3 * lanes];
-        let mut q_proj = vec![0.0f32; lanes];
-        for (k, p) in q.iter().enumerate() {
-            for c in 0..3 {
-                q_rows[c * lanes + k] = p[c];
-            }
-            q_proj[k] = qs[k];
+        // The pose as the take stores its poses: joints in `joint_order` order as rows of x, y
+        // and z coordinates, then the joints' projections on their axes, padded to `lanes`.
+        let mut query = vec![0.0f32; 4 * lanes];
+        let (q_rows, q_proj) = query.split_at_mut(3 * lanes);
+        for (k, (&joint, e)) in self.joint_order.iter().zip(&self.axes).enumerate() {
+            let p = pose[joint];
+            (q_rows[k], q_rows[lanes + k], q_rows[2 * lanes + k]) = (p.x, p.y, p.z);
+            q_proj[k] = Vec3A::from(p).dot(*e);
         }
+        let (q_rows, q_proj) = (&*q_rows, &*q_proj);
+        let qk = keys_of(&q_proj[..j], &self.signs, 1.0 / jf);
         let distance = |p: usize, limit: f32| -> f32 {
-            distance_within(&q_rows, &self.rows[p * 3 * lanes..(p + 1) * 3 * lanes], lanes, limit)
+            distance_within(q_rows, &self.rows[p * 3 * lanes..(p + 1) * 3 * lanes], lanes, limit)
         };
         let within = |p: usize, limit: f32| -> bool {
             let k = &self.keys[p];
-            if (0..KEYS).any(|d| (k[d] - qk[d]).abs() * jf >= limit) {
-                return false;
-            }
-            l1_within(&q_proj, &self.projections[p * lanes..(p + 1) * lanes], limit) <= limit
+            // The keys' largest difference, without a branch per key.
+            let gap = k.iter().zip(&qk).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+            gap * jf < limit && l1_within(q_proj, &self.projections[p * lanes..(p + 1) * lanes], limit) <= limit
         };
         // The motion between two neighbouring frames is the capture's too: the distance to the
         // segment between them, at the point that is nearest in the least-squares sense.
@@ -605,7 +604,9 @@ impl Take {
         };
         // Depth first, the nearer half first, boxes the best distance cannot reach skipped.
         let box_gap = |n: &Node| (0..KEYS).map(|d| (n.low[d] - qk[d]).max(qk[d] - n.high[d])).fold(0f32, f32::max) * jf;
-        let mut stack = vec![(0u32, 0f32)];
+        // At most two entries a level of the tree.
+        let mut stack = Vec::with_capacity(64);
+        stack.push((0u32, 0f32));
         while let Some((index, gap)) = stack.pop() {
             if gap >= best.0 - slack {
                 continue;

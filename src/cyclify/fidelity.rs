@@ -519,11 +519,12 @@ impl Take {
     ///
     /// The take's poses are its frames and the motion between neighbouring frames (a loop
     /// resampled between the capture's frames holds the capture's poses): the nearest frame is
-    /// refined along the segments to its neighbours. The frame is found by visiting candidates
-    /// in the order of the first key outwards from the pose's own; the visit stops once that
-    /// key alone differs by more than the best distance found (it bounds the distance from
-    /// below); a candidate is passed over when another key, or the joints' own principal
-    /// directions, already put it farther, and abandoned once its partial distance does.
+    /// refined along the segments to its neighbours. The frame is found depth first in the k-d
+    /// tree over the keys, from the hint's frame as the best so far, the nearer half of a box
+    /// first; a box whose keys' range alone puts it farther than the best is skipped (a key's
+    /// difference bounds the distance from below); a candidate is passed over when its keys, or
+    /// the joints' own principal directions, already put it farther, and abandoned once its
+    /// partial distance does.
     /// Within [`NEAREST_TOLERANCE`] of exact: a pose that close to the hint's frame or its
     /// segments is taken as found, and a candidate whose lower bound is within that of the best
     /// is not refined.

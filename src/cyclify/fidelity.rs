@@ -231,11 +231,8 @@ struct Blocks {
 }
 
 impl Blocks {
-    /// The features of frame `f` (none past the last frame).
+    /// The features of frame `f` (`f < count`).
     fn frame(&self, f: usize) -> &[Vec3A] {
-        if f >= self.count {
-            return &[];
-        }
         let start = (f % BLOCK) * self.joints;
         &self.blocks[f / BLOCK][start..start + self.joints]
     }
@@ -244,33 +241,49 @@ impl Blocks {
 /// A frame's pose features appended to a list: `(frame, out)`.
 type FeatureFn<'a> = dyn Fn(usize, &mut Vec<Vec3A>) + Sync + 'a;
 
-/// The pose features of frames `0..count` (`feature` gives them), measured in one pass on all
-/// cores, in runs of frames: each frame's change from the one before and its second
-/// difference (root mean square over the joints, in frame order: `count - 1` and `count - 2`
-/// of them), and the features of every `every`-th frame, kept.
-fn measure_frames(count: usize, joints: usize, every: usize, feature: &FeatureFn) -> (Blocks, Vec<f32>, Vec<f32>) {
+/// The pose features of frames `0..count` (`feature` gives them) in one pass on all cores, in
+/// runs of frames: the features of every `every`-th frame, kept, and with `changes`, each
+/// frame's change from the one before (one for every frame after the first) and its second
+/// difference (one for every frame after the second), root mean square over the joints, in
+/// frame order.
+fn measure_frames(
+    count: usize,
+    joints: usize,
+    every: usize,
+    changes: bool,
+    feature: &FeatureFn,
+) -> (Blocks, Vec<f32>, Vec<f32>) {
     let run = BLOCK * every;
     let scale = 1.0 / joints.max(1) as f32;
     let parts: Vec<(Vec<Vec3A>, Vec<f32>, Vec<f32>)> = (0..count.div_ceil(run))
         .into_par_iter()
         .map(|b| {
             let (start, end) = (b * run, ((b + 1) * run).min(count));
-            // The run's frames and the two before it, whose features stay in cache while the
-            // changes are measured.
-            let first = start.saturating_sub(2);
-            let mut scratch = Vec::with_capacity((end - first) * joints);
-            for f in first..end {
-                feature(f, &mut scratch);
-            }
-            let at = |f: usize| &scratch[(f - first) * joints..(f - first + 1) * joints];
             let mut kept = Vec::with_capacity(BLOCK * joints);
-            let (mut steps, mut seconds) = (Vec::with_capacity(end - start), Vec::with_capacity(end - start));
-            for f in start..end {
+            let (mut steps, mut seconds) = (Vec::new(), Vec::new());
+            if !changes {
+                for f in (start..end).step_by(every) {
+                    feature(f, &mut kept);
+                }
+                return (kept, steps, seconds);
+            }
+            steps.reserve(end - start);
+            seconds.reserve(end - start);
+            // The last three frames' features (frame `f` in slot `f % 3`), from the two
+            // before the run: each frame's changes are measured as soon as it is posed.
+            let mut last: [Vec<Vec3A>; 3] = std::array::from_fn(|_| Vec::with_capacity(joints));
+            for f in start.saturating_sub(2)..end {
+                last[f % 3].clear();
+                feature(f, &mut last[f % 3]);
+                if f < start {
+                    continue;
+                }
+                let (b, a, z) = (&last[f % 3], &last[(f + 2) % 3], &last[(f + 1) % 3]);
                 if f % every == 0 {
-                    kept.extend_from_slice(at(f));
+                    kept.extend_from_slice(b);
                 }
                 if f >= 1 {
-                    let (step, second) = squared_changes((f >= 2).then(|| at(f - 2)), at(f - 1), at(f));
+                    let (step, second) = squared_changes((f >= 2).then_some(&z[..]), a, b);
                     steps.push((step * scale).sqrt());
                     seconds.extend(second.map(|s| (s * scale).sqrt()));
                 }
@@ -280,10 +293,10 @@ fn measure_frames(count: usize, joints: usize, every: usize, feature: &FeatureFn
         .collect();
     let (mut steps, mut seconds) = (Vec::with_capacity(count), Vec::with_capacity(count));
     let mut blocks = Vec::with_capacity(parts.len());
-    for (kept, s, a) in parts {
+    for (kept, run_steps, run_seconds) in parts {
         blocks.push(kept);
-        steps.extend(s);
-        seconds.extend(a);
+        steps.extend(run_steps);
+        seconds.extend(run_seconds);
     }
     (Blocks { joints, count: count.div_ceil(every), blocks }, steps, seconds)
 }
@@ -325,7 +338,8 @@ impl Take {
         let steps: Vec<f32> = changes.iter().flat_map(|c| [c.0, c.1]).collect();
         let seconds: Vec<f32> = changes.iter().map(|c| c.2).collect();
         let every = n.div_ceil(INDEXED).max(1);
-        let (indexed, _, _) = measure_frames(n.div_ceil(every), joints, 1, &|i, out| feature(first + i * every, out));
+        let (indexed, _, _) =
+            measure_frames(n.div_ceil(every), joints, 1, false, &|i, out| feature(first + i * every, out));
         let poses: Vec<&[Vec3A]> = (0..indexed.count).map(|f| indexed.frame(f)).collect();
         Take {
             step_p99: percentile(&steps, 0.99).max(1e-9),
@@ -334,21 +348,26 @@ impl Take {
         }
     }
 
-    /// The take of pose features `[frame][joint]` (at least one frame).
+    /// The take of pose features `[frame][joint]`, each frame as many joints as the first (a
+    /// frame's joints past that count are left out, missing ones count as at the origin); no
+    /// frames, or none with joints, make an empty take.
     pub fn new(features: &[Vec<Vec3>]) -> Take {
         let joints = features.first().map_or(0, Vec::len);
         let count = if joints == 0 { 0 } else { features.len() };
-        Take::measured(count, joints, &|f, out| out.extend(features[f].iter().map(|v| Vec3A::from(*v))))
+        Take::measured(count, joints, &|f, out| {
+            let frame = features[f].iter().map(|v| Vec3A::from(*v)).chain(std::iter::repeat(Vec3A::ZERO));
+            out.extend(frame.take(joints))
+        })
     }
 
     /// The take of `count` frames whose pose features `feature` gives: the frames' changes
-    /// measured and the index built from them in one pass, then the changes' percentiles taken
-    /// while the index is finished.
+    /// measured and the poses to index kept in one pass, then the index built while the
+    /// changes' percentiles are taken.
     fn measured(count: usize, joints: usize, feature: &FeatureFn) -> Take {
         // The index holds at most `INDEXED` poses: every `every`-th frame of a longer take (the
         // motion between them stands in for the frames in between).
         let every = count.div_ceil(INDEXED).max(1);
-        let (kept, steps, seconds) = measure_frames(count, joints, every, feature);
+        let (kept, steps, seconds) = measure_frames(count, joints, every, true, feature);
         let indexed: Vec<&[Vec3A]> = (0..kept.count).map(|f| kept.frame(f)).collect();
         let (take, (step_p99, accel_p99)) = rayon::join(
             || Take::indexing(&indexed, joints, every),
@@ -481,10 +500,9 @@ impl Take {
                 let x = at(f as usize);
                 let (xs, rest) = row.split_at_mut(lanes);
                 let (ys, zs) = rest.split_at_mut(lanes);
-                for ((&j, (x_, y_)), z_) in joint_order.iter().zip(xs.iter_mut().zip(ys.iter_mut())).zip(zs.iter_mut())
-                {
-                    let v = x[j];
-                    (*x_, *y_, *z_) = (v.x, v.y, v.z);
+                let coordinates = xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut());
+                for (&j, ((rx, ry), rz)) in joint_order.iter().zip(coordinates) {
+                    (*rx, *ry, *rz) = (x[j].x, x[j].y, x[j].z);
                 }
                 projection[..joints].copy_from_slice(prow(f as usize));
             });
@@ -783,6 +801,47 @@ mod tests {
             assert!(d >= continuous - 1e-4 * (1.0 + continuous), "query {q}: {d} below {continuous}");
             assert!(d <= frames + NEAREST_TOLERANCE + 1e-6, "query {q}: {d} above {frames}");
             assert!(mean(&query, &take[frame]) <= frames + 2.0 * NEAREST_TOLERANCE + 0.05, "query {q}: frame {frame}");
+        }
+    }
+
+    #[test]
+    fn every_length_of_take_measures_every_frame_and_indexes_every_kept_one() {
+        // Lengths around the runs' and the index's boundaries: one run of frames, two, a take
+        // indexed every other frame and every third.
+        for count in [0usize, 1, 2, 3, 255, 256, 257, 258, 513, 4097, 9000] {
+            let mut seed = count as u64 + 1;
+            let mut pose: Vec<Vec3> = (0..3).map(|_| Vec3::ZERO).collect();
+            let take: Vec<Vec<Vec3>> = (0..count)
+                .map(|_| {
+                    for p in &mut pose {
+                        *p += 0.02 * Vec3::new(noise(&mut seed), noise(&mut seed), noise(&mut seed));
+                    }
+                    pose.clone()
+                })
+                .collect();
+            let t = Take::new(&take);
+            let steps: Vec<f32> = take.windows(2).map(|w| rms_distance(&w[1], &w[0])).collect();
+            let seconds: Vec<f32> = take.windows(3).map(|w| rms_second(&w[0], &w[1], &w[2])).collect();
+            let close = |a: f32, b: f32| (a - b).abs() <= 1e-5 * b.abs().max(1e-9);
+            // Each frame's change and second difference, in order, none left out at the runs'
+            // boundaries; every kept frame's features.
+            let every = count.div_ceil(INDEXED).max(1);
+            let feature = |f: usize, out: &mut Vec<Vec3A>| out.extend(take[f].iter().map(|v| Vec3A::from(*v)));
+            let (kept, s, a) = measure_frames(count, 3, every, true, &feature);
+            assert_eq!((s.len(), a.len()), (steps.len(), seconds.len()), "{count} frames");
+            assert!(s.iter().zip(&steps).chain(a.iter().zip(&seconds)).all(|(x, y)| close(*x, *y)), "{count} frames");
+            assert_eq!(kept.count, count.div_ceil(every));
+            for (i, f) in (0..count).step_by(every).enumerate() {
+                assert!(kept.frame(i).iter().zip(&take[f]).all(|(k, v)| Vec3::from(*k) == *v), "{count}: kept {i}");
+            }
+            assert!(close(t.step_p99, percentile(&steps, 0.99).max(1e-9)), "{count} frames: {}", t.step_p99);
+            assert!(close(t.accel_p99, percentile(&seconds, 0.99).max(1e-9)), "{count} frames: {}", t.accel_p99);
+            assert_eq!(t.frame_count(), if count == 0 { 0 } else { count.div_ceil(every) }, "{count} frames");
+            // Every kept frame is found where it is.
+            for f in (0..count).step_by(every).step_by(37) {
+                let (d, frame) = t.nearest(&take[f], (f + 500) % count);
+                assert!(d < 1e-6 && frame == f, "{count} frames: frame {f} found at {frame}, {d}");
+            }
         }
     }
 

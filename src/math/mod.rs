@@ -60,9 +60,10 @@ pub fn from_scaled_axis(v: Vec3) -> Quat {
 }
 
 /// `q * v` for a unit quaternion, in scalar arithmetic: the same operations in the same order
-/// as glam's, so the same result to the bit, but about three times as fast on the root
-/// rotations of a capture on x86-64, where glam's SIMD form slows down (with subnormals
-/// flushed to zero both take the same time).
+/// as glam's, so the same result to the bit in a build without fused multiply-add (the
+/// default x86-64 target; with the `fma` target feature glam fuses some of them), but about
+/// three times as fast on the root rotations of a capture on x86-64, where glam's SIMD form
+/// slows down (with subnormals flushed to zero both take the same time).
 pub fn rotate(q: Quat, v: Vec3) -> Vec3 {
     let (w, b) = (q.w, Vec3::new(q.x, q.y, q.z));
     v * (w * w - b.dot(b)) + b * (v.dot(b) * 2.0) + b.cross(v) * (w * 2.0)
@@ -73,6 +74,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[cfg(not(target_feature = "fma"))]
     fn rotate_is_glams_rotation_to_the_bit() {
         let mut seed = 3u64;
         let mut next = || {

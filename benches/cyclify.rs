@@ -16,6 +16,7 @@ use cyclify::kinematics::FootChoice;
 use cyclify::kinematics::forward_kinematics;
 use rayon::prelude::*;
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 fn technique(c: &mut Criterion) {
     // CMU 131_01: 31 joints at 120 fps; a cycle of 120 frames (1 s) in its walking part.
@@ -140,7 +141,81 @@ fn fidelity(c: &mut Criterion) {
             )
         })
     });
+    // The same, paired: each round times `auto` and then each of the figures' parts above, so
+    // that every share is taken between runs made moments apart (this machine's speed drifts
+    // between benchmarks run one after the other). The figures' own work is reported as the
+    // time; the shares are printed after the group.
+    let rounds = std::cell::RefCell::new(Vec::<[f64; 5]>::new());
+    g.bench_function("paired_with_auto", |b| {
+        b.iter_custom(|iters| {
+            let mut figures = Duration::ZERO;
+            for _ in 0..iters {
+                let timed = |f: &mut dyn FnMut()| {
+                    let t = Instant::now();
+                    f();
+                    t.elapsed()
+                };
+                let auto = timed(&mut || {
+                    let cy = Cyclifier::new(black_box(&take), &EventOptions::default(), None).unwrap();
+                    black_box(cy.run(&options).unwrap());
+                });
+                let all = timed(&mut || {
+                    black_box((
+                        Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()),
+                        loops_part(),
+                    ));
+                });
+                let alone = timed(&mut || {
+                    black_box(cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap());
+                });
+                let beside = timed(&mut || {
+                    black_box(rayon::join(
+                        || cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap(),
+                        || Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()),
+                    ));
+                });
+                let loops = timed(&mut || {
+                    black_box(loops_part());
+                });
+                figures += all;
+                rounds.borrow_mut().push([auto, all, alone, beside, loops].map(|d| d.as_secs_f64()));
+            }
+            figures
+        })
+    });
     g.finish();
+    let rounds = rounds.into_inner();
+    if !rounds.is_empty() {
+        // Median and quartiles of a share over the rounds.
+        let spread = |share: &dyn Fn(&[f64; 5]) -> f64| {
+            let mut v: Vec<f64> = rounds.iter().map(share).collect();
+            v.sort_by(f64::total_cmp);
+            let at = |q: f64| 100.0 * v[((v.len() - 1) as f64 * q).round() as usize];
+            format!("{:.1}% [{:.1}, {:.1}]", at(0.5), at(0.25), at(0.75))
+        };
+        let added = |r: &[f64; 5]| (r[3] - r[2]).max(0.0) + r[4];
+        let median = |i: usize| {
+            let mut v: Vec<f64> = rounds.iter().map(|r| r[i]).collect();
+            v.sort_by(f64::total_cmp);
+            1e3 * v[v.len() / 2]
+        };
+        println!(
+            "medians (ms): auto {:.2}, figures' own work {:.2}, key events alone {:.2}, with the take beside {:.2}, loops' part {:.2}",
+            median(0),
+            median(1),
+            median(2),
+            median(3),
+            median(4)
+        );
+        println!(
+            "fidelity figures, paired with auto over {} rounds (median [quartiles]): own work {} of auto, {} over auto \
+             without it; added inside auto (take beside the key events, then the loops' part) {} over auto without it",
+            rounds.len(),
+            spread(&|r| r[1] / r[0]),
+            spread(&|r| r[1] / (r[0] - r[1])),
+            spread(&|r| added(r) / (r[0] - added(r))),
+        );
+    }
 }
 
 fn report(c: &mut Criterion) {

@@ -673,9 +673,13 @@ impl Take {
 
 /// The fewest loop frames [`Take::pose_deviation`] averages over (all of a shorter loop).
 pub const POSE_SAMPLES: usize = 32;
-/// The most poses of a take the nearest-pose search indexes (a minute at 60 frames per
-/// second); a longer take is indexed every other frame, or sparser.
-const INDEXED: usize = 4096;
+/// The most poses of a take the nearest-pose search indexes (34 s at 60 frames per second); a
+/// longer take is indexed every other frame, or sparser, the motion between two indexed poses
+/// standing in for the frames between them. Against twice as many (a take of up to 4096
+/// frames indexed whole), the one shared clip of more frames (2,493 at 120 fps) changes its
+/// loops' `pose_deviation` by 0.015 percentage points or less, and the figures' own work in
+/// `auto` on a one-minute 120 fps take falls from 20-21% of its time to 18%.
+const INDEXED: usize = 2048;
 /// Takes of more frames than this (nine minutes at 120 fps) have their percentiles measured
 /// on a sample of their frames rather than on every one.
 const LONG_TAKE: usize = 65_536;

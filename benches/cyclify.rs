@@ -8,8 +8,8 @@ mod common;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use cyclify::cyclify::{
-    CycleEvents, Cyclifier, CyclifyOptions, Limbs, Method, Neighbours, Rig, Take, WeightCurve, features, guided,
-    mirrored,
+    Changes, CycleEvents, Cyclifier, CyclifyOptions, Limbs, Method, Neighbours, Rig, Take, WeightCurve, features,
+    guided, mirrored,
 };
 use cyclify::events::EventOptions;
 use cyclify::kinematics::FootChoice;
@@ -69,8 +69,8 @@ fn auto(c: &mut Criterion) {
 /// the eight methods' loops, and the four techniques' a second time (each is measured with and
 /// without leg IK before one is kept; both are as long, and this work does not depend on the
 /// poses); and the pose deviation (`Reference::pose_deviation`) of the eight loops kept. The
-/// functions are the ones `auto` calls, on the same data; the pose features they take are the
-/// seam figures' and are computed outside the timing.
+/// functions are the ones `auto` calls, on the same data; the pose features and frame-to-frame
+/// changes they take are the seam figures' and are computed outside the timing.
 ///
 /// Measuring `auto` with the figures switched off instead would change what it measures: the
 /// figures take part in its choice (a different method, or the next cycles tried), so the
@@ -99,7 +99,11 @@ fn fidelity(c: &mut Criterion) {
         .results
         .iter()
         .filter_map(|r| {
-            r.outcome.as_ref().ok().map(|(p, _)| (p, features(&cy.rig, &p.clip), 1 + is_technique(r.method) as usize))
+            r.outcome.as_ref().ok().map(|(p, _)| {
+                let f = features(&cy.rig, &p.clip);
+                let changes = Changes::of(&f);
+                (p, f, changes, 1 + is_technique(r.method) as usize)
+            })
         })
         .collect();
     let mut g = c.benchmark_group("fidelity_figures_one_minute_120fps");
@@ -109,9 +113,9 @@ fn fidelity(c: &mut Criterion) {
         let raw_speeds = [limbs.speeds(&raw_features, dt), limbs.speeds(&raw_features, dt)];
         let deviation: f32 = loops
             .par_iter()
-            .map(|(piece, f, times)| {
+            .map(|(piece, f, changes, times)| {
                 for _ in 0..*times {
-                    black_box(reference.fidelity(&cy.rig, piece, black_box(f)));
+                    black_box(reference.fidelity(&cy.rig, piece, black_box(f), black_box(changes)));
                 }
                 reference.pose_deviation(black_box(f))
             })
@@ -126,7 +130,7 @@ fn fidelity(c: &mut Criterion) {
         b.iter(|| Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()))
     });
     g.bench_function(format!("pose_deviation_of_{}_loops", loops.len()), |b| {
-        b.iter(|| loops.iter().map(|(_, f, _)| reference.pose_deviation(black_box(f))).sum::<f32>())
+        b.iter(|| loops.iter().map(|(_, f, _, _)| reference.pose_deviation(black_box(f))).sum::<f32>())
     });
     // As `auto` runs it: the take measured on a second core while the key events are found.
     // The difference between these two is what the take's measurement adds to auto's time.

@@ -347,25 +347,18 @@ impl Reference {
     }
 
     /// The fidelity figures (spec section 7) of a loop whose pose features (as [`features`]
-    /// gives them, one per frame) are `features`, but `pose_deviation`
+    /// gives them, one per frame) are `features` and whose frame-to-frame changes are `changes`
+    /// (as [`Changes::of`] measures them from those features), but `pose_deviation`
     /// ([`Reference::pose_deviation`]): what `auto` measures of every loop it weighs, beside
-    /// the seam figures.
-    pub fn fidelity(&self, rig: &Rig, looped: &Piece, features: &[Vec<Vec3>]) -> Fidelity {
+    /// the seam figures, which read the same changes.
+    pub fn fidelity(&self, rig: &Rig, looped: &Piece, features: &[Vec<Vec3>], changes: &Changes) -> Fidelity {
         let fa = features;
-        let n = fa.len();
         let (_, dy) = looped.root(rig, 0).step_to(rig, &looped.next_root);
         let turn_error_deg = wrap_angle((dy.to_degrees() - self.yaw_deg).to_radians()).to_degrees();
-        let (largest_step, largest_second) = if n == 0 {
-            (0.0, 0.0)
-        } else {
-            // Frame to frame and across the seam; second differences, cyclic.
-            let seam_step = rms_distance(&fa[0], &fa[n - 1]);
-            let second = |k: usize| rms_second(&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]);
-            (
-                (0..n - 1).map(|k| rms_distance(&fa[k + 1], &fa[k])).fold(seam_step, f32::max),
-                (0..n).map(second).fold(0f32, f32::max),
-            )
-        };
+        // Frame to frame and across the seam; second differences, cyclic.
+        let largest_step = changes.steps.iter().copied().fold(changes.seam_step, f32::max);
+        let (first, last) = changes.seam_seconds;
+        let largest_second = changes.inner_seconds.iter().copied().fold(first.max(last), f32::max);
         let speeds = self.limbs.speeds(fa, looped.clip.frame_time_secs());
         let ratios: Vec<(f32, f32)> = self
             .one_sided
@@ -389,6 +382,42 @@ impl Reference {
     /// the dearest of the figures, left for last when a choice can be made without it).
     pub fn pose_deviation(&self, features: &[Vec<Vec3>]) -> f32 {
         self.take.pose_deviation(features, self.take_start)
+    }
+}
+
+/// A loop's frame-to-frame pose changes, the loop played cyclically (root mean square over
+/// the joints of pose features, as [`SeamFigures`] measures pose change): read by the seam
+/// figures and the fidelity figures alike.
+///
+/// # Invariants
+/// For a loop of `n >= 2` frames, `steps` holds `n - 1` changes (frame `k` to `k + 1`) and
+/// `inner_seconds` `n - 2` second differences (around frames `1..n - 1`); fewer frames have
+/// none, and their seam figures are 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Changes {
+    pub steps: Vec<f32>,
+    /// From the last frame to the first.
+    pub seam_step: f32,
+    pub inner_seconds: Vec<f32>,
+    /// The second differences around the first frame and around the last (each straddling
+    /// the seam).
+    pub seam_seconds: (f32, f32),
+}
+
+impl Changes {
+    /// The changes of a loop whose pose features are `features` (one per frame).
+    pub fn of(features: &[Vec<Vec3>]) -> Changes {
+        let (fa, n) = (features, features.len());
+        if n == 0 {
+            return Changes { steps: Vec::new(), seam_step: 0.0, inner_seconds: Vec::new(), seam_seconds: (0.0, 0.0) };
+        }
+        let second = |k: usize| -> f32 { rms_second(&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]) };
+        Changes {
+            steps: (0..n - 1).map(|k| rms_distance(&fa[k + 1], &fa[k])).collect(),
+            seam_step: rms_distance(&fa[0], &fa[n - 1]),
+            inner_seconds: (1..n.saturating_sub(1)).map(second).collect(),
+            seam_seconds: (second(0), second(n - 1)),
+        }
     }
 }
 
@@ -430,12 +459,10 @@ pub(crate) fn figures_but_pose_deviation(
     let fo = &reference.features;
     let n = fa.len();
     let joints = rig.body_joints.len();
-    let steps: Vec<f32> = (0..n.saturating_sub(1)).map(|k| rms_distance(&fa[k + 1], &fa[k])).collect();
-    let median_step = percentile(&steps, 0.5).max(1e-9);
-    let seam_step = rms_distance(&fa[0], &fa[n - 1]);
-    // Second differences, cyclic.
-    let second = |k: usize| -> f32 { rms_second(&fa[(k + n - 1) % n], &fa[k], &fa[(k + 1) % n]) };
-    let inner: Vec<f32> = (1..n.saturating_sub(1)).map(second).collect();
+    let changes = Changes::of(&fa);
+    let (steps, inner) = (&changes.steps, &changes.inner_seconds);
+    let median_step = percentile(steps, 0.5).max(1e-9);
+    let seam_step = changes.seam_step;
     // The yardsticks: the loop's typical motion, or, where the seam falls inside a rest (the
     // body moving less on both sides of it), the rest's own tiny motion: the larger of the
     // typical motions just before and just after the seam.
@@ -444,9 +471,9 @@ pub(crate) fn figures_but_pose_deviation(
     let around = |before: &[f32], after: &[f32], p: f32| percentile(before, p).max(percentile(after, p));
     let step_yardstick = median_step.min(around(&steps[steps.len() - w..], &steps[..w], 0.5).max(STILL));
     let accel_yardstick =
-        percentile(&inner, 0.95).min(around(&inner[inner.len() - wi..], &inner[..wi], 0.95).max(STILL)).max(1e-9);
+        percentile(inner, 0.95).min(around(&inner[inner.len() - wi..], &inner[..wi], 0.95).max(STILL)).max(1e-9);
     let step_ratio = seam_step / step_yardstick;
-    let accel_ratio = second(0).max(second(n - 1)) / accel_yardstick;
+    let accel_ratio = changes.seam_seconds.0.max(changes.seam_seconds.1) / accel_yardstick;
     let joint_ratio = |j: usize| {
         let js: Vec<f32> = (0..n.saturating_sub(1)).map(|k| fa[k + 1][j].distance(fa[k][j])).collect();
         let denom = percentile(&js, 0.5).max(0.1 * median_step);
@@ -466,7 +493,7 @@ pub(crate) fn figures_but_pose_deviation(
     let (range_ok, excess) = joint_range(&looped.clip, &reference.ranges);
     let start = looped.root(rig, 0);
     let (d, dy) = start.step_to(rig, &looped.next_root);
-    let fidelity = reference.fidelity(rig, looped, &fa);
+    let fidelity = reference.fidelity(rig, looped, &fa, &changes);
     let figures = SeamFigures {
         class: reference.class,
         step_ratio,

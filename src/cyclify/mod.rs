@@ -23,7 +23,7 @@ pub use extract::{Candidate, candidate_cycles, choose_cycle};
 pub use fidelity::{KEPT_RATIO, Limbs, NEAREST_TOLERANCE, POSE_SAMPLES, Take};
 pub use footlock::lock_feet;
 pub use metrics::{
-    FOOT_SKATE_FLOOR, FOOT_SKATE_LIMIT, Fidelity, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures,
+    Changes, FOOT_SKATE_FLOOR, FOOT_SKATE_LIMIT, Fidelity, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures,
     TURN_ERROR_LIMIT_DEG, features, features_with, foot_skate, foot_skate_allowed, seam_figures, seam_figures_against,
 };
 pub use ops::{

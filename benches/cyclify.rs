@@ -122,29 +122,26 @@ fn fidelity(c: &mut Criterion) {
             .sum();
         (raw_speeds, deviation)
     };
-    g.bench_function("all_of_auto", |b| {
-        b.iter(|| (Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()), loops_part()))
-    });
+    // Each timed body once, for the benchmarks below and for their paired round.
+    let take_index = || Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone());
+    let all_of_auto = || (take_index(), loops_part());
+    let key_events = || cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap();
+    // As `auto` runs it: the take measured on a second core while the key events are found.
+    // The difference between this and the key events alone is what the take's measurement
+    // adds to auto's time.
+    let key_events_with_take = || rayon::join(key_events, take_index);
+    let run_auto = || {
+        let fresh = Cyclifier::new(black_box(&take), &EventOptions::default(), None).unwrap();
+        fresh.run(&options).unwrap()
+    };
+    g.bench_function("all_of_auto", |b| b.iter(all_of_auto));
     g.bench_function("loops_of_auto", |b| b.iter(loops_part));
-    g.bench_function("take_index", |b| {
-        b.iter(|| Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()))
-    });
+    g.bench_function("take_index", |b| b.iter(take_index));
     g.bench_function(format!("pose_deviation_of_{}_loops", loops.len()), |b| {
         b.iter(|| loops.iter().map(|(_, f, _, _)| reference.pose_deviation(black_box(f))).sum::<f32>())
     });
-    // As `auto` runs it: the take measured on a second core while the key events are found.
-    // The difference between these two is what the take's measurement adds to auto's time.
-    g.bench_function("key_events_alone", |b| {
-        b.iter(|| cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap())
-    });
-    g.bench_function("key_events_with_take_index_alongside", |b| {
-        b.iter(|| {
-            rayon::join(
-                || cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap(),
-                || Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()),
-            )
-        })
-    });
+    g.bench_function("key_events_alone", |b| b.iter(key_events));
+    g.bench_function("key_events_with_take_index_alongside", |b| b.iter(key_events_with_take));
     // The same, paired: each round times `auto` and then each of the figures' parts above, so
     // that every share is taken between runs made moments apart (this machine's speed drifts
     // between benchmarks run one after the other). The figures' own work is reported as the
@@ -154,33 +151,16 @@ fn fidelity(c: &mut Criterion) {
         b.iter_custom(|iters| {
             let mut figures = Duration::ZERO;
             for _ in 0..iters {
-                let timed = |f: &mut dyn FnMut()| {
+                let timed = |f: &dyn Fn()| {
                     let t = Instant::now();
                     f();
                     t.elapsed()
                 };
-                let auto = timed(&mut || {
-                    let cy = Cyclifier::new(black_box(&take), &EventOptions::default(), None).unwrap();
-                    black_box(cy.run(&options).unwrap());
-                });
-                let all = timed(&mut || {
-                    black_box((
-                        Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()),
-                        loops_part(),
-                    ));
-                });
-                let alone = timed(&mut || {
-                    black_box(cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap());
-                });
-                let beside = timed(&mut || {
-                    black_box(rayon::join(
-                        || cyclify::events::analyse(black_box(&cy.clip), &poses, &EventOptions::default()).unwrap(),
-                        || Take::of_poses(&cy.rig, &cy.clip, black_box(&poses), cy.take_frames.clone()),
-                    ));
-                });
-                let loops = timed(&mut || {
-                    black_box(loops_part());
-                });
+                let auto = timed(&|| drop(black_box(run_auto())));
+                let all = timed(&|| drop(black_box(all_of_auto())));
+                let alone = timed(&|| drop(black_box(key_events())));
+                let beside = timed(&|| drop(black_box(key_events_with_take())));
+                let loops = timed(&|| drop(black_box(loops_part())));
                 figures += all;
                 rounds.borrow_mut().push([auto, all, alone, beside, loops].map(|d| d.as_secs_f64()));
             }

@@ -1,16 +1,18 @@
 //! The command line: `cyclify [FILE]` starts the editor; subcommands do the work headless.
 
 use crate::cyclify::{
-    CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, RootBlend, RootMode, SeamFigures,
-    WeightCurve, stream,
+    CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, RootBlend, RootMode, SeamFigures, Stream,
+    WeightCurve,
 };
 use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
 use crate::formats::{AnimationChoice, SceneReadOptions};
 use crate::io::{
     AtomicFile, FileError, LoadedClip, OutputFormat, WriteOptions, check_outputs, read_clip, read_clip_with,
-    write_atomic, write_clip,
+    write_atomic, write_clip, write_frames,
 };
 use crate::kinematics::{FootChoice, forward_kinematics};
+use crate::model::Frames as _;
+use crate::text::{escaped, shown};
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -109,7 +111,7 @@ impl ReadArgs {
     pub fn read(&self, path: &std::path::Path) -> Result<LoadedClip> {
         let file = read_clip_with(path, &self.options())?;
         for w in &file.warnings {
-            eprintln!("warning: {}: {w}", path.display());
+            eprintln!("warning: {}: {}", shown(&path), escaped(w));
         }
         Ok(file)
     }
@@ -238,20 +240,20 @@ impl DetectArgs {
 pub fn run(command: Command) -> Result<()> {
     match command {
         Command::Convert { input, output, force, read, replace_animation } => {
-            let outputs = crate::io::output_files(&output);
-            check_paths(&[&input], &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), Some(force))?;
+            check_paths(&[&input], &[&output], Some(force))?;
             OutputFormat::of(&output)?;
             let file = read.read(&input)?;
+            check_read_paths(&file, &[&output], Some(force))?;
             let converted = format!("{}_converted", source_name(&file));
             let options = WriteOptions {
                 source: Some(&file),
                 animation_name: Some(&converted).filter(|_| !replace_animation).map(String::as_str),
                 replace_animation,
             };
-            write_clip(&output, &file.clip, &options)?;
+            let written = write_clip(&output, &file.clip, &options)?;
             eprintln!(
                 "wrote {} ({} frames, {} joints)",
-                output.display(),
+                listed(&written),
                 file.clip.frame_count(),
                 file.clip.skeleton().len()
             );
@@ -263,9 +265,10 @@ pub fn run(command: Command) -> Result<()> {
         Command::Events { input, read, json, curve, detect } => {
             check_paths(&[&input], curve.as_deref().as_slice(), None)?;
             let file = read.read(&input)?;
+            check_read_paths(&file, curve.as_deref().as_slice(), None)?;
             let clip = &file.clip;
             let poses = forward_kinematics(clip);
-            let analysis = analyse(clip, &poses, &detect.options()).with_context(|| input.display().to_string())?;
+            let analysis = analyse(clip, &poses, &detect.options()).with_context(|| shown(&input).to_string())?;
             let dt = clip.frame_time_secs();
             if let Some(csv) = curve {
                 write_atomic(&csv, curve_csv(&poses, &analysis, dt).as_bytes())?;
@@ -277,7 +280,7 @@ pub fn run(command: Command) -> Result<()> {
             let sk = clip.skeleton();
             println!(
                 "{}: {} frames at {:.1} fps, feet {} / {}, height {:.2} ({:?}), {}",
-                input.display(),
+                shown(&input),
                 clip.frame_count(),
                 1.0 / dt,
                 sk.joint(analysis.body.feet.left).name,
@@ -346,37 +349,57 @@ fn curve_csv(poses: &crate::kinematics::ModelPoses, a: &crate::events::EventAnal
     out
 }
 
-/// Checks the outputs against the inputs before any work (see [`check_outputs`]). `force`:
-/// `Some` for the subcommands with `--force`, which lets an output replace an input.
+/// Checks the outputs against the inputs before any work (see [`check_outputs`]): the files
+/// named, and every file a glTF among them refers to. `force`: `Some` for the subcommands with
+/// `--force`, which lets an output replace an input.
 fn check_paths(inputs: &[&Path], outputs: &[&Path], force: Option<bool>) -> Result<()> {
-    let inputs = if force == Some(true) { &[] } else { inputs };
-    match check_outputs(inputs, outputs) {
-        Err(FileError::OutputIsInput { output, .. }) if force.is_some() => {
-            Err(FileError::WouldOverwriteInput { path: output }.into())
+    let mut all: Vec<PathBuf> = inputs.iter().map(|p| p.to_path_buf()).collect();
+    for input in inputs {
+        all.extend(crate::io::referenced_files(input));
+    }
+    check_against(&all, outputs, force)
+}
+
+/// Checks the outputs again once a clip is read, against every file it was read from.
+fn check_read_paths(file: &LoadedClip, outputs: &[&Path], force: Option<bool>) -> Result<()> {
+    check_against(file.files(), outputs, force)
+}
+
+fn check_against(inputs: &[PathBuf], outputs: &[&Path], force: Option<bool>) -> Result<()> {
+    let inputs: Vec<&Path> =
+        if force == Some(true) { Vec::new() } else { inputs.iter().map(PathBuf::as_path).collect() };
+    match check_outputs(&inputs, outputs) {
+        Err(FileError::OutputIsInput { output, input }) if force.is_some() => {
+            Err(FileError::WouldOverwriteInput { path: output, input }.into())
         }
         r => Ok(r?),
     }
 }
 
+/// Files for a message: "a.gltf and a.0123456789abcdef.bin".
+fn listed(files: &[PathBuf]) -> String {
+    files.iter().map(|f| shown(f).to_string()).collect::<Vec<_>>().join(" and ")
+}
+
 fn run_loop(args: &LoopArgs) -> Result<()> {
     let mut inputs = vec![args.input.as_path()];
     inputs.extend(args.events.as_deref());
-    let outputs = crate::io::output_files(&args.output);
-    check_paths(&inputs, &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), Some(args.force))?;
+    check_paths(&inputs, &[&args.output], Some(args.force))?;
     let format = OutputFormat::of(&args.output)?;
     let file = args.read.read(&args.input)?;
+    check_read_paths(&file, &[&args.output], Some(args.force))?;
     let clip = &file.clip;
     let detect = args.detect.options();
     let events = match &args.events {
         Some(path) => {
             let bytes = crate::io::read_input(path)?;
-            let text = String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))?;
-            let doc = EventsDocument::parse(&text).with_context(|| path.display().to_string())?;
-            Some(doc.to_events(clip.duration_secs()).with_context(|| path.display().to_string())?)
+            let text = String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", shown(&path)))?;
+            let doc = EventsDocument::parse(&text).with_context(|| shown(&path).to_string())?;
+            Some(doc.to_events(clip.duration_secs()).with_context(|| shown(&path).to_string())?)
         }
         None => None,
     };
-    let cyclifier = Cyclifier::new(clip, &detect, events).with_context(|| args.input.display().to_string())?;
+    let cyclifier = Cyclifier::new(clip, &detect, events).with_context(|| shown(&args.input).to_string())?;
     let options = CyclifyOptions {
         method: args.method,
         cycle: parse_cycle(&args.cycle, clip.frame_time_secs())?,
@@ -390,24 +413,22 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         foot_lock: args.foot_lock,
         events: detect,
     };
-    let report = cyclifier.run(&options).with_context(|| args.input.display().to_string())?;
+    let report = cyclifier.run(&options).with_context(|| shown(&args.input).to_string())?;
     let mode = match args.root {
         RootArg::Travel => RootMode::Travel,
         RootArg::InPlace => RootMode::InPlace,
     };
-    let repeats = args.repeat as usize;
-    let out = if format.wants_closing_key() || args.closing_frame {
-        // Ends on the pose the next repetition would start from: played by time, the last key
-        // at repeats * L / fps, so a player that wraps interpolates across the seam.
-        let frames = repeats * report.result.clip.frame_count() + 1;
-        stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
-    } else {
-        stream(&cyclifier.rig, &report.result, repeats, mode)?
-    };
+    // The repetitions are made as they are written: memory does not grow with --repeat.
+    let loop_frames = report.result.clip.frame_count();
+    let frames = (args.repeat as usize).saturating_mul(loop_frames);
+    // Ending on the pose the next repetition would start from: played by time, the last key
+    // at repeats * L / fps, so a player that wraps interpolates across the seam.
+    let closing = format.wants_closing_key() || args.closing_frame;
+    let out = Stream::new(&cyclifier.rig, &report.result, mode, frames + closing as usize);
     let options = WriteOptions { source: Some(&file), animation_name: None, replace_animation: args.replace_animation };
-    write_clip(&args.output, &out, &options)?;
+    let written = write_frames(&args.output, &out, &options)?;
     print_report(&args.input, &report);
-    eprintln!("wrote {} ({} frames)", args.output.display(), out.frame_count());
+    eprintln!("wrote {} ({} frames)", listed(&written), out.frame_count());
     Ok(())
 }
 
@@ -425,7 +446,7 @@ fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
     let clip = &file.clip;
     println!(
         "{}: {}, {} frames at {:.3} fps ({:.3} s), {} joints ({} with position channels)",
-        input.display(),
+        shown(&input),
         file.format.name(),
         clip.frame_count(),
         1.0 / clip.frame_time_secs(),
@@ -447,14 +468,14 @@ fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
             println!(
                 " {mark} {:>3}  {:<32} {:>9.3} s  {:>4} joints  {rate}",
                 a.index,
-                format!("'{}'", a.name),
+                format!("'{}'", escaped(&a.name)),
                 a.duration_secs,
                 a.joints
             );
         }
     }
     for m in &file.meshes {
-        println!("mesh '{}': {} vertices, {} triangles", m.name, m.positions().len(), m.triangle_count());
+        println!("mesh '{}': {} vertices, {} triangles", escaped(&m.name), m.positions().len(), m.triangle_count());
     }
     Ok(())
 }
@@ -468,7 +489,7 @@ const FIGURES_HEADER: &str = SeamFigures::TABLE_HEADER;
 fn print_report(input: &std::path::Path, r: &CyclifyReport) {
     println!(
         "{}: cycle {:.3}..{:.3} s (split {:.3} s), {} candidates{}",
-        input.display(),
+        shown(&input),
         r.cycle.start(),
         r.cycle.end(),
         r.cycle.events[r.cycle.mid_index()],
@@ -558,7 +579,7 @@ fn is_clip_extension(e: &std::ffi::OsStr) -> bool {
 pub fn bvh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let (files, problems) = walk_clips(paths);
     if let Some((p, why)) = problems.into_iter().next() {
-        anyhow::bail!("{}: {why}", p.display());
+        anyhow::bail!("{}: {why}", shown(&p));
     }
     Ok(files)
 }
@@ -606,7 +627,7 @@ pub fn report_row(path: &Path, opts: &EventOptions) -> ReportRow {
         let report = c.run(&CyclifyOptions { events: opts.clone(), ..CyclifyOptions::default() })?;
         Ok(ClipFigures::of(&report))
     })();
-    (path.to_owned(), result.map_err(|e| format!("{e:#}")))
+    (path.to_owned(), result.map_err(|e| escaped(&format!("{e:#}")).into_owned()))
 }
 
 /// What `cyclify report` computes: every method on every file, the files in parallel, each
@@ -672,8 +693,12 @@ pub fn report_rows(files: &[PathBuf], opts: &EventOptions, bar: Option<indicatif
     rows
 }
 
-fn csv_header() -> String {
-    format!("clip,method,{},chosen\n", SeamFigures::CSV_COLUMNS.join(","))
+/// The CSV table's columns: the clip, the method, every figure, and whether auto chose it.
+fn csv_header() -> Vec<&'static str> {
+    let mut columns = vec!["clip", "method"];
+    columns.extend(SeamFigures::CSV_COLUMNS);
+    columns.push("chosen");
+    columns
 }
 
 fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectArgs) -> Result<()> {
@@ -683,10 +708,17 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
     anyhow::ensure!(!files.is_empty() || !failures.is_empty(), "no .bvh, .gltf, .glb or .fbx files in {paths:?}");
     let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
     check_paths(&inputs, csv.as_slice(), None)?;
-    let mut table = csv.map(AtomicFile::create).transpose()?;
-    let csv_err = |cause| FileError::Io { path: csv.unwrap_or(Path::new("")).to_owned(), cause };
+    // Every field quoted as CSV needs (a path may hold a comma, a quote or a line break).
+    let mut table = csv.map(AtomicFile::create).transpose()?.map(csv::Writer::from_writer);
+    let csv_err = |cause: csv::Error| FileError::Io {
+        path: csv.unwrap_or(Path::new("")).to_owned(),
+        cause: match cause.into_kind() {
+            csv::ErrorKind::Io(e) => e,
+            other => std::io::Error::other(format!("{other:?}")),
+        },
+    };
     if let Some(t) = &mut table {
-        t.write_all(csv_header().as_bytes()).map_err(csv_err)?;
+        t.write_record(csv_header()).map_err(csv_err)?;
     }
     let bar = ProgressBar::new(files.len() as u64);
     bar.set_style(
@@ -699,7 +731,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
     let mut out = std::io::stdout().lock();
     report_each(&files, &detect.options(), Some(&bar), |(path, r)| {
         bar.suspend(|| -> Result<()> {
-            writeln!(out, "\n{}", path.display())?;
+            writeln!(out, "\n{}", shown(&path))?;
             match r {
                 Err(e) => {
                     writeln!(out, "  error: {e}")?;
@@ -720,10 +752,12 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
                             Ok(f) => {
                                 writeln!(out, "  {}", figures_row(method.name(), f))?;
                                 if let Some(t) = &mut table {
-                                    let values = f.csv_values();
-                                    let chosen = (*method == r.chosen) as u8;
-                                    writeln!(t, "{},{},{},{chosen}", path.display(), method.name(), values.join(","))
-                                        .map_err(csv_err)?;
+                                    let clip = path.to_string_lossy();
+                                    let chosen = if *method == r.chosen { "1" } else { "0" };
+                                    let mut record = vec![clip.into_owned(), method.name().to_string()];
+                                    record.extend(f.csv_values());
+                                    record.push(chosen.to_string());
+                                    t.write_record(&record).map_err(csv_err)?;
                                 }
                             }
                             Err(e) => writeln!(out, "  {:<12} not applicable: {e}", method.name())?,
@@ -742,6 +776,12 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
         writeln!(out, "\n{}", bars.summary())?;
     }
     if let Some(t) = table {
+        // Checked again before it replaces anything: the inputs as they are now.
+        check_paths(&inputs, csv.as_slice(), None)?;
+        let t = t.into_inner().map_err(|e| FileError::Io {
+            path: csv.unwrap_or(Path::new("")).to_owned(),
+            cause: std::io::Error::other(e.to_string()),
+        })?;
         t.commit()?;
     }
     if !failures.is_empty() {
@@ -749,7 +789,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
         writeln!(out, "\n{} of {total} clips produced no loop:", failures.len())?;
         // Errors from reading a clip name it already.
         let named = |path: &Path, why: &str| {
-            let p = path.display().to_string();
+            let p = shown(&path).to_string();
             if why.starts_with(&p) { why.to_string() } else { format!("{p}: {why}") }
         };
         for (path, why) in &failures {

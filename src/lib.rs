@@ -1,7 +1,7 @@
 //! cyclify: makes motion-capture cycles loop seamlessly.
 //!
 //! Module map (dependencies point down the list only):
-//! - [`math`]: quaternion, Euler and signal helpers;
+//! - [`math`]: quaternion, Euler and signal helpers; [`text`]: names and messages made safe to show;
 //! - [`model`]: `Skeleton`, `Clip`, `SkinnedMesh`, validated constructors;
 //! - [`kinematics`]: forward kinematics, feet, body measures;
 //! - [`formats`]: BVH, glTF and FBX bytes to a `Clip` (and its meshes), BVH and glTF back;
@@ -19,6 +19,7 @@ pub mod io;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod text;
 
 #[cfg(feature = "gui")]
 pub mod app;

@@ -289,7 +289,12 @@ fn info_animation_fps_and_replace_animation() {
     let out2 = dir.join("added.gltf");
     let (ok, _, err) = cyclify(&[&"loop", &two, &"-o", &out2]);
     assert!(ok, "{err}");
-    assert!(dir.join("added.bin").is_file());
+    // The buffer is named for its content, beside the .gltf that names it.
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&out2).unwrap()).unwrap();
+    let bin = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let hash = bin.strip_prefix("added.").and_then(|r| r.strip_suffix(".bin")).unwrap_or("");
+    assert!(hash.len() == 16 && hash.bytes().all(|b| b.is_ascii_hexdigit()), "{bin}");
+    assert!(dir.join(&bin).is_file());
     let back = read_clip(&out2).unwrap();
     let names: Vec<&str> = back.animations.iter().map(|a| a.name.as_str()).collect();
     assert_eq!(names, ["walk_a", "walk_b", "walk_a_loop"]);

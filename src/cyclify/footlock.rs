@@ -125,7 +125,9 @@ fn solve_two_bone(
     if l1 < 1e-6 || l2 < 1e-6 {
         return;
     }
-    let d = (target - h).length().clamp((l1 - l2).abs() + 1e-4, l1 + l2 - 1e-4);
+    // max then min, not clamp: for bones shorter than 0.1 mm the bounds cross, and clamp
+    // panics on crossed or NaN bounds.
+    let d = (target - h).length().max((l1 - l2).abs() + 1e-4).min(l1 + l2 - 1e-4);
     // Knee: change the angle between thigh and shin so the hip-ankle distance becomes d.
     let (u, v) = ((h - k).normalize(), (a - k).normalize());
     let current = u.dot(v).clamp(-1.0, 1.0).acos();

@@ -438,7 +438,7 @@ const STILL: f32 = 1e-4;
 /// Frames either side of the seam whose motion is the seam's own yardstick: a quarter of a
 /// second (at least two frames, at most a quarter of the loop).
 fn seam_window(frames: usize, frame_time_secs: f64) -> usize {
-    ((0.25 / frame_time_secs).round() as usize).clamp(2, (frames / 4).max(1)).min(frames.saturating_sub(2).max(1))
+    ((0.25 / frame_time_secs).round() as usize).max(2).min((frames / 4).max(1)).min(frames.saturating_sub(2).max(1))
 }
 
 /// [`seam_figures`] against a prepared reference.

@@ -11,6 +11,7 @@ mod metrics;
 mod ops;
 mod rig;
 mod root;
+mod stream;
 mod techniques;
 
 pub use auto::{
@@ -32,9 +33,10 @@ pub use ops::{
 };
 pub use rig::Rig;
 pub use root::{GroundTransform, RootPose, wrap_angle};
+pub use stream::{Stream, stream, with_closing_frame};
 pub use techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
 
-use crate::model::{Clip, ModelError};
+use crate::model::ModelError;
 
 /// The fewest frames a loop may have: fewer cannot hold a motion and its seam (the figures
 /// need neighbouring frames either side of it).
@@ -82,66 +84,4 @@ pub enum RootMode {
     Travel,
     /// Horizontal travel and heading drift removed, for engines that drive the root.
     InPlace,
-}
-
-/// `repeats` plays of a loop, the root carried on from one to the next (Travel), or the loop
-/// with its travel and heading drift removed and repeated in place (InPlace).
-pub fn stream(rig: &Rig, piece: &Piece, repeats: usize, mode: RootMode) -> Result<Clip, CyclifyError> {
-    let sk = piece.clip.skeleton_arc().clone();
-    let n = piece.clip.frame_count();
-    let start = piece.root(rig, 0);
-    let delta = GroundTransform::between(rig, (start.ground, start.yaw), (piece.next_root.ground, piece.next_root.yaw));
-    let (travel, drift) = {
-        let (d, dy) = start.step_to(rig, &piece.next_root);
-        (rig.yaw_rotation(start.yaw) * d, dy)
-    };
-    let reps = repeats.max(1);
-    let mut rotations = Vec::with_capacity(n * reps * sk.len());
-    let mut translations = Vec::with_capacity(n * reps * sk.translated_joints().len());
-    let mut t = GroundTransform::IDENTITY;
-    if mode == RootMode::Travel {
-        // Each repetition is the loop moved rigidly (turned about up and shifted along the
-        // ground): the root's rotation and position are, nothing else.
-        let (nj, nt) = (sk.len(), sk.translated_joints().len());
-        let slot = sk.translation_slot(rig.root);
-        for _ in 0..reps {
-            let turn = rig.yaw_rotation(t.yaw);
-            for k in 0..n {
-                let (rb, tb) = (rotations.len(), translations.len());
-                rotations.extend_from_slice(piece.clip.frame_rotations(k));
-                translations.extend_from_slice(piece.clip.frame_translations(k));
-                rotations[rb + rig.root.0] = (turn * rotations[rb + rig.root.0]).normalize();
-                if let Some(s) = slot {
-                    translations[tb + s] = turn * translations[tb + s] + t.shift;
-                }
-            }
-            t = delta.after(rig, &t);
-        }
-        debug_assert_eq!(rotations.len(), n * reps * nj);
-        debug_assert_eq!(translations.len(), n * reps * nt);
-        return Ok(Clip::new(sk, piece.clip.frame_time_secs(), rotations, translations)?);
-    }
-    for _ in 0..reps {
-        for k in 0..n {
-            let mut r = RootPose::of_frame(rig, &piece.clip, k);
-            match mode {
-                RootMode::Travel => r = t.apply(rig, &r),
-                RootMode::InPlace => {
-                    let u = k as f32 / n as f32;
-                    r.ground -= travel * u;
-                    r.yaw -= drift * u;
-                }
-            }
-            r.push_frame(rig, &piece.clip, k, &mut rotations, &mut translations);
-        }
-        t = delta.after(rig, &t);
-    }
-    Ok(Clip::new(sk, piece.clip.frame_time_secs(), rotations, translations)?)
-}
-
-/// The loop with the pose that follows its last frame appended (the first frame of the next
-/// repetition), for tools that want the closing frame repeated.
-pub fn with_closing_frame(rig: &Rig, piece: &Piece, mode: RootMode) -> Result<Clip, CyclifyError> {
-    let two = stream(rig, piece, 2, mode)?;
-    Ok(two.slice(0, piece.clip.frame_count() + 1))
 }

@@ -170,7 +170,7 @@ fn matched_spans(neighbour: &[f64], own: &[f64], from: f64, to: f64, at_start: b
     };
     let edge = if at_start { to } else { from };
     // Clamped to the neighbouring cycle: a span longer than it is matched by duration beyond.
-    let p = phase_of.apply(edge).clamp(0.0, (neighbour.len() - 1) as f64);
+    let p = phase_of.apply(edge).max(0.0).min(neighbour.len().saturating_sub(1) as f64);
     let inner_n: Vec<f64> = neighbour.iter().copied().filter(|e| *e > from + 1e-6 && *e < to - 1e-6).collect();
     let inner_o: Vec<f64> = inner_n.iter().map(|e| time_of.apply(phase_of.apply(*e))).collect();
     let edge_own = time_of.apply(p);

@@ -18,7 +18,7 @@
 //!   [`MAX_NAME_BYTES`] bytes.
 
 use crate::math::{Axis, EulerOrder};
-use crate::model::{Channel, Clip, Joint, JointId, ModelError, Skeleton};
+use crate::model::{Channel, Clip, Frames, Joint, JointId, ModelError, Skeleton};
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -109,7 +109,8 @@ pub enum BvhErrorKind {
     Model(ModelError),
 }
 
-const MAX_DEPTH: usize = 512;
+/// The deepest nesting of joints read.
+pub const MAX_DEPTH: usize = 512;
 
 /// The shortest frame time read, seconds (10,000 frames per second).
 pub const MIN_FRAME_TIME_SECS: f64 = 1e-4;
@@ -141,12 +142,7 @@ fn shorten(s: &str) -> String {
     let mut out = String::new();
     for c in s.chars().take(32) {
         if is_hidden(c) {
-            out.extend(c.escape_debug());
-            if !c.is_control() && out.ends_with(c) {
-                // escape_debug leaves some format characters as they are.
-                out.pop();
-                out.extend(c.escape_unicode());
-            }
+            crate::text::push_escaped(&mut out, c);
         } else {
             out.push(c);
         }
@@ -157,12 +153,7 @@ fn shorten(s: &str) -> String {
     out
 }
 
-/// Characters that print as nothing or move the cursor: controls, byte-order marks, zero-width
-/// and direction marks.
-fn is_hidden(c: char) -> bool {
-    c.is_control()
-        || matches!(c, '\u{feff}' | '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2060}'..='\u{206f}')
-}
+use crate::text::is_hidden;
 
 /// Lines of `text` with their 1-based number and the byte offset just past their end. A line
 /// ends at `\n`, `\r\n` or a lone `\r` (files from classic Mac OS tools).
@@ -685,7 +676,7 @@ pub fn write_bvh(clip: &Clip) -> String {
 /// [`write_bvh`] into a writer, block by block: each joint's angles are found in order (the
 /// joints in parallel), then the block's lines are formatted in parallel. Memory stays that of
 /// one block, whatever the length of the clip.
-pub fn write_bvh_to<W: std::io::Write>(clip: &Clip, out: &mut W) -> std::io::Result<()> {
+pub fn write_bvh_to<W: std::io::Write>(clip: &dyn Frames, out: &mut W) -> std::io::Result<()> {
     const BLOCK: usize = 4096;
     const LINES: usize = 256;
     let skeleton = clip.skeleton();
@@ -748,7 +739,14 @@ struct LastText {
 }
 
 /// One frame line: `angles[joint][k]` are the joint's angles on this frame (radians).
-fn write_frame(out: &mut Vec<u8>, clip: &Clip, angles: &[Vec<[f64; 3]>], k: usize, frame: usize, last: &mut LastText) {
+fn write_frame(
+    out: &mut Vec<u8>,
+    clip: &dyn Frames,
+    angles: &[Vec<[f64; 3]>],
+    k: usize,
+    frame: usize,
+    last: &mut LastText,
+) {
     let mut first = true;
     let mut slot = 0;
     for (j, joint) in clip.skeleton().joints().iter().enumerate() {

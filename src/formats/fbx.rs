@@ -9,7 +9,7 @@
 //! transforms), and the clip is in the BVH convention (see `scene.rs`).
 
 use super::gltf::{AnimationChoice, AnimationInfo, MAX_JOINT_SAMPLES, SceneReadOptions, smooth_normals};
-use super::scene::{NodeSkeleton, joint_name, key_interval, leaf_tips};
+use super::scene::{Forest, NodeSkeleton, joint_name, key_interval, leaf_tips};
 use crate::model::{Clip, INFLUENCES, MeshError, ModelError, SkinnedMesh};
 use glam::{DMat4, DQuat, DVec3, Mat4, Vec3};
 use std::collections::{HashMap, HashSet};
@@ -42,14 +42,22 @@ pub enum FbxError {
     #[error("the take '{0}' animates none of the skeleton's bones")]
     NotAnimated(String),
     #[error(
-        "the take would have {frames} frames of {joints} joints, more than cyclify reads (at most {limit} joint samples)"
+        "the take would have {frames} frames of {joints} joints, {} joint samples: more than the {limit} cyclify reads; \
+         sample it at a lower rate with --fps",
+        frames.saturating_mul(*joints)
     )]
     TooLong { frames: usize, joints: usize, limit: usize },
+    #[error(transparent)]
+    Scene(#[from] super::scene::SceneError),
     #[error("{0}")]
     Model(#[from] ModelError),
     #[error("{0}")]
     Mesh(#[from] MeshError),
 }
+
+/// The most memory ufbx may take for a file's parsed scene, and as much again for its work
+/// while parsing: 384 MiB each.
+pub const MAX_UFBX_BYTES: usize = 384 << 20;
 
 /// True when the bytes look like an FBX file (the binary magic, or an ASCII FBX's header).
 pub fn is_fbx(bytes: &[u8]) -> bool {
@@ -92,6 +100,10 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         load_external_files: false,
         ignore_embedded: true,
         generate_missing_normals: true,
+        // A compressed array that inflates past these ends the read with a clear error, within
+        // the memory the limits allow.
+        temp_allocator: ufbx::AllocatorOpts { memory_limit: MAX_UFBX_BYTES, ..Default::default() },
+        result_allocator: ufbx::AllocatorOpts { memory_limit: MAX_UFBX_BYTES, ..Default::default() },
         ..Default::default()
     };
     let scene = ufbx::load_memory(bytes, opts).map_err(|e| {
@@ -148,61 +160,23 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
     let parent: Vec<Option<usize>> = (0..node_count)
         .map(|i| scene.nodes[i].parent.as_ref().map(|p| index_of(p)).filter(|p| *p < node_count))
         .collect();
-    let ancestors = |mut n: usize| {
-        let mut out = Vec::new();
-        while let Some(p) = parent[n] {
-            if out.len() > node_count {
-                break;
-            }
-            out.push(p);
-            n = p;
-        }
-        out
-    };
-    // The deepest common ancestor of all bones (the scene root counts as no bone).
-    let mut common: Option<Vec<usize>> = None;
+    let children: Vec<Vec<usize>> = (0..node_count)
+        .map(|i| scene.nodes[i].children.iter().map(|c| index_of(c)).filter(|c| *c < node_count).collect())
+        .collect();
+    let forest = Forest::new(parent.clone(), children)
+        .map_err(|n| FbxError::Skeleton(format!("the node hierarchy has a cycle through node {n}")))?;
     let mut sorted_bones: Vec<usize> = bones.iter().copied().collect();
     sorted_bones.sort_unstable();
-    for &b in &sorted_bones {
-        let mut chain = ancestors(b);
-        chain.reverse();
-        chain.push(b);
-        common = Some(match common {
-            None => chain,
-            Some(c) => c.iter().zip(&chain).take_while(|(a, b)| a == b).map(|(a, _)| *a).collect(),
-        });
-    }
-    let chain = common.unwrap_or_default();
-    let root = *chain.last().ok_or_else(|| FbxError::Skeleton("the bones share no common ancestor".into()))?;
-    // The scene root is not a joint: the skeleton starts at the one node below it that holds
-    // every bone.
-    let root = if scene.nodes[root].is_root {
-        let below: Vec<usize> = scene.nodes[root].children.iter().map(|c| index_of(c)).collect();
-        match below
-            .iter()
-            .filter(|c| sorted_bones.iter().any(|b| *b == **c || ancestors(*b).contains(c)))
-            .collect::<Vec<_>>()[..]
-        {
-            [only] => *only,
-            _ => return Err(FbxError::Skeleton("the bones form more than one skeleton".into())),
-        }
-    } else {
-        root
-    };
-    let on_path: HashSet<usize> = sorted_bones
-        .iter()
-        .flat_map(|&b| std::iter::once(b).chain(ancestors(b).into_iter().take_while(move |a| *a != root)))
-        .chain(std::iter::once(root))
-        .collect();
-    let mut skeleton_nodes = vec![root];
-    let mut stack: Vec<usize> = scene.nodes[root].children.iter().rev().map(|c| index_of(c)).collect();
-    while let Some(n) = stack.pop() {
-        if on_path.contains(&n) {
-            skeleton_nodes.push(n);
-            stack.extend(scene.nodes[n].children.iter().rev().map(|c| index_of(c)));
-        }
-    }
-    let above: Vec<usize> = ancestors(root).into_iter().rev().collect();
+    // The deepest common ancestor of all bones. The scene root is not a joint: bones whose only
+    // common ancestor is the scene root lie in separate trees.
+    let root = forest
+        .common_ancestor(sorted_bones.iter().copied())
+        .filter(|r| !scene.nodes[*r].is_root)
+        .ok_or_else(|| FbxError::Skeleton("the bones form more than one skeleton".into()))?;
+    let on_path = forest.paths_up_to(sorted_bones.iter().copied(), root);
+    let skeleton_nodes = forest.subtree(root, &|n| on_path.contains(&n));
+    let above: Vec<usize> = forest.ancestors(root).into_iter().rev().collect();
+    let above_set: HashSet<usize> = above.iter().copied().collect();
     let joint_of: HashMap<usize, usize> = skeleton_nodes.iter().enumerate().map(|(j, &n)| (n, j)).collect();
     let parents: Vec<Option<usize>> =
         skeleton_nodes.iter().map(|&n| parent[n].and_then(|p| joint_of.get(&p).copied())).collect();
@@ -221,7 +195,7 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
             for prop in layer.anim_props.iter() {
                 let Some(&owner) = node_of_element.get(&prop.element.element_id) else { continue };
                 let joint = joint_of.get(&owner).copied();
-                if joint.is_none() && !above.contains(&owner) {
+                if joint.is_none() && !above_set.contains(&owner) {
                     continue;
                 }
                 for c in prop.anim_value.curves.iter().flatten() {
@@ -279,7 +253,7 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
     let nodes: Vec<&ufbx::Node> = skeleton_nodes.iter().map(|&n| &scene.nodes[n]).collect();
     let above_nodes: Vec<&ufbx::Node> = above.iter().map(|&n| &scene.nodes[n]).collect();
     let shared = Shared { anim, nodes: &nodes, above: &above_nodes, parents: &parents };
-    let world = shared.world_transforms(t0, dt, frames);
+    let mut world = |first: usize, out: &mut [DMat4]| shared.world_transforms(t0 + first as f64 * dt, dt, out);
 
     // The rest (bind) pose: skin clusters, else the bind pose, else static transforms.
     let mut rest: Vec<Option<DMat4>> = vec![None; skeleton_nodes.len()];
@@ -326,8 +300,9 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         }
     }
     let tips = leaf_tips(&rest, &per_joint);
-    let skeleton = NodeSkeleton { names, parents, rest, frames: world, frame_time_secs: dt, tips };
-    let (clip, rebase) = skeleton.to_clip()?;
+    let skeleton =
+        NodeSkeleton { names, parents: parents.clone(), rest, frame_count: frames, frame_time_secs: dt, tips };
+    let (clip, rebase) = skeleton.to_clip(&mut world)?;
     let mut meshes = Vec::new();
     for m in raw {
         let inverse_bind: Vec<Mat4> = (0..skeleton_nodes.len())
@@ -362,18 +337,16 @@ struct Shared<'a> {
 unsafe impl Sync for Shared<'_> {}
 
 impl Shared<'_> {
-    /// `world_from_node` of every joint on every frame, `[frame][joint]`, frames evaluated in
-    /// parallel.
-    fn world_transforms(&self, t0: f64, dt: f64, frames: usize) -> Vec<DMat4> {
+    /// `world_from_node` of every joint on the frames `out` holds (`[frame][joint]`, the first
+    /// at `t0`), evaluated in parallel.
+    fn world_transforms(&self, t0: f64, dt: f64, out: &mut [DMat4]) {
         use rayon::prelude::*;
-        let n = self.nodes.len();
-        let mut world = vec![DMat4::IDENTITY; frames * n];
-        world.par_chunks_mut(n.max(1) * 16).enumerate().for_each(|(chunk, out)| {
-            for (k, frame) in out.chunks_mut(n.max(1)).enumerate() {
+        let n = self.nodes.len().max(1);
+        out.par_chunks_mut(n * 16).enumerate().for_each(|(chunk, out)| {
+            for (k, frame) in out.chunks_mut(n).enumerate() {
                 self.frame(t0 + (chunk * 16 + k) as f64 * dt, frame);
             }
         });
-        world
     }
 
     fn frame(&self, t: f64, frame: &mut [DMat4]) {

@@ -12,8 +12,9 @@
 //! Writing lives in `gltf_write.rs`; the document read here is kept in [`GltfSource`] so that
 //! a file is written back with everything it held.
 
-use super::scene::{NodeSkeleton, Rebase, joint_name, key_interval, leaf_tips};
+use super::scene::{Forest, NodeSkeleton, Rebase, joint_name, key_interval, leaf_tips};
 use crate::model::{Clip, INFLUENCES, MeshError, ModelError, SkinnedMesh};
+use crate::text::escaped;
 use glam::{DMat4, DQuat, DVec3, Mat4, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::animation::{Interpolation, Property};
@@ -80,7 +81,8 @@ pub struct GltfFile {
 /// the data of every buffer, at least `byteLength` bytes each.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GltfSource {
-    pub(crate) json: serde_json::Value,
+    /// The document's JSON as the file holds it (parsed again only to be written back).
+    pub(crate) json: Vec<u8>,
     pub(crate) buffers: Vec<Vec<u8>>,
     /// Data and media type of images the file refers to by a relative URI.
     pub(crate) images: Vec<Option<(Vec<u8>, String)>>,
@@ -116,6 +118,8 @@ pub enum GltfError {
     Buffer { index: usize, what: String },
     #[error("accessor {index}: {what}")]
     Accessor { index: usize, what: String },
+    #[error("image {index}: {what}")]
+    Image { index: usize, what: String },
     #[error("animation {animation} ('{name}'): {what}")]
     Animation { animation: usize, name: String, what: String },
     #[error("the file has no animation: nothing to loop")]
@@ -125,17 +129,25 @@ pub enum GltfError {
     #[error("{0}")]
     Skeleton(String),
     #[error(
-        "the animation would have {frames} frames of {joints} joints, more than cyclify reads (at most {limit} joint samples)"
+        "the animation would have {frames} frames of {joints} joints, {} joint samples: more than the {limit} cyclify \
+         reads; sample it at a lower rate with --fps",
+        frames.saturating_mul(*joints)
     )]
     TooLong { frames: usize, joints: usize, limit: usize },
+    #[error(transparent)]
+    Scene(#[from] super::scene::SceneError),
     #[error("{0}")]
     Model(#[from] ModelError),
     #[error("{0}")]
     Mesh(#[from] MeshError),
 }
 
-/// At most this many joint samples (frames times joints) are read: about 2 GB of clip data.
-pub const MAX_JOINT_SAMPLES: usize = 50_000_000;
+/// At most this many joint samples (frames times joints) are read from a glTF or FBX file:
+/// 8,388,608, a ten-minute 120 fps take of 116 joints or an hour at 30 fps of 77. A scene file
+/// states its length by key times, not by its size, so a small file could ask for any number;
+/// this bounds what reading and looping it take (about 60 bytes a sample to read, some 100
+/// more to loop: under 1 GB in all). `--fps` samples a longer take at a lower rate.
+pub const MAX_JOINT_SAMPLES: usize = 1 << 23;
 
 /// Splits a GLB container into its JSON and BIN chunks, checking every length first.
 pub(crate) fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), GltfError> {
@@ -220,29 +232,39 @@ pub fn read_gltf(
         return Err(GltfError::NotGltf("neither binary glTF (no 'glTF' magic) nor glTF JSON".into()));
     }
     let (json_bytes, blob) = if is_glb(bytes) { split_glb(bytes)? } else { (bytes, None) };
-    let json: serde_json::Value = serde_json::from_slice(json_bytes).map_err(|e| {
+    // A first look that allocates nothing for the document's contents: is it JSON, a glTF
+    // asset, version 2?
+    #[derive(serde::Deserialize)]
+    struct Probe {
+        asset: Option<AssetProbe>,
+    }
+    #[derive(serde::Deserialize)]
+    struct AssetProbe {
+        version: Option<serde_json::Value>,
+    }
+    let probe: Probe = serde_json::from_slice(json_bytes).map_err(|e| {
         if is_glb(bytes) {
             GltfError::Glb(format!("the JSON chunk is not valid JSON: {e}"))
         } else {
             GltfError::NotGltf(format!("not JSON ({e})"))
         }
     })?;
-    if json.get("asset").is_none() {
+    let Some(asset) = probe.asset else {
         return Err(GltfError::Invalid("no 'asset' object: this JSON is not a glTF document".into()));
-    }
-    let version = json.pointer("/asset/version").and_then(|v| v.as_str()).unwrap_or("");
+    };
+    let version = asset.version.as_ref().and_then(|v| v.as_str()).unwrap_or("").to_string();
     if !version.starts_with("2.") {
-        return Err(GltfError::Invalid(format!("asset version '{version}'; only glTF 2.x is read")));
+        return Err(GltfError::Invalid(format!("asset version '{}'; only glTF 2.x is read", escaped(&version))));
     }
-    check_enumerations(&json)?;
-    let document = gltf::Gltf::from_slice(json_bytes)
-        .map_err(|e| match e {
-            gltf::Error::Validation(list) => GltfError::Invalid(
-                list.iter().take(5).map(|(path, err)| format!("{path}: {err}")).collect::<Vec<_>>().join("; "),
-            ),
-            other => GltfError::Invalid(other.to_string()),
-        })?
-        .document;
+    let root: gltf::json::Root =
+        gltf::json::deserialize::from_slice(json_bytes).map_err(|e| GltfError::Invalid(e.to_string()))?;
+    check_enumerations(&root)?;
+    let document = gltf::Document::from_json(root).map_err(|e| match e {
+        gltf::Error::Validation(list) => GltfError::Invalid(
+            list.iter().take(5).map(|(path, err)| format!("{path}: {err}")).collect::<Vec<_>>().join("; "),
+        ),
+        other => GltfError::Invalid(other.to_string()),
+    })?;
 
     let mut buffers = Vec::new();
     for buffer in document.buffers() {
@@ -266,18 +288,18 @@ pub fn read_gltf(
         buffers.push(data);
     }
     let mut images = Vec::new();
-    for image in json.get("images").and_then(|v| v.as_array()).map(Vec::as_slice).unwrap_or(&[]) {
-        let uri = image.get("uri").and_then(|u| u.as_str());
-        images.push(match uri {
-            Some(uri) if !uri.starts_with("data:") => {
-                let data = resolve(uri).map_err(|e| GltfError::Invalid(format!("image '{uri}': {e}")))?;
-                Some((data.clone(), image_mime(uri, &data)))
+    for image in document.images() {
+        images.push(match image.source() {
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+                let data = resolve(uri).map_err(|what| GltfError::Image { index: image.index(), what })?;
+                let mime = image_mime(uri, &data);
+                Some((data, mime))
             }
             _ => None,
         });
     }
 
-    let reader = Reader { document: &document, buffers: &buffers };
+    let reader = Reader { buffers: &buffers, decoded: std::cell::Cell::new(0) };
     let mut warnings = Vec::new();
     let nodes = NodeTree::new(&document)?;
     let animations: Vec<gltf::Animation> = document.animations().collect();
@@ -340,14 +362,28 @@ pub fn read_gltf(
                 best.index()
             ))
         })?;
-        let on_path: HashSet<usize> = joints.iter().flat_map(|&j| nodes.path_up_to(j, root)).collect();
+        let on_path = nodes.paths_up_to(joints.iter().copied(), root);
         nodes.subtree(root, &|n| on_path.contains(&n))
     };
+    super::scene::check_joint_count(skeleton_nodes.len())?;
     let root = skeleton_nodes[0];
     let above: Vec<usize> = nodes.ancestors(root).into_iter().rev().collect();
+    let above_set: HashSet<usize> = above.iter().copied().collect();
     let joint_of: HashMap<usize, usize> = skeleton_nodes.iter().enumerate().map(|(j, &n)| (n, j)).collect();
     let parents: Vec<Option<usize>> =
         skeleton_nodes.iter().map(|&n| nodes.parent[n].and_then(|p| joint_of.get(&p).copied())).collect();
+
+    // Key times by input accessor: channels and animations usually share them, and each is
+    // decoded once.
+    let mut key_times: HashMap<usize, std::rc::Rc<Vec<f64>>> = HashMap::new();
+    let mut times_of = |a: &gltf::Accessor| -> Result<std::rc::Rc<Vec<f64>>, GltfError> {
+        if let Some(t) = key_times.get(&a.index()) {
+            return Ok(t.clone());
+        }
+        let t = std::rc::Rc::new(reader.floats(a)?.0);
+        key_times.insert(a.index(), t.clone());
+        Ok(t)
+    };
 
     // Every animation's summary (joints counted on this skeleton).
     let mut infos = Vec::new();
@@ -359,9 +395,8 @@ pub fn read_gltf(
             if let Some(&j) = joint_of.get(&c.target().node().index()) {
                 animated.insert(j);
             }
-            // Channels usually share their key times: each input accessor is read once.
             if inputs.insert(c.sampler().input().index()) {
-                times.extend(reader.floats(&c.sampler().input())?.0);
+                times.extend_from_slice(&times_of(&c.sampler().input())?);
             }
         }
         times.sort_by(f64::total_cmp);
@@ -392,7 +427,14 @@ pub fn read_gltf(
             Property::MorphTargetWeights => continue,
         };
         let sampler = c.sampler();
-        let (times, _) = reader.floats(&sampler.input())?;
+        let keys = sampler.input().count();
+        if keys > MAX_JOINT_SAMPLES {
+            return Err(anim_err(format!(
+                "channel {} has {keys} keys, more than the {MAX_JOINT_SAMPLES} joint samples cyclify reads",
+                c.index()
+            )));
+        }
+        let times = times_of(&sampler.input())?.to_vec();
         let (values, width) = reader.floats(&sampler.output())?;
         let expected_width = if path == 1 { 4 } else { 3 };
         if width != expected_width {
@@ -424,7 +466,7 @@ pub fn read_gltf(
         if inputs_seen.insert(sampler.input().index()) {
             all_times.extend_from_slice(&times);
         }
-        if joint_of.contains_key(&node) || above.contains(&node) {
+        if joint_of.contains_key(&node) || above_set.contains(&node) {
             tracks.insert((node, path), Track { times, values, width, interpolation: sampler.interpolation() });
         }
     }
@@ -482,11 +524,15 @@ pub fn read_gltf(
     };
     let mut rest = Vec::with_capacity(skeleton_nodes.len());
     pose(None, &mut HashMap::new(), &mut rest);
-    let mut world = Vec::with_capacity(frames * skeleton_nodes.len());
     let mut cursor = HashMap::new();
-    for f in 0..frames {
-        pose(Some(t0 + f as f64 * dt), &mut cursor, &mut world);
-    }
+    let mut frame = Vec::with_capacity(skeleton_nodes.len());
+    let mut world = |first: usize, out: &mut [DMat4]| {
+        for (k, chunk) in out.chunks_exact_mut(skeleton_nodes.len().max(1)).enumerate() {
+            frame.clear();
+            pose(Some(t0 + (first + k) as f64 * dt), &mut cursor, &mut frame);
+            chunk.copy_from_slice(&frame);
+        }
+    };
     let above_root = above.iter().fold(DMat4::IDENTITY, |m, &n| m * local_at(n, None, &mut HashMap::new()));
 
     // Names.
@@ -534,8 +580,9 @@ pub fn read_gltf(
         }
     }
     let tips = leaf_tips(&rest, &per_joint);
-    let skeleton = NodeSkeleton { names, parents, rest, frames: world, frame_time_secs: dt, tips };
-    let (clip, rebase) = skeleton.to_clip()?;
+    let skeleton =
+        NodeSkeleton { names, parents: parents.clone(), rest, frame_count: frames, frame_time_secs: dt, tips };
+    let (clip, rebase) = skeleton.to_clip(&mut world)?;
 
     let mut meshes = Vec::new();
     for m in raw_meshes {
@@ -555,7 +602,7 @@ pub fn read_gltf(
         )?);
     }
     let source = GltfSource {
-        json,
+        json: json_bytes.to_vec(),
         buffers,
         images,
         joint_nodes: skeleton_nodes.clone(),
@@ -571,60 +618,53 @@ pub fn read_gltf(
 /// The `gltf` crate's validation leaves some enumerated fields and animation targets unchecked
 /// (its accessors then panic on them) and indexes a POSITION accessor unchecked; those fields
 /// are checked here first.
-fn check_enumerations(json: &serde_json::Value) -> Result<(), GltfError> {
-    let list = |v: &serde_json::Value, key: &str| v.get(key).and_then(|x| x.as_array()).cloned().unwrap_or_default();
+fn check_enumerations(root: &gltf::json::Root) -> Result<(), GltfError> {
+    use gltf::json::validation::Checked;
     let bad = |what: String| Err(GltfError::Invalid(what));
-    let nodes = list(json, "nodes").len() as u64;
-    for (i, a) in list(json, "animations").iter().enumerate() {
-        for (k, c) in list(a, "channels").iter().enumerate() {
-            let node = c.pointer("/target/node");
-            if node.is_some_and(|n| n.as_u64().is_none_or(|n| n >= nodes)) {
-                return bad(format!("animations[{i}].channels[{k}].target.node: {node:?} is not a node"));
+    let nodes = root.nodes.len();
+    for (i, a) in root.animations.iter().enumerate() {
+        for (k, c) in a.channels.iter().enumerate() {
+            let node = c.target.node.value();
+            if node >= nodes {
+                return bad(format!("animations[{i}].channels[{k}].target.node: {node} is not a node"));
             }
-            let path = c.pointer("/target/path").and_then(|p| p.as_str());
-            if !matches!(path, Some("translation" | "rotation" | "scale" | "weights")) {
+            if matches!(c.target.path, Checked::Invalid) {
                 return bad(format!(
-                    "animations[{i}].channels[{k}].target.path: {path:?} is not translation, rotation, scale or weights"
+                    "animations[{i}].channels[{k}].target.path is not translation, rotation, scale or weights"
                 ));
             }
         }
-        for (k, s) in list(a, "samplers").iter().enumerate() {
-            let how = s.get("interpolation");
-            if how.is_some_and(|h| !matches!(h.as_str(), Some("LINEAR" | "STEP" | "CUBICSPLINE"))) {
-                return bad(format!(
-                    "animations[{i}].samplers[{k}].interpolation: {how:?} is not LINEAR, STEP or CUBICSPLINE"
-                ));
+        for (k, sampler) in a.samplers.iter().enumerate() {
+            if matches!(sampler.interpolation, Checked::Invalid) {
+                return bad(format!("animations[{i}].samplers[{k}].interpolation is not LINEAR, STEP or CUBICSPLINE"));
             }
         }
     }
-    let components = [5120, 5121, 5122, 5123, 5125, 5126];
-    for (i, a) in list(json, "accessors").iter().enumerate() {
-        let kind = a.get("type").and_then(|t| t.as_str());
-        if !matches!(kind, Some("SCALAR" | "VEC2" | "VEC3" | "VEC4" | "MAT2" | "MAT3" | "MAT4")) {
-            return bad(format!("accessors[{i}].type: {kind:?} is not an accessor type"));
+    for (i, a) in root.accessors.iter().enumerate() {
+        if matches!(a.type_, Checked::Invalid) {
+            return bad(format!("accessors[{i}].type is not an accessor type"));
         }
-        let component = a.get("componentType").and_then(|c| c.as_u64());
-        if !component.is_some_and(|c| components.contains(&c)) {
-            return bad(format!("accessors[{i}].componentType: {component:?} is not a component type"));
+        if matches!(a.component_type, Checked::Invalid) {
+            return bad(format!("accessors[{i}].componentType is not a component type"));
         }
-        if let Some(sparse) = a.get("sparse") {
-            let c = sparse.pointer("/indices/componentType").and_then(|c| c.as_u64());
-            if !matches!(c, Some(5121 | 5123 | 5125)) {
-                return bad(format!("accessors[{i}].sparse.indices.componentType: {c:?} is not an index type"));
-            }
+        if let Some(sparse) = &a.sparse
+            && matches!(sparse.indices.component_type, Checked::Invalid)
+        {
+            return bad(format!("accessors[{i}].sparse.indices.componentType is not an index type"));
         }
     }
-    let accessors = list(json, "accessors").len() as u64;
-    for (i, m) in list(json, "meshes").iter().enumerate() {
-        for (k, p) in list(m, "primitives").iter().enumerate() {
+    let accessors = root.accessors.len();
+    for (i, m) in root.meshes.iter().enumerate() {
+        for (k, p) in m.primitives.iter().enumerate() {
             // The crate's own validation indexes the POSITION accessor without a bounds check.
-            let position = p.pointer("/attributes/POSITION");
-            if position.is_some_and(|a| a.as_u64().is_none_or(|a| a >= accessors)) {
+            let position = p.attributes.get(&Checked::Valid(gltf::json::mesh::Semantic::Positions));
+            if let Some(a) = position.filter(|a| a.value() >= accessors) {
                 return bad(format!(
-                    "meshes[{i}].primitives[{k}].attributes.POSITION: {position:?} is not an accessor"
+                    "meshes[{i}].primitives[{k}].attributes.POSITION: {} is not an accessor",
+                    a.value()
                 ));
             }
-            if p.get("mode").is_some_and(|v| v.as_u64().is_none_or(|v| v > 6)) {
+            if matches!(p.mode, Checked::Invalid) {
                 return bad(format!("meshes[{i}].primitives[{k}].mode is not a primitive mode"));
             }
         }
@@ -643,11 +683,17 @@ fn image_mime(uri: &str, data: &[u8]) -> String {
     }
 }
 
-/// The node hierarchy: parents, children and rest transforms, checked to be a forest.
+/// The node hierarchy, checked to be a forest, with each node's rest transform.
 struct NodeTree {
-    parent: Vec<Option<usize>>,
-    children: Vec<Vec<usize>>,
+    forest: Forest,
     rest: Vec<(DVec3, DQuat, DVec3)>,
+}
+
+impl std::ops::Deref for NodeTree {
+    type Target = Forest;
+    fn deref(&self) -> &Forest {
+        &self.forest
+    }
 }
 
 impl NodeTree {
@@ -685,72 +731,9 @@ impl NodeTree {
             }
             rest.push((t, r, s));
         }
-        let tree = NodeTree { parent, children, rest };
-        // A cycle would make some node its own ancestor.
-        for n in 0..count {
-            if tree.ancestors(n).len() >= count {
-                return Err(GltfError::Invalid(format!("the node hierarchy has a cycle through node {n}")));
-            }
-        }
-        Ok(tree)
-    }
-
-    /// Parents from the nearest up (at most as many as there are nodes).
-    fn ancestors(&self, n: usize) -> Vec<usize> {
-        let mut out = Vec::new();
-        let mut at = self.parent[n];
-        while let Some(p) = at {
-            if out.len() >= self.parent.len() {
-                break;
-            }
-            out.push(p);
-            at = self.parent[p];
-        }
-        out
-    }
-
-    /// The deepest node that is an ancestor of (or equal to) every node given.
-    fn common_ancestor(&self, nodes: impl Iterator<Item = usize>) -> Option<usize> {
-        let mut common: Option<Vec<usize>> = None;
-        for n in nodes {
-            let mut chain = self.ancestors(n);
-            chain.reverse();
-            chain.push(n);
-            common = Some(match common {
-                None => chain,
-                Some(c) => c.iter().zip(&chain).take_while(|(a, b)| a == b).map(|(a, _)| *a).collect(),
-            });
-        }
-        common.and_then(|c| c.last().copied())
-    }
-
-    /// `n` and its ancestors up to and including `root`.
-    fn path_up_to(&self, n: usize, root: usize) -> Vec<usize> {
-        let mut out = vec![n];
-        if n != root {
-            for a in self.ancestors(n) {
-                out.push(a);
-                if a == root {
-                    break;
-                }
-            }
-        }
-        out
-    }
-
-    /// `root` and the nodes below it that `keep` accepts (with all their kept ancestors),
-    /// depth first, parents before children.
-    fn subtree(&self, root: usize, keep: &dyn Fn(usize) -> bool) -> Vec<usize> {
-        let mut out = vec![root];
-        let mut stack: Vec<usize> = self.children[root].iter().rev().copied().collect();
-        while let Some(n) = stack.pop() {
-            if !keep(n) {
-                continue;
-            }
-            out.push(n);
-            stack.extend(self.children[n].iter().rev().copied());
-        }
-        out
+        let forest = Forest::new(parent, children)
+            .map_err(|n| GltfError::Invalid(format!("the node hierarchy has a cycle through node {n}")))?;
+        Ok(NodeTree { forest, rest })
     }
 }
 
@@ -961,40 +944,74 @@ pub(crate) fn smooth_normals(positions: &[Vec3], indices: &[u32], first: usize, 
     }
 }
 
-/// Decodes accessors with every offset and length checked against its buffer.
+/// At most this many numbers are decoded from a file's accessors, all together: 2^26, 512 MiB
+/// as the 64-bit floats they are decoded to. An accessor with a buffer view holds at most what
+/// its bytes do; one without (all zeros, perhaps with sparse values) holds at most
+/// [`MAX_UNBACKED_VALUES`].
+pub const MAX_DECODED_VALUES: usize = 1 << 26;
+
+/// At most this many numbers in an accessor without a buffer view.
+pub const MAX_UNBACKED_VALUES: usize = 1 << 20;
+
+/// Decodes accessors with every offset and length checked against its buffer before anything
+/// is allocated, and counts what it decodes against [`MAX_DECODED_VALUES`].
 struct Reader<'a> {
-    document: &'a gltf::Document,
     buffers: &'a [Vec<u8>],
+    decoded: std::cell::Cell<usize>,
 }
 
 impl Reader<'_> {
     /// The accessor's elements as numbers (normalised integers mapped to [0, 1] or [-1, 1]),
     /// flat, with the number of components per element.
     fn floats(&self, a: &gltf::Accessor) -> Result<(Vec<f64>, usize), GltfError> {
-        let _ = self.document;
         let index = a.index();
         let err = |what: String| GltfError::Accessor { index, what };
         let components = a.dimensions().multiplicity();
         let csize = a.data_type().size();
         let count = a.count();
-        if count > 1 << 28 {
-            return Err(err(format!("{count} elements is more than cyclify reads")));
-        }
-        let mut out = vec![0.0; count * components];
-        if let Some(view) = a.view() {
-            let (data, stride, elem) = self.view_bytes(&view, a.dimensions(), csize).map_err(&err)?;
-            let stride = stride.unwrap_or(elem);
-            let needed = if count == 0 { 0 } else { a.offset() + stride * (count - 1) + elem };
-            if needed > data.len() {
+        let values = count
+            .checked_mul(components)
+            .ok_or_else(|| err(format!("{count} elements of {components} components overflow")))?;
+        let backed = match a.view() {
+            Some(view) => {
+                let (data, stride, elem) = self.view_bytes(&view, a.dimensions(), csize).map_err(&err)?;
+                let stride = stride.unwrap_or(elem);
+                if stride < elem {
+                    return Err(err(format!("byte stride {stride} is smaller than its element ({elem} bytes)")));
+                }
+                let needed = match count {
+                    0 => 0,
+                    _ => stride
+                        .checked_mul(count - 1)
+                        .and_then(|b| b.checked_add(a.offset() + elem))
+                        .ok_or_else(|| err(format!("{count} elements overflow its buffer view")))?,
+                };
+                if needed > data.len() {
+                    return Err(err(format!(
+                        "needs {needed} bytes of buffer view {} but it has {}",
+                        view.index(),
+                        data.len()
+                    )));
+                }
+                Some((data, stride))
+            }
+            None if values > MAX_UNBACKED_VALUES => {
                 return Err(err(format!(
-                    "needs {needed} bytes of buffer view {} but it has {}",
-                    view.index(),
-                    data.len()
+                    "{values} numbers without a buffer view, more than the {MAX_UNBACKED_VALUES} cyclify reads"
                 )));
             }
-            if stride < elem {
-                return Err(err(format!("byte stride {stride} is smaller than its element ({elem} bytes)")));
-            }
+            None => None,
+        };
+        let decoded = self.decoded.get().saturating_add(values);
+        if decoded > MAX_DECODED_VALUES {
+            return Err(err(format!(
+                "its {values} numbers bring what the file's accessors hold past the {MAX_DECODED_VALUES} cyclify \
+                 decodes"
+            )));
+        }
+        self.decoded.set(decoded);
+        let mut out = vec![0.0; values];
+        if let Some((data, stride)) = backed {
             for e in 0..count {
                 let at = a.offset() + e * stride;
                 for c in 0..components {

@@ -1,22 +1,25 @@
 //! glTF 2.0 writing, as `.glb` or `.gltf` with a `.bin`.
 //!
 //! Two ways: a clip read from a glTF file goes back into that file's document
-//! ([`write_gltf_into`]): nodes, meshes, skins, materials, textures, every other animation and
-//! every accessor's data stay as they were (buffers are merged into one and external images
-//! embedded, byte for byte), and the clip is added as a new animation in the file's own node
-//! conventions (or replaces the one it was read from). Any other clip gets a document of its
-//! own ([`write_gltf_new`]): one node per joint with its rest offset, a skin, and the given
-//! meshes (for BVH, a box around every bone), in metres.
+//! ([`GltfOutput::into_source`]): nodes, meshes, skins, materials, textures, every other
+//! animation and every accessor's data stay as they were (buffers are merged into one and
+//! external images embedded, byte for byte), and the clip is added as a new animation in the
+//! file's own node conventions (or replaces the one it was read from). Any other clip gets a
+//! document of its own ([`GltfOutput::new_document`]): one node per joint with its rest
+//! offset, a skin, and the given meshes (for BVH, a box around every bone), in metres.
 //!
-//! Every key of the clip becomes a key of the animation at `frame * frame_time` (LINEAR), so a
-//! loop written with its closing frame ends on a key at `L / fps` and players that wrap by time
-//! interpolate across the seam.
+//! Every frame becomes a key of the animation at `frame * frame_time` (LINEAR), so a loop
+//! written with its closing frame ends on a key at `L / fps` and players that wrap by time
+//! interpolate across the seam. The keys are made as they are written, from any
+//! [`Frames`] (a stream of many loops included): a document's size never has to be held
+//! twice, and a stream's frames never at all.
 
 use super::gltf::{GltfError, GltfSource};
-use crate::kinematics::forward_kinematics;
-use crate::model::{Clip, JointId, SkinnedMesh};
+use crate::model::{Frames, JointId, SkinnedMesh};
 use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3};
 use serde_json::{Value, json};
+use std::io::Write;
+use std::sync::Arc;
 
 /// How the document and its binary data are stored.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -40,34 +43,92 @@ const FLOAT: u32 = 5126;
 const UNSIGNED_SHORT: u32 = 5123;
 const UNSIGNED_INT: u32 = 5125;
 
-/// Binary data and the buffer views and accessors that describe it.
-struct Bin {
-    data: Vec<u8>,
+/// A stretch of the one buffer, written in order.
+enum Part<'a> {
+    Owned(Vec<u8>),
+    Borrowed(&'a [u8]),
+    Zeros(usize),
+    /// One joint's translations or rotations on every frame, made as they are written.
+    Track {
+        motion: Arc<NodeMotion<'a>>,
+        joint: usize,
+        rotation: bool,
+    },
+}
+
+impl Part<'_> {
+    fn write_to(&self, frames: usize, w: &mut dyn Write) -> std::io::Result<()> {
+        match self {
+            Part::Owned(b) => w.write_all(b),
+            Part::Borrowed(b) => w.write_all(b),
+            Part::Zeros(n) => w.write_all(&vec![0; *n]),
+            Part::Track { motion, joint, rotation } => {
+                const CHUNK: usize = 4096;
+                let mut buf = Vec::with_capacity(CHUNK * 16);
+                // Sign-continuous, so that LINEAR slerp between keys takes the short way.
+                let mut previous = Quat::IDENTITY;
+                let mut f = 0;
+                while f < frames {
+                    buf.clear();
+                    for f in f..(f + CHUNK).min(frames) {
+                        if *rotation {
+                            let q = motion.rotation(f, *joint);
+                            let q = if q.dot(previous) < 0.0 { -q } else { q };
+                            previous = q;
+                            for c in q.normalize().to_array() {
+                                buf.extend_from_slice(&c.to_le_bytes());
+                            }
+                        } else {
+                            for c in motion.translation(f, *joint).to_array() {
+                                buf.extend_from_slice(&c.to_le_bytes());
+                            }
+                        }
+                    }
+                    w.write_all(&buf)?;
+                    f += CHUNK;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The one buffer's contents and the buffer views and accessors that describe them.
+struct Bin<'a> {
+    parts: Vec<Part<'a>>,
+    len: usize,
     views: Vec<Value>,
     accessors: Vec<Value>,
     view_base: usize,
     accessor_base: usize,
 }
 
-impl Bin {
-    fn new(data: Vec<u8>, view_base: usize, accessor_base: usize) -> Bin {
-        Bin { data, views: Vec::new(), accessors: Vec::new(), view_base, accessor_base }
+impl<'a> Bin<'a> {
+    fn new(view_base: usize, accessor_base: usize) -> Bin<'a> {
+        Bin { parts: Vec::new(), len: 0, views: Vec::new(), accessors: Vec::new(), view_base, accessor_base }
     }
 
-    fn align(&mut self) {
-        while !self.data.len().is_multiple_of(4) {
-            self.data.push(0);
+    fn push(&mut self, part: Part<'a>, len: usize) {
+        self.parts.push(part);
+        self.len += len;
+    }
+
+    /// Pads with zeros to a multiple of `n` bytes.
+    fn align(&mut self, n: usize) {
+        let pad = self.len.next_multiple_of(n) - self.len;
+        if pad > 0 {
+            self.push(Part::Zeros(pad), pad);
         }
     }
 
-    /// A buffer view over `bytes`; its index.
-    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        self.align();
-        let mut v = json!({"buffer": 0, "byteOffset": self.data.len(), "byteLength": bytes.len()});
+    /// A buffer view over `part` (`len` bytes); its index.
+    fn view(&mut self, part: Part<'a>, len: usize, target: Option<u32>) -> usize {
+        self.align(4);
+        let mut v = json!({"buffer": 0, "byteOffset": self.len, "byteLength": len});
         if let Some(t) = target {
             v["target"] = json!(t);
         }
-        self.data.extend_from_slice(bytes);
+        self.push(part, len);
         self.views.push(v);
         self.view_base + self.views.len() - 1
     }
@@ -75,7 +136,8 @@ impl Bin {
     /// An accessor of `width`-component floats in a view of its own; with bounds when asked.
     fn floats(&mut self, values: &[f32], width: usize, kind: &str, target: Option<u32>, bounds: bool) -> usize {
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let view = self.view(&bytes, target);
+        let len = bytes.len();
+        let view = self.view(Part::Owned(bytes), len, target);
         let mut a = json!({"bufferView": view, "componentType": FLOAT, "count": values.len() / width, "type": kind});
         if bounds {
             let mut lo = vec![f32::INFINITY; width];
@@ -93,55 +155,102 @@ impl Bin {
         self.accessor_base + self.accessors.len() - 1
     }
 
-    fn integers(&mut self, bytes: &[u8], component: u32, count: usize, kind: &str, target: u32) -> usize {
-        let view = self.view(bytes, Some(target));
+    fn integers(&mut self, bytes: Vec<u8>, component: u32, count: usize, kind: &str, target: u32) -> usize {
+        let len = bytes.len();
+        let view = self.view(Part::Owned(bytes), len, Some(target));
         self.accessors.push(json!({"bufferView": view, "componentType": component, "count": count, "type": kind}));
+        self.accessor_base + self.accessors.len() - 1
+    }
+
+    /// An accessor over one joint's keys on every frame (VEC4 rotations or VEC3
+    /// translations), made when the buffer is written.
+    fn track(&mut self, motion: &Arc<NodeMotion<'a>>, joint: usize, rotation: bool) -> usize {
+        let frames = motion.frames.frame_count();
+        let (width, kind) = if rotation { (4, "VEC4") } else { (3, "VEC3") };
+        let part = Part::Track { motion: motion.clone(), joint, rotation };
+        let view = self.view(part, frames * width * 4, None);
+        self.accessors.push(json!({"bufferView": view, "componentType": FLOAT, "count": frames, "type": kind}));
         self.accessor_base + self.accessors.len() - 1
     }
 }
 
-/// Per joint and frame, the joint's translation and rotation in its parent node's space, as
-/// the target document's nodes expect them.
-struct NodeMotion {
-    translations: Vec<Vec<Vec3>>,
-    rotations: Vec<Vec<Quat>>,
+/// A joint's motion in the target document's node conventions: its translation and rotation
+/// in its parent node's space on each frame.
+struct NodeMotion<'a> {
+    frames: &'a dyn Frames,
+    convention: Convention,
 }
 
-/// The animation of `clip` as glTF JSON, its data appended to `bin`: a rotation channel for
-/// every joint, a translation channel for each joint whose translation leaves `rest_t` (more
-/// than 1e-6 of the skeleton's size).
-fn animation_json(
-    clip: &Clip,
-    motion: &NodeMotion,
+enum Convention {
+    /// Nodes as the clip's joints, lengths scaled.
+    Own { scale: f32 },
+    /// A source document's nodes: each joint's rest frame rotated by its bind rotation, scaled
+    /// by its rest scale, and the root below the nodes above it.
+    Source { bind: Vec<DQuat>, rest_scale: Vec<f64>, parents: Vec<Option<usize>>, above_inv: DMat4 },
+}
+
+impl NodeMotion<'_> {
+    fn translation(&self, f: usize, j: usize) -> Vec3 {
+        let t = self.frames.translation(f, JointId(j));
+        match &self.convention {
+            Convention::Own { scale } => t * *scale,
+            Convention::Source { bind, rest_scale, parents, .. } => match parents[j] {
+                // A child's position relative to its parent, in the parent node's frame:
+                // (bind_parent^-1 * model_parent^-1) * (model_parent * t) / scale.
+                Some(pa) => (bind[pa].inverse() * t.as_dvec3() / rest_scale[pa].max(1e-12)).as_vec3(),
+                None => self.root_local(f).0,
+            },
+        }
+    }
+
+    fn rotation(&self, f: usize, j: usize) -> Quat {
+        let q = self.frames.rotation(f, JointId(j));
+        match &self.convention {
+            Convention::Own { .. } => q,
+            Convention::Source { bind, parents, .. } => match parents[j] {
+                Some(pa) => (bind[pa].inverse() * q.as_dquat() * bind[j]).normalize().as_quat(),
+                None => self.root_local(f).1,
+            },
+        }
+    }
+
+    /// The root joint's node transform: its world transform brought below the nodes above it.
+    fn root_local(&self, f: usize) -> (Vec3, Quat) {
+        let Convention::Source { bind, rest_scale, above_inv, .. } = &self.convention else {
+            return (self.frames.translation(f, JointId(0)), self.frames.rotation(f, JointId(0)));
+        };
+        let world_r = self.frames.rotation(f, JointId(0)).as_dquat() * bind[0];
+        let p = self.frames.translation(f, JointId(0)).as_dvec3();
+        let local = *above_inv * DMat4::from_scale_rotation_translation(DVec3::splat(rest_scale[0]), world_r, p);
+        let (_, r, t) = local.to_scale_rotation_translation();
+        (t.as_vec3(), r.normalize().as_quat())
+    }
+}
+
+/// The animation of `motion` as glTF JSON, its keys laid out in `bin`: a rotation channel for
+/// every joint, a translation channel for the root and for each joint whose translation leaves
+/// `rest_t` (more than 1e-6 of the skeleton's size).
+fn animation_json<'a>(
+    motion: &Arc<NodeMotion<'a>>,
     nodes: &[usize],
     rest_t: &[Vec3],
     name: &str,
-    bin: &mut Bin,
+    bin: &mut Bin<'a>,
 ) -> Value {
-    let times: Vec<f32> = (0..clip.frame_count()).map(|k| (k as f64 * clip.frame_time_secs()) as f32).collect();
+    let frames = motion.frames;
+    let times: Vec<f32> = (0..frames.frame_count()).map(|k| (k as f64 * frames.frame_time_secs()) as f32).collect();
     let input = bin.floats(&times, 1, "SCALAR", None, true);
     let size = rest_t.iter().map(|t| t.length()).fold(0.0, f32::max).max(1e-9);
     let mut channels = Vec::new();
     let mut samplers = Vec::new();
     for (j, &node) in nodes.iter().enumerate() {
-        let moves = motion.translations[j].iter().any(|t| t.distance(rest_t[j]) > 1e-6 * size);
+        let moves = (0..frames.frame_count()).any(|f| motion.translation(f, j).distance(rest_t[j]) > 1e-6 * size);
         if moves || j == 0 {
-            let values: Vec<f32> = motion.translations[j].iter().flat_map(|t| t.to_array()).collect();
-            let output = bin.floats(&values, 3, "VEC3", None, false);
+            let output = bin.track(motion, j, false);
             channels.push(json!({"sampler": samplers.len(), "target": {"node": node, "path": "translation"}}));
             samplers.push(json!({"input": input, "output": output, "interpolation": "LINEAR"}));
         }
-        // Sign-continuous, so that LINEAR slerp between keys takes the short way.
-        let mut previous = Quat::IDENTITY;
-        let values: Vec<f32> = motion.rotations[j]
-            .iter()
-            .flat_map(|q| {
-                let q = if q.dot(previous) < 0.0 { -*q } else { *q };
-                previous = q;
-                q.normalize().to_array()
-            })
-            .collect();
-        let output = bin.floats(&values, 4, "VEC4", None, false);
+        let output = bin.track(motion, j, true);
         channels.push(json!({"sampler": samplers.len(), "target": {"node": node, "path": "rotation"}}));
         samplers.push(json!({"input": input, "output": output, "interpolation": "LINEAR"}));
     }
@@ -182,9 +291,9 @@ fn mesh_json(mesh: &SkinnedMesh, scale: f32, bin: &mut Bin) -> Value {
     let n = mesh.positions().len();
     let position = bin.floats(&positions, 3, "VEC3", Some(ARRAY_BUFFER), true);
     let normal = bin.floats(&normals, 3, "VEC3", Some(ARRAY_BUFFER), false);
-    let joint = bin.integers(&joints, UNSIGNED_SHORT, n, "VEC4", ARRAY_BUFFER);
+    let joint = bin.integers(joints, UNSIGNED_SHORT, n, "VEC4", ARRAY_BUFFER);
     let weight = bin.floats(&weights, 4, "VEC4", Some(ARRAY_BUFFER), false);
-    let index = bin.integers(&indices, UNSIGNED_INT, mesh.indices().len(), "SCALAR", ELEMENT_ARRAY_BUFFER);
+    let index = bin.integers(indices, UNSIGNED_INT, mesh.indices().len(), "SCALAR", ELEMENT_ARRAY_BUFFER);
     json!({
         "name": mesh.name,
         "primitives": [{
@@ -195,175 +304,265 @@ fn mesh_json(mesh: &SkinnedMesh, scale: f32, bin: &mut Bin) -> Value {
     })
 }
 
-/// A document of its own for `clip`: one node per joint (named as the joint, its rest offset
-/// as translation, no rest rotation), `meshes` skinned to them (one skin each), and the clip as
-/// the animation `animation_name`. Lengths are multiplied by `meters_per_unit`.
+/// A glTF document ready to be written: its JSON and the parts of its one buffer, which are
+/// written in order, the animation's keys made as they go.
+pub struct GltfOutput<'a> {
+    doc: Value,
+    bin: Bin<'a>,
+    frames: usize,
+}
+
+impl<'a> GltfOutput<'a> {
+    /// A document of its own for `frames`: one node per joint (named as the joint, its rest
+    /// offset as translation, no rest rotation), `meshes` skinned to them (one skin each), and
+    /// the motion as the animation `animation_name`. Lengths are multiplied by
+    /// `meters_per_unit`.
+    pub fn new_document(
+        frames: &'a dyn Frames,
+        meshes: &[SkinnedMesh],
+        meters_per_unit: f32,
+        animation_name: &str,
+    ) -> GltfOutput<'a> {
+        let sk = frames.skeleton();
+        let s = meters_per_unit;
+        let mut bin = Bin::new(0, 0);
+        let mut nodes: Vec<Value> = sk
+            .joints()
+            .iter()
+            .enumerate()
+            .map(|(j, joint)| {
+                let mut node = json!({"name": joint.name});
+                if joint.offset != Vec3::ZERO {
+                    node["translation"] = json!((joint.offset * s).to_array());
+                }
+                let children: Vec<usize> = sk.children(JointId(j)).iter().map(|c| c.0).collect();
+                if !children.is_empty() {
+                    node["children"] = json!(children);
+                }
+                node
+            })
+            .collect();
+        let mut scene_nodes = vec![0usize];
+        let mut mesh_json_list = Vec::new();
+        let mut skins = Vec::new();
+        let scale_m = Mat4::from_scale(Vec3::splat(s));
+        let unscale_m = Mat4::from_scale(Vec3::splat(1.0 / s));
+        for mesh in meshes {
+            let ibm: Vec<f32> =
+                mesh.inverse_bind().iter().flat_map(|m| ibm_values(&(scale_m * *m * unscale_m))).collect();
+            let ibm_accessor = bin.floats(&ibm, 16, "MAT4", None, false);
+            skins.push(json!({
+                "name": format!("{}_skin", mesh.name),
+                "joints": (0..sk.len()).collect::<Vec<_>>(),
+                "inverseBindMatrices": ibm_accessor,
+                "skeleton": 0
+            }));
+            mesh_json_list.push(mesh_json(mesh, s, &mut bin));
+            scene_nodes.push(nodes.len());
+            nodes.push(json!({"name": mesh.name, "mesh": mesh_json_list.len() - 1, "skin": skins.len() - 1}));
+        }
+        let motion = Arc::new(NodeMotion { frames, convention: Convention::Own { scale: s } });
+        let rest_t: Vec<Vec3> = sk.joints().iter().map(|j| j.offset * s).collect();
+        let joint_nodes: Vec<usize> = (0..sk.len()).collect();
+        let animation = animation_json(&motion, &joint_nodes, &rest_t, animation_name, &mut bin);
+        let mut doc = json!({
+            "asset": {"version": "2.0", "generator": concat!("cyclify ", env!("CARGO_PKG_VERSION"))},
+            "scene": 0,
+            "scenes": [{"name": animation_name, "nodes": scene_nodes}],
+            "nodes": nodes,
+            "animations": [animation],
+        });
+        if !meshes.is_empty() {
+            doc["meshes"] = json!(mesh_json_list);
+            doc["skins"] = json!(skins);
+        }
+        GltfOutput::finish(doc, bin, frames.frame_count())
+    }
+
+    /// `source`'s document with `frames` (read from it, or made from a clip read from it) as a
+    /// new animation `animation_name`, or in place of the animation the clip was read from
+    /// when `replace` is set; everything else is kept.
+    pub fn into_source(
+        source: &'a GltfSource,
+        frames: &'a dyn Frames,
+        animation_name: &str,
+        replace: bool,
+    ) -> Result<GltfOutput<'a>, GltfError> {
+        if frames.skeleton().len() != source.joint_nodes.len() {
+            return Err(GltfError::Skeleton(format!(
+                "the clip has {} joints but the document's skeleton {}",
+                frames.skeleton().len(),
+                source.joint_nodes.len()
+            )));
+        }
+        let mut doc: Value =
+            serde_json::from_slice(&source.json).map_err(|e| GltfError::Invalid(format!("the document: {e}")))?;
+        // One buffer: the file's buffers one after another, then the new data.
+        let mut bin = Bin::new(0, 0);
+        let mut base = Vec::new();
+        let declared: Vec<usize> = doc
+            .get("buffers")
+            .and_then(Value::as_array)
+            .map(|b| b.iter().map(|x| x.get("byteLength").and_then(Value::as_u64).unwrap_or(0) as usize).collect())
+            .unwrap_or_default();
+        for (i, buffer) in source.buffers.iter().enumerate() {
+            bin.align(8);
+            base.push(bin.len);
+            let len = declared.get(i).copied().unwrap_or(buffer.len()).min(buffer.len());
+            bin.push(Part::Borrowed(&buffer[..len]), len);
+        }
+        if let Some(views) = doc.get_mut("bufferViews").and_then(Value::as_array_mut) {
+            for v in views {
+                let b = v.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
+                let offset = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
+                v["buffer"] = json!(0);
+                v["byteOffset"] = json!(offset + base.get(b).copied().unwrap_or(0));
+            }
+        }
+        bin.view_base = doc.get("bufferViews").and_then(Value::as_array).map_or(0, Vec::len);
+        bin.accessor_base = doc.get("accessors").and_then(Value::as_array).map_or(0, Vec::len);
+        if let Some(images) = doc.get_mut("images").and_then(Value::as_array_mut) {
+            for (i, image) in images.iter_mut().enumerate() {
+                if let Some(Some((bytes, mime))) = source.images.get(i) {
+                    let view = bin.view(Part::Borrowed(bytes), bytes.len(), None);
+                    if let Some(obj) = image.as_object_mut() {
+                        obj.remove("uri");
+                        obj.insert("bufferView".into(), json!(view));
+                        obj.insert("mimeType".into(), json!(mime));
+                    }
+                }
+            }
+        }
+
+        lift_skinned_meshes(&mut doc);
+
+        let parents: Vec<Option<usize>> = frames.skeleton().joints().iter().map(|j| j.parent.map(|p| p.0)).collect();
+        let convention = Convention::Source {
+            bind: source.rebase.bind_rotation.iter().map(|q| q.as_dquat()).collect(),
+            rest_scale: source.rebase.rest_scale.iter().map(|s| f64::from(*s)).collect(),
+            parents,
+            above_inv: source.above_root.inverse(),
+        };
+        let motion = Arc::new(NodeMotion { frames, convention });
+        let rest_t: Vec<Vec3> = source.rest.iter().map(|(t, _, _)| t.as_vec3()).collect();
+        let animation = animation_json(&motion, &source.joint_nodes, &rest_t, animation_name, &mut bin);
+        let animations = doc.as_object_mut().map(|o| o.entry("animations").or_insert_with(|| json!([])));
+        match animations.and_then(Value::as_array_mut) {
+            Some(list) if replace && source.animation < list.len() => list[source.animation] = animation,
+            Some(list) => list.push(animation),
+            None => doc["animations"] = json!([animation]),
+        }
+        Ok(GltfOutput::finish(doc, bin, frames.frame_count()))
+    }
+
+    fn finish(mut doc: Value, mut bin: Bin<'a>, frames: usize) -> GltfOutput<'a> {
+        for (key, new) in [("bufferViews", &mut bin.views), ("accessors", &mut bin.accessors)] {
+            match doc.get_mut(key).and_then(Value::as_array_mut) {
+                Some(list) => list.append(new),
+                None => doc[key] = json!(std::mem::take(new)),
+            }
+        }
+        bin.align(4);
+        GltfOutput { doc, bin, frames }
+    }
+
+    /// The length of the one buffer, bytes (a multiple of 4).
+    pub fn bin_length(&self) -> usize {
+        self.bin.len
+    }
+
+    /// Writes the one buffer.
+    pub fn write_bin(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        for part in &self.bin.parts {
+            part.write_to(self.frames, w)?;
+        }
+        Ok(())
+    }
+
+    /// The document's JSON, its one buffer named by `bin_uri` (for a `.gltf`) or the GLB's
+    /// BIN chunk (`None`).
+    pub fn json(&self, bin_uri: Option<&str>) -> Vec<u8> {
+        let mut doc = self.doc.clone();
+        let mut buffer = json!({"byteLength": self.bin.len});
+        match bin_uri {
+            Some(uri) => {
+                buffer["uri"] = json!(uri);
+                doc["buffers"] = json!([buffer]);
+                serde_json::to_vec_pretty(&doc).unwrap_or_default()
+            }
+            None => {
+                doc["buffers"] = json!([buffer]);
+                serde_json::to_vec(&doc).unwrap_or_default()
+            }
+        }
+    }
+
+    /// The GLB's JSON chunk (padded to 4 bytes) and the file's total size, or why it cannot
+    /// be one (a GLB holds less than 4 GiB).
+    fn glb_json(&self) -> Result<(Vec<u8>, u32), GltfError> {
+        let mut json = self.json(None);
+        while !json.len().is_multiple_of(4) {
+            json.push(b' ');
+        }
+        let total = 12 + 8 + json.len() as u64 + 8 + self.bin.len as u64;
+        let total = u32::try_from(total).map_err(|_| {
+            GltfError::Glb(format!("the file would be {total} bytes, more than the 4 GiB a GLB can hold; write .gltf"))
+        })?;
+        Ok((json, total))
+    }
+
+    /// Writes the document as one GLB file (refused, before anything is written, when it
+    /// would not fit in the 4 GiB a GLB holds).
+    pub fn write_glb(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        let (json, total) = self.glb_json().map_err(std::io::Error::other)?;
+        w.write_all(b"glTF")?;
+        w.write_all(&2u32.to_le_bytes())?;
+        w.write_all(&total.to_le_bytes())?;
+        w.write_all(&(json.len() as u32).to_le_bytes())?;
+        w.write_all(b"JSON")?;
+        w.write_all(&json)?;
+        w.write_all(&(self.bin.len as u32).to_le_bytes())?;
+        w.write_all(b"BIN\0")?;
+        self.write_bin(w)
+    }
+
+    /// The whole document in memory.
+    pub fn to_bytes(&self, layout: &GltfLayout) -> GltfBytes {
+        match layout {
+            GltfLayout::Glb => {
+                let mut main = Vec::new();
+                let _ = self.write_glb(&mut main);
+                GltfBytes { main, bin: None }
+            }
+            GltfLayout::Separate { bin_uri } => {
+                let mut bin = Vec::with_capacity(self.bin.len);
+                let _ = self.write_bin(&mut bin);
+                GltfBytes { main: self.json(Some(bin_uri)), bin: Some(bin) }
+            }
+        }
+    }
+}
+
+/// [`GltfOutput::new_document`] in memory.
 pub fn write_gltf_new(
-    clip: &Clip,
+    frames: &dyn Frames,
     meshes: &[SkinnedMesh],
     meters_per_unit: f32,
     animation_name: &str,
     layout: &GltfLayout,
 ) -> GltfBytes {
-    let sk = clip.skeleton();
-    let s = meters_per_unit;
-    let mut bin = Bin::new(Vec::new(), 0, 0);
-    let mut nodes: Vec<Value> = sk
-        .joints()
-        .iter()
-        .enumerate()
-        .map(|(j, joint)| {
-            let mut node = json!({"name": joint.name});
-            if joint.offset != Vec3::ZERO {
-                node["translation"] = json!((joint.offset * s).to_array());
-            }
-            let children: Vec<usize> = sk.children(JointId(j)).iter().map(|c| c.0).collect();
-            if !children.is_empty() {
-                node["children"] = json!(children);
-            }
-            node
-        })
-        .collect();
-    let mut scene_nodes = vec![0usize];
-    let mut mesh_json_list = Vec::new();
-    let mut skins = Vec::new();
-    let scale_m = Mat4::from_scale(Vec3::splat(s));
-    let unscale_m = Mat4::from_scale(Vec3::splat(1.0 / s));
-    for mesh in meshes {
-        let ibm: Vec<f32> = mesh.inverse_bind().iter().flat_map(|m| ibm_values(&(scale_m * *m * unscale_m))).collect();
-        let ibm_accessor = bin.floats(&ibm, 16, "MAT4", None, false);
-        skins.push(json!({
-            "name": format!("{}_skin", mesh.name),
-            "joints": (0..sk.len()).collect::<Vec<_>>(),
-            "inverseBindMatrices": ibm_accessor,
-            "skeleton": 0
-        }));
-        mesh_json_list.push(mesh_json(mesh, s, &mut bin));
-        scene_nodes.push(nodes.len());
-        nodes.push(json!({"name": mesh.name, "mesh": mesh_json_list.len() - 1, "skin": skins.len() - 1}));
-    }
-    let n = sk.len();
-    let mut motion = NodeMotion { translations: vec![Vec::new(); n], rotations: vec![Vec::new(); n] };
-    for f in 0..clip.frame_count() {
-        for j in 0..n {
-            motion.translations[j].push(clip.translation(f, JointId(j)) * s);
-            motion.rotations[j].push(clip.rotation(f, JointId(j)));
-        }
-    }
-    let rest_t: Vec<Vec3> = sk.joints().iter().map(|j| j.offset * s).collect();
-    let joint_nodes: Vec<usize> = (0..n).collect();
-    let animation = animation_json(clip, &motion, &joint_nodes, &rest_t, animation_name, &mut bin);
-    let mut doc = json!({
-        "asset": {"version": "2.0", "generator": concat!("cyclify ", env!("CARGO_PKG_VERSION"))},
-        "scene": 0,
-        "scenes": [{"name": animation_name, "nodes": scene_nodes}],
-        "nodes": nodes,
-        "animations": [animation],
-    });
-    if !meshes.is_empty() {
-        doc["meshes"] = json!(mesh_json_list);
-        doc["skins"] = json!(skins);
-    }
-    finish(doc, bin, layout)
+    GltfOutput::new_document(frames, meshes, meters_per_unit, animation_name).to_bytes(layout)
 }
 
-/// `source`'s document with `clip` (read from it, or made from a clip read from it) as a new
-/// animation `animation_name`, or in place of the animation the clip was read from when
-/// `replace` is set; everything else is kept.
+/// [`GltfOutput::into_source`] in memory.
 pub fn write_gltf_into(
     source: &GltfSource,
-    clip: &Clip,
+    frames: &dyn Frames,
     animation_name: &str,
     replace: bool,
     layout: &GltfLayout,
 ) -> Result<GltfBytes, GltfError> {
-    if clip.skeleton().len() != source.joint_nodes.len() {
-        return Err(GltfError::Skeleton(format!(
-            "the clip has {} joints but the document's skeleton {}",
-            clip.skeleton().len(),
-            source.joint_nodes.len()
-        )));
-    }
-    let mut doc = source.json.clone();
-    // One buffer: the file's buffers one after another, then the new data.
-    let mut data = Vec::new();
-    let mut base = Vec::new();
-    let declared: Vec<usize> = doc
-        .get("buffers")
-        .and_then(Value::as_array)
-        .map(|b| b.iter().map(|x| x.get("byteLength").and_then(Value::as_u64).unwrap_or(0) as usize).collect())
-        .unwrap_or_default();
-    for (i, buffer) in source.buffers.iter().enumerate() {
-        while !data.len().is_multiple_of(8) {
-            data.push(0);
-        }
-        base.push(data.len());
-        let len = declared.get(i).copied().unwrap_or(buffer.len()).min(buffer.len());
-        data.extend_from_slice(&buffer[..len]);
-    }
-    if let Some(views) = doc.get_mut("bufferViews").and_then(Value::as_array_mut) {
-        for v in views {
-            let b = v.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
-            let offset = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
-            v["buffer"] = json!(0);
-            v["byteOffset"] = json!(offset + base.get(b).copied().unwrap_or(0));
-        }
-    }
-    let view_count = doc.get("bufferViews").and_then(Value::as_array).map_or(0, Vec::len);
-    let accessor_count = doc.get("accessors").and_then(Value::as_array).map_or(0, Vec::len);
-    let mut bin = Bin::new(data, view_count, accessor_count);
-    if let Some(images) = doc.get_mut("images").and_then(Value::as_array_mut) {
-        for (i, image) in images.iter_mut().enumerate() {
-            if let Some(Some((bytes, mime))) = source.images.get(i) {
-                let view = bin.view(bytes, None);
-                if let Some(obj) = image.as_object_mut() {
-                    obj.remove("uri");
-                    obj.insert("bufferView".into(), json!(view));
-                    obj.insert("mimeType".into(), json!(mime));
-                }
-            }
-        }
-    }
-
-    lift_skinned_meshes(&mut doc);
-
-    // The clip in the document's node conventions.
-    let poses = forward_kinematics(clip);
-    let n = clip.skeleton().len();
-    let parents: Vec<Option<usize>> = clip.skeleton().joints().iter().map(|j| j.parent.map(|p| p.0)).collect();
-    let bind: Vec<DQuat> = source.rebase.bind_rotation.iter().map(|q| q.as_dquat()).collect();
-    let above_inv = source.above_root.inverse();
-    let mut motion = NodeMotion { translations: vec![Vec::new(); n], rotations: vec![Vec::new(); n] };
-    for f in 0..clip.frame_count() {
-        let world_r: Vec<DQuat> = (0..n).map(|j| poses.rotation(f, JointId(j)).as_dquat() * bind[j]).collect();
-        for j in 0..n {
-            let p = poses.position(f, JointId(j)).as_dvec3();
-            let (t, r) = match parents[j] {
-                Some(pa) => {
-                    let inv = world_r[pa].inverse();
-                    let s = f64::from(source.rebase.rest_scale[pa]).max(1e-12);
-                    (inv * (p - poses.position(f, JointId(pa)).as_dvec3()) / s, inv * world_r[j])
-                }
-                None => {
-                    let scale = DVec3::splat(f64::from(source.rebase.rest_scale[j]));
-                    let local = above_inv * DMat4::from_scale_rotation_translation(scale, world_r[j], p);
-                    let (_, r, t) = local.to_scale_rotation_translation();
-                    (t, r)
-                }
-            };
-            motion.translations[j].push(t.as_vec3());
-            motion.rotations[j].push(r.normalize().as_quat());
-        }
-    }
-    let rest_t: Vec<Vec3> = source.rest.iter().map(|(t, _, _)| t.as_vec3()).collect();
-    let animation = animation_json(clip, &motion, &source.joint_nodes, &rest_t, animation_name, &mut bin);
-    let animations = doc.as_object_mut().map(|o| o.entry("animations").or_insert_with(|| json!([])));
-    match animations.and_then(Value::as_array_mut) {
-        Some(list) if replace && source.animation < list.len() => list[source.animation] = animation,
-        Some(list) => list.push(animation),
-        None => doc["animations"] = json!([animation]),
-    }
-    Ok(finish(doc, bin, layout))
+    Ok(GltfOutput::into_source(source, frames, animation_name, replace)?.to_bytes(layout))
 }
 
 /// A node's local transform from its JSON (matrix, or translation, rotation and scale).
@@ -428,48 +627,6 @@ fn lift_skinned_meshes(doc: &mut Value) {
                     list.push(json!(i));
                 }
             }
-        }
-    }
-}
-
-/// Sets the one buffer and lays the document out as GLB or JSON plus `.bin`.
-fn finish(mut doc: Value, mut bin: Bin, layout: &GltfLayout) -> GltfBytes {
-    for (key, new) in [("bufferViews", &mut bin.views), ("accessors", &mut bin.accessors)] {
-        match doc.get_mut(key).and_then(Value::as_array_mut) {
-            Some(list) => list.append(new),
-            None => doc[key] = json!(std::mem::take(new)),
-        }
-    }
-    let mut buffer = json!({"byteLength": bin.data.len()});
-    match layout {
-        GltfLayout::Glb => {
-            doc["buffers"] = json!([buffer]);
-            let mut json_bytes = serde_json::to_vec(&doc).unwrap_or_default();
-            while !json_bytes.len().is_multiple_of(4) {
-                json_bytes.push(b' ');
-            }
-            let mut data = bin.data;
-            while !data.len().is_multiple_of(4) {
-                data.push(0);
-            }
-            let total = 12 + 8 + json_bytes.len() + 8 + data.len();
-            let mut out = Vec::with_capacity(total);
-            out.extend_from_slice(b"glTF");
-            out.extend_from_slice(&2u32.to_le_bytes());
-            out.extend_from_slice(&(total as u32).to_le_bytes());
-            out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-            out.extend_from_slice(b"JSON");
-            out.extend_from_slice(&json_bytes);
-            out.extend_from_slice(&(data.len() as u32).to_le_bytes());
-            out.extend_from_slice(b"BIN\0");
-            out.extend_from_slice(&data);
-            GltfBytes { main: out, bin: None }
-        }
-        GltfLayout::Separate { bin_uri } => {
-            buffer["uri"] = json!(bin_uri);
-            doc["buffers"] = json!([buffer]);
-            let main = serde_json::to_vec_pretty(&doc).unwrap_or_default();
-            GltfBytes { main, bin: Some(bin.data) }
         }
     }
 }

@@ -13,5 +13,5 @@ pub use fbx::{FbxError, FbxFile, is_fbx, read_fbx};
 pub use gltf::{
     AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, SceneReadOptions, read_gltf, split_glb_json,
 };
-pub use gltf_write::{GltfBytes, GltfLayout, write_gltf_into, write_gltf_new};
+pub use gltf_write::{GltfBytes, GltfLayout, GltfOutput, write_gltf_into, write_gltf_new};
 pub use scene::Rebase;

@@ -15,21 +15,22 @@
 //! (a scaled parent moves its children further), so positions stay exact under any scale.
 
 use crate::model::{Channel, Clip, Joint, JointId, ModelError, Skeleton};
+use crate::text::escaped;
 use glam::{DMat4, DQuat, DVec3, Quat, Vec3};
 use std::sync::Arc;
 
 /// A skeleton as a scene file gives it, joints in topological order (parents first).
 ///
 /// # Invariants
-/// `names`, `parents`, `rest` and `tips` have one entry per joint; `frames` holds
-/// `frame_count * joints` transforms, `[frame][joint]`; parents precede their children.
+/// `names`, `parents`, `rest` and `tips` have one entry per joint; parents precede their
+/// children. The frames' transforms are not held: [`NodeSkeleton::to_clip`] asks for them a
+/// block at a time.
 pub(crate) struct NodeSkeleton {
     pub names: Vec<String>,
     pub parents: Vec<Option<usize>>,
     /// `world_from_node` at rest.
     pub rest: Vec<DMat4>,
-    /// `world_from_node` on every frame.
-    pub frames: Vec<DMat4>,
+    pub frame_count: usize,
     pub frame_time_secs: f64,
     /// For a leaf joint, a point in world space at rest that its bone ends at (the mean of the
     /// farthest vertices it moves), which becomes its end site.
@@ -57,6 +58,51 @@ impl Rebase {
             Vec3::ZERO,
         )
     }
+}
+
+/// The farthest a joint may be from the scene's origin, in the clip's units (metres for glTF
+/// and FBX), as for BVH positions: beyond it the arithmetic downstream loses its precision
+/// (and, squared, overflows), so such a file is refused.
+pub const MAX_POSITION: f64 = 1_000_000.0;
+
+/// Frames sampled at a time: the world transforms of one block are held, never the take's.
+pub(crate) const SAMPLE_BLOCK: usize = 256;
+
+/// The most joints a skeleton read from a scene file may have (a game character has tens to
+/// a few hundred; a face rig may add several hundred more).
+pub const MAX_SCENE_JOINTS: usize = 4096;
+
+/// A skeleton or joint transform that cannot be part of a clip.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    #[error("the skeleton has {0} joints, more than the {MAX_SCENE_JOINTS} cyclify reads")]
+    TooManyJoints(usize),
+    #[error("joint '{}' ({}): {what}", escaped(joint), frame.map_or("rest pose".to_string(), |f| format!("frame {f}")))]
+    Value { joint: String, frame: Option<usize>, what: String },
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+/// Refuses a skeleton of more than [`MAX_SCENE_JOINTS`] joints (before anything is sampled).
+pub(crate) fn check_joint_count(joints: usize) -> Result<(), SceneError> {
+    if joints > MAX_SCENE_JOINTS { Err(SceneError::TooManyJoints(joints)) } else { Ok(()) }
+}
+
+/// Why `m` is not a joint transform a clip can hold, if it is not.
+fn implausible(m: &DMat4) -> Option<String> {
+    if !m.is_finite() {
+        return Some(
+            "its transform is not finite (a scale, rotation or translation, or their product, overflows)".into(),
+        );
+    }
+    let p = m.w_axis.truncate();
+    if p.abs().max_element() > MAX_POSITION {
+        return Some(format!(
+            "it lies {:.3e} units from the origin, beyond the {MAX_POSITION:.0} read (a scale or translation far too large)",
+            p.length()
+        ));
+    }
+    None
 }
 
 /// Rotation and uniform scale of a transform (the mean of its axis scales); the rotation of
@@ -107,18 +153,33 @@ impl NodeSkeleton {
     }
 
     pub fn frame_count(&self) -> usize {
-        self.frames.len() / self.names.len().max(1)
+        self.frame_count
     }
 
     /// The clip in the BVH convention and the rebase that relates it to the file.
+    /// `world(first, out)` fills `out` with `world_from_node` of frames `first..` (as many as
+    /// `out` holds, `[frame][joint]`); at most [`SAMPLE_BLOCK`] frames are asked for at a time,
+    /// so the take's transforms are never held.
     ///
     /// The root always carries position channels; another joint does when its parent-local
     /// translation moves by more than 1e-5 of the skeleton's size during the clip (else its
     /// constant translation is its rest offset). Every joint gets three rotation channels in
-    /// the order Z, X, Y (the common BVH order) for BVH output.
-    pub fn to_clip(&self) -> Result<(Clip, Rebase), ModelError> {
+    /// the order Z, X, Y (the common BVH order) for BVH output. A transform that is not finite
+    /// or lies beyond [`MAX_POSITION`] is an error naming its joint and frame.
+    pub fn to_clip(&self, world: &mut dyn FnMut(usize, &mut [DMat4])) -> Result<(Clip, Rebase), SceneError> {
         let n = self.joint_count();
+        check_joint_count(n)?;
         let frames = self.frame_count();
+        let bad = |j: usize, frame: Option<usize>, what: String| SceneError::Value {
+            joint: self.names[j].clone(),
+            frame,
+            what,
+        };
+        for (j, m) in self.rest.iter().enumerate() {
+            if let Some(what) = implausible(m) {
+                return Err(bad(j, None, what));
+            }
+        }
         let rest: Vec<(DVec3, DQuat, f64)> = self
             .rest
             .iter()
@@ -134,27 +195,46 @@ impl NodeSkeleton {
             (hi - lo).length().max(1e-9)
         };
         let tolerance = 1e-5 * size;
-        // Parent-local rotations and translations in the BVH convention, per frame.
+        // Parent-local rotations and translations in the BVH convention, per frame; whether
+        // each joint's translation leaves its first frame's is tracked as they come.
         let mut rotations = Vec::with_capacity(frames * n);
-        let mut local_t = vec![DVec3::ZERO; frames * n];
+        let mut local_t: Vec<Vec3> = Vec::with_capacity(frames * n);
+        let mut first_t = vec![DVec3::ZERO; n];
+        let mut moves = vec![false; n];
         let mut model_r = vec![DQuat::IDENTITY; n];
-        for f in 0..frames {
-            let world = &self.frames[f * n..(f + 1) * n];
-            for j in 0..n {
-                let (r, _) = rotation_scale(&world[j]);
-                let m = (r * rest[j].1.inverse()).normalize();
-                let p = world[j].w_axis.truncate();
-                let (local_r, t) = match self.parents[j] {
-                    None => (m, p),
-                    Some(pa) => {
-                        let inv = model_r[pa].inverse();
-                        (inv * m, inv * (p - world[pa].w_axis.truncate()))
+        let mut block = vec![DMat4::IDENTITY; SAMPLE_BLOCK.min(frames.max(1)) * n];
+        let mut start = 0;
+        while start < frames {
+            let count = SAMPLE_BLOCK.min(frames - start);
+            let block = &mut block[..count * n];
+            world(start, block);
+            for (k, world) in block.chunks_exact(n.max(1)).enumerate() {
+                let f = start + k;
+                for j in 0..n {
+                    if let Some(what) = implausible(&world[j]) {
+                        return Err(bad(j, Some(f), what));
                     }
-                };
-                model_r[j] = m;
-                rotations.push(to_f32(local_r.normalize()));
-                local_t[f * n + j] = t;
+                    let (r, _) = rotation_scale(&world[j]);
+                    let m = (r * rest[j].1.inverse()).normalize();
+                    let p = world[j].w_axis.truncate();
+                    let (local_r, t) = match self.parents[j] {
+                        None => (m, p),
+                        Some(pa) => {
+                            let inv = model_r[pa].inverse();
+                            (inv * m, inv * (p - world[pa].w_axis.truncate()))
+                        }
+                    };
+                    model_r[j] = m;
+                    rotations.push(to_f32(local_r.normalize()));
+                    if f == 0 {
+                        first_t[j] = t;
+                    } else if !moves[j] && t.distance(first_t[j]) > tolerance {
+                        moves[j] = true;
+                    }
+                    local_t.push(t.as_vec3());
+                }
             }
+            start += count;
         }
         let mut joints = Vec::with_capacity(n);
         let mut translated = vec![false; n];
@@ -163,9 +243,8 @@ impl NodeSkeleton {
                 None => rest[j].0,
                 Some(pa) => rest[j].0 - rest[pa].0,
             };
-            let first = local_t[j];
-            let moves = (0..frames).any(|f| local_t[f * n + j].distance(first) > tolerance);
-            translated[j] = self.parents[j].is_none() || moves;
+            let first = first_t[j];
+            translated[j] = self.parents[j].is_none() || moves[j];
             // A joint whose translation is constant but differs from its rest keeps the value
             // it actually has, so that positions stay exact.
             let offset = if translated[j] || frames == 0 { offset_rest } else { first };
@@ -201,15 +280,131 @@ impl NodeSkeleton {
         let mut translations = Vec::with_capacity(frames * skeleton.translated_joints().len());
         for f in 0..frames {
             for j in skeleton.translated_joints() {
-                translations.push(local_t[f * n + j.0].as_vec3());
+                translations.push(local_t[f * n + j.0]);
             }
         }
+        drop(local_t);
         let clip = Clip::new(skeleton, self.frame_time_secs, rotations, translations)?;
         let rebase = Rebase {
             bind_rotation: rest.iter().map(|(_, r, _)| to_f32(*r)).collect(),
             rest_scale: rest.iter().map(|(_, _, s)| *s as f32).collect(),
         };
         Ok((clip, rebase))
+    }
+}
+
+/// A hierarchy of nodes given by their parents, checked to hold no cycle. Every walk over it is
+/// iterative and linear in the number of nodes, whatever their depth.
+pub(crate) struct Forest {
+    pub parent: Vec<Option<usize>>,
+    pub children: Vec<Vec<usize>>,
+    /// Steps from the node up to its tree's root.
+    pub depth: Vec<usize>,
+}
+
+impl Forest {
+    /// The forest of `parent` with each node's `children` in the file's order (the same
+    /// relation), or the first node that lies on (or below) a cycle.
+    pub fn new(parent: Vec<Option<usize>>, children: Vec<Vec<usize>>) -> Result<Forest, usize> {
+        let count = parent.len();
+        // Depths from the roots down; with one parent per node, a node no root reaches lies on
+        // (or below) a cycle.
+        let mut depth = vec![usize::MAX; count];
+        let mut stack: Vec<usize> = (0..count).filter(|&n| parent[n].is_none()).collect();
+        for &r in &stack {
+            depth[r] = 0;
+        }
+        while let Some(n) = stack.pop() {
+            for &c in &children[n] {
+                depth[c] = depth[n] + 1;
+                stack.push(c);
+            }
+        }
+        match depth.iter().position(|d| *d == usize::MAX) {
+            Some(n) => Err(n),
+            None => Ok(Forest { parent, children, depth }),
+        }
+    }
+
+    /// Parents from the nearest up.
+    pub fn ancestors(&self, n: usize) -> Vec<usize> {
+        let mut out = Vec::with_capacity(self.depth[n]);
+        let mut at = self.parent[n];
+        while let Some(p) = at {
+            out.push(p);
+            at = self.parent[p];
+        }
+        out
+    }
+
+    /// The deepest node that is an ancestor of (or equal to) every node given; `None` when
+    /// there is none or they lie in separate trees. Each node is walked over at most once.
+    pub fn common_ancestor(&self, mut nodes: impl Iterator<Item = usize>) -> Option<usize> {
+        let first = nodes.next()?;
+        // Each walked node remembers the depth at which its way up meets the first node's
+        // path to its root (the path's own nodes their own depth).
+        let mut meets = vec![usize::MAX; self.parent.len()];
+        let mut at = Some(first);
+        while let Some(n) = at {
+            meets[n] = self.depth[n];
+            at = self.parent[n];
+        }
+        let mut deepest = self.depth[first];
+        let mut walked = Vec::new();
+        for n in nodes {
+            walked.clear();
+            let mut at = Some(n);
+            let joined = loop {
+                match at {
+                    Some(x) if meets[x] != usize::MAX => break meets[x],
+                    Some(x) => {
+                        walked.push(x);
+                        at = self.parent[x];
+                    }
+                    None => return None,
+                }
+            };
+            for &x in &walked {
+                meets[x] = joined;
+            }
+            deepest = deepest.min(joined);
+        }
+        let mut at = first;
+        while self.depth[at] > deepest {
+            at = self.parent[at]?;
+        }
+        Some(at)
+    }
+
+    /// The given nodes and their ancestors up to and including `root` (an ancestor of each).
+    /// Each node is walked over at most once.
+    pub fn paths_up_to(&self, nodes: impl Iterator<Item = usize>, root: usize) -> std::collections::HashSet<usize> {
+        let mut out = std::collections::HashSet::from([root]);
+        for n in nodes {
+            let mut at = Some(n);
+            while let Some(x) = at {
+                if !out.insert(x) {
+                    break;
+                }
+                at = self.parent[x];
+            }
+        }
+        out
+    }
+
+    /// `root` and the nodes below it that `keep` accepts (with all their kept ancestors),
+    /// depth first, parents before children.
+    pub fn subtree(&self, root: usize, keep: &dyn Fn(usize) -> bool) -> Vec<usize> {
+        let mut out = vec![root];
+        let mut stack: Vec<usize> = self.children[root].iter().rev().copied().collect();
+        while let Some(n) = stack.pop() {
+            if !keep(n) {
+                continue;
+            }
+            out.push(n);
+            stack.extend(self.children[n].iter().rev().copied());
+        }
+        out
     }
 }
 

@@ -45,7 +45,7 @@ pub fn bone_mesh(clip: &Clip, bind_frame: usize, body_height: f32) -> Result<Ski
             if length < min_len {
                 continue;
             }
-            let half_width = 0.5 * (0.12 * length).clamp(0.02 * body_height, 0.07 * body_height);
+            let half_width = 0.5 * (0.12 * length).max(0.02 * body_height).min(0.07 * body_height);
             mesh.add_box(from, to, half_width, j as u16);
         }
     }

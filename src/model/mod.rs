@@ -3,10 +3,12 @@
 //! bound to a skeleton). All are validated at construction, so algorithms never re-check them.
 
 mod clip;
+mod frames;
 mod mesh;
 mod skeleton;
 
 pub use clip::{Clip, LocalPose};
+pub use frames::Frames;
 pub use mesh::{INFLUENCES, MeshError, SkinnedMesh};
 pub(crate) use skeleton::base_name as skeleton_base_name;
 pub use skeleton::{Channel, Joint, JointId, Skeleton};

@@ -171,6 +171,18 @@ impl Skeleton {
         self.joints[id.0].parent
     }
 
+    /// The most parent steps from a joint up to the root (0 for a lone root).
+    pub fn max_depth(&self) -> usize {
+        // Parents come before their children.
+        let mut depth = vec![0usize; self.joints.len()];
+        for (j, joint) in self.joints.iter().enumerate() {
+            if let Some(p) = joint.parent {
+                depth[j] = depth[p.0] + 1;
+            }
+        }
+        depth.into_iter().max().unwrap_or(0)
+    }
+
     /// The joint's children in file order.
     pub fn children(&self, id: JointId) -> &[JointId] {
         &self.children[id.0]

@@ -11,13 +11,14 @@
 //! that an interrupted write leaves is removed by [`remove_temporary_files`], which the
 //! program calls when it is stopped by a signal.
 
-use crate::formats::gltf_write::{file_name_of_uri, uri_of_file_name};
+use crate::formats::gltf_write::uri_of_file_name;
 use crate::formats::{
-    AnimationInfo, BvhError, FbxError, GltfError, GltfLayout, GltfSource, SceneReadOptions, is_fbx, read_bvh, read_fbx,
-    read_gltf, write_bvh_to, write_gltf_into, write_gltf_new,
+    AnimationInfo, BvhError, FbxError, GltfError, GltfOutput, GltfSource, SceneReadOptions, is_fbx, read_bvh, read_fbx,
+    read_gltf, write_bvh_to,
 };
 use crate::kinematics::{Body, FootChoice, bone_mesh, forward_kinematics};
-use crate::model::{Clip, LocalPose, SkinnedMesh};
+use crate::model::{Clip, Frames, LocalPose, SkinnedMesh};
+use crate::text::shown;
 use glam::Quat;
 use std::fs::{File, Metadata};
 use std::io::{BufWriter, Read, Write};
@@ -25,35 +26,39 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+pub mod refs;
+
+pub use refs::{MAX_REFERENCED_BYTES, UriError, referenced_files};
+
 /// The largest input file read, bytes (2 GiB: five hours of a 120 fps take).
 pub const MAX_INPUT_BYTES: u64 = 2 << 30;
 
 /// Why a file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
-    #[error("{}: {cause}", path.display())]
+    #[error("{}: {cause}", shown(path))]
     Io { path: PathBuf, cause: std::io::Error },
-    #[error("{}: {cause}", path.display())]
+    #[error("{}: {cause}", shown(path))]
     Bvh { path: PathBuf, cause: BvhError },
-    #[error("{}: {cause}", path.display())]
+    #[error("{}: {cause}", shown(path))]
     Gltf { path: PathBuf, cause: GltfError },
-    #[error("{}: {cause}", path.display())]
+    #[error("{}: {cause}", shown(path))]
     Fbx { path: PathBuf, cause: FbxError },
-    #[error("{}: unsupported file type (cyclify reads .bvh, .gltf, .glb and .fbx)", path.display())]
+    #[error("{}: unsupported file type (cyclify reads .bvh, .gltf, .glb and .fbx)", shown(path))]
     Unsupported { path: PathBuf },
-    #[error("{}: cyclify cannot write this file type (it writes .bvh, .glb and .gltf; FBX is read only)", path.display())]
+    #[error("{}: cyclify cannot write this file type (it writes .bvh, .glb and .gltf; FBX is read only)", shown(path))]
     CannotWrite { path: PathBuf },
-    #[error("{}: refusing to overwrite the input file (pass --force to allow it)", path.display())]
-    WouldOverwriteInput { path: PathBuf },
-    #[error("{}: no such file or folder", path.display())]
+    #[error("{}: refusing to overwrite the input file {} (pass --force to allow it)", shown(path), shown(input))]
+    WouldOverwriteInput { path: PathBuf, input: PathBuf },
+    #[error("{}: no such file or folder", shown(path))]
     NotFound { path: PathBuf },
-    #[error("{}: this is {kind}, not a regular file; clips are read from regular files only", path.display())]
+    #[error("{}: this is {kind}, not a regular file; clips are read from regular files only", shown(path))]
     NotAFile { path: PathBuf, kind: &'static str },
-    #[error("{}: the file is {bytes} bytes, more than the {MAX_INPUT_BYTES} bytes (2 GiB) read at most", path.display())]
+    #[error("{}: the file is {bytes} bytes, more than the {MAX_INPUT_BYTES} bytes (2 GiB) read at most", shown(path))]
     TooLarge { path: PathBuf, bytes: u64 },
-    #[error("{}: this is the input file {}; refusing to write over it", output.display(), input.display())]
+    #[error("{}: this is the input file {}; refusing to write over it", shown(output), shown(input))]
     OutputIsInput { output: PathBuf, input: PathBuf },
-    #[error("{}: cannot be written: {reason}", path.display())]
+    #[error("{}: cannot be written: {reason}", shown(path))]
     BadOutput { path: PathBuf, reason: String },
 }
 
@@ -108,6 +113,7 @@ pub fn read_clip_with(path: &Path, options: &SceneReadOptions) -> Result<LoadedC
         animation,
         gltf,
         meters_per_unit,
+        files: vec![path.to_owned()],
     };
     match format {
         Format::Bvh => {
@@ -116,20 +122,14 @@ pub fn read_clip_with(path: &Path, options: &SceneReadOptions) -> Result<LoadedC
             Ok(loaded(file.clip, warnings, Vec::new(), Vec::new(), None, None, None))
         }
         Format::Gltf | Format::Glb => {
-            let dir = path.parent().map(Path::to_owned).unwrap_or_default();
-            let mut resolve = |uri: &str| -> Result<Vec<u8>, String> {
-                if uri.contains("://") || uri.starts_with('/') || uri.contains('\\') {
-                    return Err(format!(
-                        "'{uri}' is not a relative file reference; only files beside the glTF are read"
-                    ));
-                }
-                let file = dir.join(file_name_of_uri(uri));
-                read_input(&file).map_err(|e| e.to_string())
-            };
-            let file = read_gltf(&bytes, options, &mut resolve)
+            let mut references = refs::References::new(path)?;
+            let file = read_gltf(&bytes, options, &mut |uri| references.read(uri))
                 .map_err(|cause| FileError::Gltf { path: path.to_owned(), cause })?;
             let (index, source) = (file.animation, file.source);
-            Ok(loaded(file.clip, file.warnings, file.meshes, file.animations, Some(index), Some(source), Some(1.0)))
+            let mut loaded =
+                loaded(file.clip, file.warnings, file.meshes, file.animations, Some(index), Some(source), Some(1.0));
+            loaded.files.extend(references.files);
+            Ok(loaded)
         }
         Format::Fbx => {
             let file = read_fbx(&bytes, options).map_err(|cause| FileError::Fbx { path: path.to_owned(), cause })?;
@@ -182,10 +182,10 @@ pub fn check_input(path: &Path) -> Result<Metadata, FileError> {
     Ok(m)
 }
 
-/// The bytes of an input file: a regular file of at most [`MAX_INPUT_BYTES`]. A FIFO, a device,
-/// a socket or a folder is refused before it is opened (and, should one be swapped in between,
-/// it is opened without blocking and refused then).
-pub fn read_input(path: &Path) -> Result<Vec<u8>, FileError> {
+/// Opens an input for reading: a regular file, following symbolic links (see
+/// [`check_input`]). A FIFO, a device, a socket or a folder is refused before it is opened
+/// (and, should one be swapped in between, it is opened without blocking and refused then).
+pub(crate) fn open_regular(path: &Path) -> Result<File, FileError> {
     let io_err = |cause| FileError::Io { path: path.to_owned(), cause };
     check_input(path)?;
     let mut options = std::fs::OpenOptions::new();
@@ -200,7 +200,16 @@ pub fn read_input(path: &Path) -> Result<Vec<u8>, FileError> {
     if let Some(kind) = special_kind(&m) {
         return Err(FileError::NotAFile { path: path.to_owned(), kind });
     }
-    let mut bytes = Vec::with_capacity(m.len().min(MAX_INPUT_BYTES) as usize);
+    Ok(file)
+}
+
+/// The bytes of an input file: a regular file of at most [`MAX_INPUT_BYTES`], opened by
+/// [`open_regular`].
+pub fn read_input(path: &Path) -> Result<Vec<u8>, FileError> {
+    let io_err = |cause| FileError::Io { path: path.to_owned(), cause };
+    let file = open_regular(path)?;
+    let len = file.metadata().map_err(io_err)?.len();
+    let mut bytes = Vec::with_capacity(len.min(MAX_INPUT_BYTES) as usize);
     // A file that grows while it is read is still read only up to the limit.
     file.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(io_err)?;
     if bytes.len() as u64 > MAX_INPUT_BYTES {
@@ -244,7 +253,7 @@ pub fn output_target(path: &Path) -> Result<PathBuf, FileError> {
         Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(path) {
             Ok(real) => real,
             Err(_) => {
-                let to = std::fs::read_link(path).map(|t| t.display().to_string()).unwrap_or_default();
+                let to = std::fs::read_link(path).map(|t| shown(&t).to_string()).unwrap_or_default();
                 return Err(bad(format!(
                     "it is a symbolic link to {to}, which does not exist; refusing to create a file through it"
                 )));
@@ -255,8 +264,8 @@ pub fn output_target(path: &Path) -> Result<PathBuf, FileError> {
             let dir = parent_dir(path);
             match std::fs::metadata(dir) {
                 Ok(m) if m.is_dir() => return Ok(path.to_owned()),
-                Ok(_) => return Err(bad(format!("{} is not a folder", dir.display()))),
-                Err(_) => return Err(bad(format!("the folder {} does not exist", dir.display()))),
+                Ok(_) => return Err(bad(format!("{} is not a folder", shown(dir)))),
+                Err(_) => return Err(bad(format!("the folder {} does not exist", shown(dir)))),
             }
         }
         Err(cause) => return Err(FileError::Io { path: path.to_owned(), cause }),
@@ -264,7 +273,7 @@ pub fn output_target(path: &Path) -> Result<PathBuf, FileError> {
     let m = std::fs::metadata(&target).map_err(|cause| FileError::Io { path: path.to_owned(), cause })?;
     if let Some(kind) = special_kind(&m) {
         let through = if target.as_path() != path {
-            format!(" (the symbolic link names {})", target.display())
+            format!(" (the symbolic link names {})", shown(&target))
         } else {
             String::new()
         };
@@ -295,7 +304,7 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<(), FileErro
         if let Some((first, _)) = seen.iter().find(|(_, t)| *t == absolute) {
             return Err(FileError::BadOutput {
                 path: output.to_owned(),
-                reason: format!("it is the same file as the output {}", first.display()),
+                reason: format!("it is the same file as the output {}", shown(first)),
             });
         }
         seen.push((output, absolute));
@@ -341,8 +350,25 @@ impl AtomicFile {
     /// Starts writing `path` (see [`output_target`] for what may be written).
     pub fn create(path: &Path) -> Result<AtomicFile, FileError> {
         let target = output_target(path)?;
-        let dir = parent_dir(&target);
         let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+        let mut f = AtomicFile::temporary(parent_dir(&target), &name, path)?;
+        if let Ok(m) = std::fs::metadata(&target)
+            && let Some(file) = &f.file
+        {
+            // A replaced file keeps its permissions.
+            let _ = file.get_ref().set_permissions(m.permissions());
+        }
+        f.target = target;
+        Ok(f)
+    }
+
+    /// Starts writing a file in `dir` whose name is known only once it is written (see
+    /// [`AtomicFile::commit_as`]); `name` names the temporary file and the errors.
+    pub fn create_unnamed(dir: &Path, name: &str) -> Result<AtomicFile, FileError> {
+        AtomicFile::temporary(dir, name, &dir.join(name))
+    }
+
+    fn temporary(dir: &Path, name: &str, path: &Path) -> Result<AtomicFile, FileError> {
         let n = TEMPORARY_COUNT.fetch_add(1, Ordering::Relaxed);
         let temp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
         let file = {
@@ -355,19 +381,16 @@ impl AtomicFile {
             list.push(temp.clone());
             file
         };
-        if let Ok(m) = std::fs::metadata(&target) {
-            // A replaced file keeps its permissions.
-            let _ = file.set_permissions(m.permissions());
-        }
         let file = Some(BufWriter::with_capacity(1 << 20, file));
-        Ok(AtomicFile { path: path.to_owned(), target, temp, file, committed: false })
+        Ok(AtomicFile { path: path.to_owned(), target: path.to_owned(), temp, file, committed: false })
     }
 
     fn io_err(&self, cause: std::io::Error) -> FileError {
         FileError::Io { path: self.path.clone(), cause }
     }
 
-    /// Flushes, syncs and renames the temporary file over the target.
+    /// Flushes, syncs and renames the temporary file over the target (and syncs the folder,
+    /// so that the rename itself is on disk before anything written after it).
     pub fn commit(mut self) -> Result<(), FileError> {
         let Some(writer) = self.file.take() else { return Ok(()) };
         let file = writer.into_inner().map_err(|e| self.io_err(e.into_error()))?;
@@ -376,7 +399,24 @@ impl AtomicFile {
         std::fs::rename(&self.temp, &self.target).map_err(|e| self.io_err(e))?;
         self.committed = true;
         deregister(&self.temp);
+        sync_folder(parent_dir(&self.target));
         Ok(())
+    }
+
+    /// [`AtomicFile::commit`] to `path` instead (checked as [`AtomicFile::create`] checks).
+    pub fn commit_as(mut self, path: &Path) -> Result<(), FileError> {
+        self.target = output_target(path)?;
+        self.path = path.to_owned();
+        self.commit()
+    }
+}
+
+/// Syncs a folder's entries to disk (a rename in it is durable once this returns); where a
+/// folder cannot be opened for that, nothing is done.
+fn sync_folder(dir: &Path) {
+    #[cfg(unix)]
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
     }
 }
 
@@ -456,19 +496,32 @@ impl OutputFormat {
 }
 
 /// Writes a clip atomically, in the format the path's extension names (`.bvh`, `.glb`, or
-/// `.gltf` with a `.bin` of the same stem); any other extension is refused.
-pub fn write_clip(path: &Path, clip: &Clip, options: &WriteOptions) -> Result<(), FileError> {
+/// `.gltf` with a `.bin` beside it); any other extension is refused. Returns the files
+/// written. See [`write_frames`].
+pub fn write_clip(path: &Path, clip: &Clip, options: &WriteOptions) -> Result<Vec<PathBuf>, FileError> {
+    write_frames(path, clip, options)
+}
+
+/// Writes frames (a clip, or a stream made as it is written) atomically, in the format the
+/// path's extension names; returns the files written.
+///
+/// Nothing is written that cyclify would not read back: a BVH file within the BVH reader's
+/// limits, a glTF within [`crate::formats::gltf::MAX_JOINT_SAMPLES`] joint samples (and a GLB
+/// within its 4 GiB). A `.gltf`'s buffer is written first, under a name made of its content's
+/// hash (`NAME.0123456789abcdef.bin`), then the `.gltf` that names it; so an interrupted
+/// write leaves the old pair reading as before or the new pair complete, and two writers of
+/// the same `.gltf` never mix their buffers. The buffer of the `.gltf` replaced is removed
+/// afterwards when it was one such (named for the same file, not read from, no longer named).
+/// A `.bin` named as one of `options.source`'s files is never written.
+pub fn write_frames(path: &Path, frames: &dyn Frames, options: &WriteOptions) -> Result<Vec<PathBuf>, FileError> {
     let format = OutputFormat::of(path)?;
+    check_output_size(path, format, frames)?;
     if format == OutputFormat::Bvh {
         let mut f = AtomicFile::create(path)?;
-        write_bvh_to(clip, &mut f).map_err(|cause| FileError::Io { path: path.to_owned(), cause })?;
-        return f.commit();
+        write_bvh_to(frames, &mut f).map_err(|cause| FileError::Io { path: path.to_owned(), cause })?;
+        f.commit()?;
+        return Ok(vec![path.to_owned()]);
     }
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "clip".into());
-    let layout = match format {
-        OutputFormat::Gltf => GltfLayout::Separate { bin_uri: uri_of_file_name(&format!("{stem}.bin")) },
-        _ => GltfLayout::Glb,
-    };
     let source = options.source;
     let base_name = source
         .and_then(|s| s.gltf.as_ref().map(|g| g.animation_name().to_string()))
@@ -479,39 +532,164 @@ pub fn write_clip(path: &Path, clip: &Clip, options: &WriteOptions) -> Result<()
                 .map(|a| a.name.rsplit('|').next().unwrap_or(&a.name).to_string())
         })
         .or_else(|| source.and_then(|s| s.path.file_stem()).map(|s| s.to_string_lossy().into_owned()))
-        .unwrap_or_else(|| stem.clone());
+        .unwrap_or_else(|| file_stem(path));
     let name = options.animation_name.map(str::to_string).unwrap_or_else(|| format!("{base_name}_loop"));
-    let same_skeleton = |s: &LoadedClip| s.clip.skeleton().joints() == clip.skeleton().joints();
-    let bytes = match source.and_then(|s| s.gltf.as_ref().filter(|_| same_skeleton(s))) {
-        Some(gltf) => write_gltf_into(gltf, clip, &name, options.replace_animation, &layout)
-            .map_err(|cause| FileError::Gltf { path: path.to_owned(), cause })?,
+    let same_skeleton = |s: &LoadedClip| s.clip.skeleton().joints() == frames.skeleton().joints();
+    let gltf_err = |cause| FileError::Gltf { path: path.to_owned(), cause };
+    let meshes;
+    let output = match source.and_then(|s| s.gltf.as_ref().filter(|_| same_skeleton(s))) {
+        Some(gltf) => GltfOutput::into_source(gltf, frames, &name, options.replace_animation).map_err(gltf_err)?,
         None => {
-            let body = Body::measure(clip, &forward_kinematics(clip), &FootChoice::Auto).ok();
+            let rest = rest_clip(frames);
+            let body = rest.as_ref().and_then(|c| Body::measure(c, &forward_kinematics(c), &FootChoice::Auto).ok());
             let meters_per_unit = source
                 .and_then(|s| s.meters_per_unit)
                 .or_else(|| body.as_ref().map(|b| b.unit.meters_per_unit()))
                 .unwrap_or(1.0);
-            let meshes = match source.filter(|s| !s.meshes.is_empty() && same_skeleton(s)) {
+            meshes = match source.filter(|s| !s.meshes.is_empty() && same_skeleton(s)) {
                 Some(s) => s.meshes.clone(),
-                None => rest_bone_mesh(clip, body.as_ref()).into_iter().collect(),
+                None => rest.as_ref().and_then(|c| rest_bone_mesh(c, body.as_ref())).into_iter().collect(),
             };
-            write_gltf_new(clip, &meshes, meters_per_unit, &name, &layout)
+            GltfOutput::new_document(frames, &meshes, meters_per_unit, &name)
         }
     };
-    if let Some(bin) = &bytes.bin {
-        write_atomic(&path.with_file_name(format!("{stem}.bin")), bin)?;
+    let inputs: Vec<&Path> = source.map(|s| s.files().iter().map(PathBuf::as_path).collect()).unwrap_or_default();
+    match format {
+        OutputFormat::Gltf => write_gltf_pair(path, &output, &inputs),
+        _ => {
+            let mut f = AtomicFile::create(path)?;
+            output.write_glb(&mut f).map_err(|cause| FileError::Io { path: path.to_owned(), cause })?;
+            f.commit()?;
+            Ok(vec![path.to_owned()])
+        }
     }
-    write_atomic(path, &bytes.main)
 }
 
-/// The files writing `path` creates: the file, and for `.gltf` its `.bin` beside it.
-pub fn output_files(path: &Path) -> Vec<PathBuf> {
-    let mut out = vec![path.to_owned()];
-    if matches!(OutputFormat::of(path), Ok(OutputFormat::Gltf)) {
-        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "clip".into());
-        out.push(path.with_file_name(format!("{stem}.bin")));
+fn file_stem(path: &Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "clip".into())
+}
+
+/// A clip that stands for `frames` in the body measure and the box mesh: their
+/// representative, else their first frame.
+fn rest_clip(frames: &dyn Frames) -> Option<Clip> {
+    if let Some(c) = frames.representative() {
+        return Some(c.clone());
     }
-    out
+    let sk = frames.skeleton();
+    let rotations = (0..sk.len()).map(|j| frames.rotation(0, crate::model::JointId(j))).collect();
+    let translations = sk.translated_joints().iter().map(|j| frames.translation(0, *j)).collect();
+    Clip::new(frames.skeleton_arc().clone(), frames.frame_time_secs(), rotations, translations).ok()
+}
+
+/// Refuses an output cyclify would not read back (see [`write_frames`]), before anything is
+/// written.
+fn check_output_size(path: &Path, format: OutputFormat, frames: &dyn Frames) -> Result<(), FileError> {
+    use crate::formats::bvh;
+    let sk = frames.skeleton();
+    let (count, joints) = (frames.frame_count(), sk.len());
+    let bad = |reason: String| Err(FileError::BadOutput { path: path.to_owned(), reason });
+    match format {
+        OutputFormat::Bvh => {
+            let depth = sk.max_depth();
+            if joints > bvh::MAX_JOINTS || depth > bvh::MAX_DEPTH {
+                return bad(format!(
+                    "the skeleton has {joints} joints nested {depth} deep; a BVH file holds at most {} joints nested \
+                     {} deep (write .glb or .gltf)",
+                    bvh::MAX_JOINTS,
+                    bvh::MAX_DEPTH
+                ));
+            }
+            if count > bvh::MAX_FRAMES || count.saturating_mul(joints) > bvh::MAX_JOINT_FRAMES {
+                return bad(format!(
+                    "it would hold {count} frames of {joints} joints; a BVH file holds at most {} frames and {} joint \
+                     rotations, what cyclify reads back",
+                    bvh::MAX_FRAMES,
+                    bvh::MAX_JOINT_FRAMES
+                ));
+            }
+        }
+        OutputFormat::Glb | OutputFormat::Gltf => {
+            let limit = crate::formats::gltf::MAX_JOINT_SAMPLES;
+            if count.saturating_mul(joints) > limit {
+                return bad(format!(
+                    "it would hold {count} frames of {joints} joints, more than the {limit} joint samples cyclify reads \
+                     back from a glTF file"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Writes a `.gltf` and its `.bin` as a unit (see [`write_frames`]); returns both paths.
+fn write_gltf_pair(path: &Path, output: &GltfOutput, inputs: &[&Path]) -> Result<Vec<PathBuf>, FileError> {
+    let dir = parent_dir(path).to_owned();
+    let stem = file_stem(path);
+    let replaced = referenced_files(path);
+    let io_err = |p: &Path| {
+        let p = p.to_owned();
+        move |cause| FileError::Io { path: p, cause }
+    };
+    let mut temp = AtomicFile::create_unnamed(&dir, &format!("{stem}.bin"))?;
+    let mut hashing = Hashing { inner: &mut temp, hasher: blake3::Hasher::new() };
+    output.write_bin(&mut hashing).map_err(io_err(path))?;
+    let hash = hashing.hasher.finalize();
+    let bin_name = format!("{stem}.{}.bin", &hash.to_hex()[..16]);
+    let bin_path = dir.join(&bin_name);
+    if let Some(input) = inputs.iter().find(|i| same_file(i, &bin_path)) {
+        return Err(FileError::OutputIsInput { output: bin_path, input: input.to_path_buf() });
+    }
+    let already = std::fs::metadata(&bin_path).is_ok_and(|m| m.is_file() && m.len() == output.bin_length() as u64)
+        && std::fs::read(&bin_path).is_ok_and(|b| blake3::hash(&b) == hash);
+    if already {
+        // The same bytes under the same name: nothing to replace.
+        drop(temp);
+    } else {
+        temp.commit_as(&bin_path)?;
+    }
+    write_atomic(path, &output.json(Some(&uri_of_file_name(&bin_name))))?;
+    // The replaced document's own buffer, if it was one of ours and nothing else needs it.
+    let now = referenced_files(path);
+    let kept = std::fs::canonicalize(&bin_path).ok();
+    for old in replaced {
+        let ours = old.file_name().and_then(|n| n.to_str()).is_some_and(|n| is_hashed_bin_name(n, &stem));
+        if ours && Some(&old) != kept.as_ref() && !now.contains(&old) && !inputs.iter().any(|i| same_file(i, &old)) {
+            let _ = std::fs::remove_file(&old);
+        }
+    }
+    Ok(vec![path.to_owned(), bin_path])
+}
+
+/// True for `STEM.<16 hex digits>.bin`, the name [`write_frames`] gives a `.gltf`'s buffer.
+fn is_hashed_bin_name(name: &str, stem: &str) -> bool {
+    name.strip_prefix(stem)
+        .and_then(|r| r.strip_prefix('.'))
+        .and_then(|r| r.strip_suffix(".bin"))
+        .is_some_and(|h| h.len() == 16 && h.bytes().all(|b| b.is_ascii_hexdigit()))
+}
+
+/// A writer that hashes what passes through it.
+struct Hashing<'a, W: Write> {
+    inner: &'a mut W,
+    hasher: blake3::Hasher,
+}
+
+impl<W: Write> Write for Hashing<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// The files writing `path` replaces, as far as they are known before it is written: the
+/// file itself (a `.gltf`'s buffer gets a new name of its own, see [`write_frames`]).
+pub fn output_files(path: &Path) -> Vec<PathBuf> {
+    vec![path.to_owned()]
 }
 
 /// A box around every bone of the skeleton's rest pose (its offsets, no rotation), which is
@@ -536,21 +714,10 @@ fn rest_bone_mesh(clip: &Clip, body: Option<&Body>) -> Option<SkinnedMesh> {
 }
 
 impl LoadedClip {
-    /// The files the clip was read from: the file itself and, for a `.gltf`, the buffers and
-    /// images it refers to beside it (an output must be none of them).
-    pub fn files(&self) -> Vec<PathBuf> {
-        let mut files = vec![self.path.clone()];
-        let Some(gltf) = self.gltf.as_ref().filter(|_| self.format == Format::Gltf) else { return files };
-        let dir = self.path.parent().map(Path::to_owned).unwrap_or_default();
-        for list in ["buffers", "images"] {
-            let uris = gltf.json.get(list).and_then(|v| v.as_array()).into_iter().flatten();
-            for uri in uris.filter_map(|x| x.get("uri").and_then(|u| u.as_str())) {
-                if !uri.starts_with("data:") {
-                    files.push(dir.join(file_name_of_uri(uri)));
-                }
-            }
-        }
-        files
+    /// The files the clip was read from: the file itself and, for a glTF, every buffer and
+    /// image it refers to (an output must be none of them).
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
     }
 }
 
@@ -592,4 +759,7 @@ pub struct LoadedClip {
     pub gltf: Option<GltfSource>,
     /// Metres per unit of the clip's lengths, when the format says (glTF and FBX: 1).
     pub meters_per_unit: Option<f32>,
+    /// The files it was read from: the file as given, then (canonical) each file a glTF refers
+    /// to.
+    pub(crate) files: Vec<PathBuf>,
 }

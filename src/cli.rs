@@ -1,5 +1,14 @@
 //! The command line: `cyclify [FILE]` starts the editor; subcommands do the work headless.
 
+/// `eprintln!` that never panics: a message that cannot be shown (stderr closed, or on a full
+/// disk) is dropped, and the command's outcome stands.
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 use crate::cyclify::{
     CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, RootBlend, RootMode, SeamFigures, Stream,
     WeightCurve,
@@ -111,7 +120,7 @@ impl ReadArgs {
     pub fn read(&self, path: &std::path::Path) -> Result<LoadedClip> {
         let file = read_clip_with(path, &self.options())?;
         for w in &file.warnings {
-            eprintln!("warning: {}: {}", shown(&path), escaped(w));
+            note!("warning: {}: {}", shown(&path), escaped(w));
         }
         Ok(file)
     }
@@ -251,7 +260,7 @@ pub fn run(command: Command) -> Result<()> {
                 replace_animation,
             };
             let written = write_clip(&output, &file.clip, &options)?;
-            eprintln!(
+            note!(
                 "wrote {} ({} frames, {} joints)",
                 listed(&written),
                 file.clip.frame_count(),
@@ -428,7 +437,7 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
     let options = WriteOptions { source: Some(&file), animation_name: None, replace_animation: args.replace_animation };
     let written = write_frames(&args.output, &out, &options)?;
     print_report(&args.input, &report);
-    eprintln!("wrote {} ({} frames)", listed(&written), out.frame_count());
+    note!("wrote {} ({} frames)", listed(&written), out.frame_count());
     Ok(())
 }
 
@@ -797,7 +806,7 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
         }
         out.flush()?;
         for (path, why) in &failures {
-            eprintln!("{}", named(path, why));
+            note!("{}", named(path, why));
         }
         anyhow::bail!("{} of {total} clips produced no loop", failures.len());
     }

@@ -13,7 +13,9 @@ fn main() -> std::process::ExitCode {
         Ok(Ok(())) => std::process::ExitCode::SUCCESS,
         Ok(Err(e)) if closed_pipe(&e) => end_as_closed_pipe(),
         Ok(Err(e)) => {
-            eprintln!("error: {}", cyclify::text::escaped_keeping_lines(&format!("{e:#}")));
+            // Shown if it can be; the exit status says it either way.
+            use std::io::Write as _;
+            let _ = writeln!(std::io::stderr(), "error: {}", cyclify::text::escaped_keeping_lines(&format!("{e:#}")));
             std::process::ExitCode::FAILURE
         }
         Err(panic) if is_closed_pipe_message(panic.as_ref()) => end_as_closed_pipe(),

@@ -11,6 +11,8 @@
 //! run on demand).
 
 mod common;
+#[path = "hostile/scene.rs"]
+mod scene;
 
 use cyclify::formats::{read_bvh, write_bvh};
 use std::collections::BTreeMap;
@@ -42,7 +44,20 @@ struct Run {
 }
 
 fn run(args: &[&std::ffi::OsStr], dir: &Path) -> Run {
-    let mut child = Command::new(BIN)
+    run_with(&[], args, dir)
+}
+
+/// [`run`] under another command (`prefix`, such as `prlimit --as=...`), which runs the binary.
+fn run_with(prefix: &[std::ffi::OsString], args: &[&std::ffi::OsStr], dir: &Path) -> Run {
+    let mut command = match prefix.split_first() {
+        Some((program, rest)) => {
+            let mut c = Command::new(program);
+            c.args(rest).arg(BIN);
+            c
+        }
+        None => Command::new(BIN),
+    };
+    let mut child = command
         .args(args)
         .current_dir(dir)
         .env("RUST_BACKTRACE", "0")
@@ -110,6 +125,8 @@ struct Case {
     expect: Expect,
     /// Text that must appear on stderr when the run fails with exit 1 (the file it is about).
     names: Option<String>,
+    /// A command the binary runs under (`prlimit --as=...`), or none.
+    prefix: Vec<std::ffi::OsString>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -122,6 +139,7 @@ enum Outcome {
     Signal,
     Timeout,
     ChangedInput,
+    RawControl,
     BadMessage,
     InvalidOutput,
     Unexpected,
@@ -137,6 +155,7 @@ impl Outcome {
             Outcome::Signal => "KILLED BY A SIGNAL",
             Outcome::Timeout => "TIMED OUT",
             Outcome::ChangedInput => "CHANGED AN INPUT",
+            Outcome::RawControl => "CONTROL CHARACTER SHOWN RAW",
             Outcome::BadMessage => "ERROR WITHOUT FILE OR REASON",
             Outcome::InvalidOutput => "INVALID OUTPUT",
             Outcome::Unexpected => "NOT THE EXPECTED OUTCOME",
@@ -170,7 +189,7 @@ fn cases_len(span: &str) -> String {
 
 fn judge(case: &Case, dir: &Path) -> (Outcome, String) {
     let before = snapshot(&case.inputs);
-    let r = run(&case.args.iter().map(|a| a.as_os_str()).collect::<Vec<_>>(), dir);
+    let r = run_with(&case.prefix, &case.args.iter().map(|a| a.as_os_str()).collect::<Vec<_>>(), dir);
     let detail = format!("status {:?} signal {:?}\nstderr: {}", r.status, r.signal, r.stderr.trim());
     if r.timed_out {
         return (Outcome::Timeout, detail);
@@ -184,12 +203,20 @@ fn judge(case: &Case, dir: &Path) -> (Outcome, String) {
     if snapshot(&case.inputs) != before {
         return (Outcome::ChangedInput, detail);
     }
+    // Names and messages reach the terminal with their control characters escaped.
+    if [&r.stdout, &r.stderr].iter().any(|t| t.chars().any(|c| c.is_control() && c != '\n' && c != '\t')) {
+        return (Outcome::RawControl, detail);
+    }
     let outcome = match r.status {
         Some(0) => {
             if let Some(o) = &case.output {
-                match std::fs::read(o).map(|b| read_bvh(&b)) {
-                    Ok(Ok(_)) => {}
-                    _ => return (Outcome::InvalidOutput, detail),
+                let reads = if o.extension().is_some_and(|e| e == "bvh") {
+                    std::fs::read(o).is_ok_and(|b| read_bvh(&b).is_ok())
+                } else {
+                    cyclify::io::read_clip(o).is_ok()
+                };
+                if !reads {
+                    return (Outcome::InvalidOutput, detail);
                 }
             } else if r.stdout.trim().is_empty() {
                 return (Outcome::InvalidOutput, format!("nothing printed\n{detail}"));
@@ -648,7 +675,11 @@ fn run_all(cases: &[Case], dir: &Path) -> Vec<(&'static str, String, Outcome, St
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(case) = cases.get(i) else { break };
+                    let start = Instant::now();
                     let (outcome, detail) = judge(case, dir);
+                    if std::env::var_os("CYCLIFY_TIME_CASES").is_some() {
+                        eprintln!("{:8.2} s  {} / {}", start.elapsed().as_secs_f64(), case.class, case.name);
+                    }
                     results.lock().unwrap().push((i, case.class, case.name.clone(), outcome, detail));
                 }
             });
@@ -689,6 +720,7 @@ fn path_cases(dir: &Path, walker: &Path) -> Vec<Case> {
             output,
             expect,
             names: names.map(str::to_string),
+            prefix: Vec::new(),
         });
     };
 
@@ -1028,6 +1060,7 @@ fn hostile_corpus_through_the_cli() {
                 output: (sub != "events").then_some(out),
                 expect,
                 names: Some(path.file_name().unwrap().to_string_lossy().into_owned()),
+                prefix: Vec::new(),
             });
         }
     }
@@ -1035,19 +1068,25 @@ fn hostile_corpus_through_the_cli() {
     std::fs::write(&walker, walker_bvh()).unwrap();
     cases.extend(path_cases(&dir, &walker));
     let results = run_all(&cases, &dir);
+    let failed = print_table(&format!("{} files", files.len()), &results);
+    assert!(files.len() >= 150, "the corpus has {} files", files.len());
+    // No run left a temporary file behind.
+    let strays = temporary_files(&dir);
+    assert!(strays.is_empty(), "temporary files left behind: {strays:?}");
+    assert!(failed == 0, "{failed} of {} runs failed the standard (listed above)", results.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
 
-    // The table: cases by class and outcome.
+/// Prints the table of runs by class and outcome, then the failures; returns how many failed.
+fn print_table(label: &str, results: &[(&'static str, String, Outcome, String)]) -> usize {
     let mut table: BTreeMap<&str, BTreeMap<Outcome, usize>> = BTreeMap::new();
-    for (class, _, outcome, _) in &results {
+    for (class, _, outcome, _) in results {
         *table.entry(class).or_default().entry(*outcome).or_default() += 1;
     }
-    let outcomes: Vec<Outcome> = {
-        let mut o: Vec<Outcome> = results.iter().map(|r| r.2).collect();
-        o.sort();
-        o.dedup();
-        o
-    };
-    println!("\n{} files, {} runs", files.len(), results.len());
+    let mut outcomes: Vec<Outcome> = results.iter().map(|r| r.2).collect();
+    outcomes.sort();
+    outcomes.dedup();
+    println!("\n{label}, {} runs", results.len());
     print!("| class |");
     for o in &outcomes {
         print!(" {} |", o.name());
@@ -1065,11 +1104,45 @@ fn hostile_corpus_through_the_cli() {
     for (class, name, outcome, detail) in &failures {
         println!("\n{class} / {name}: {}\n{detail}", outcome.name());
     }
-    assert!(files.len() >= 150, "the corpus has {} files", files.len());
-    // No run left a temporary file behind.
+    failures.len()
+}
+
+/// The scene-file classes (see `hostile/scene.rs`): every run ends cleanly, no input changes,
+/// and no file written holds the bytes of the canary two folders above every glTF.
+#[test]
+fn scene_corpus_through_the_cli() {
+    assert!(
+        Command::new("prlimit").arg("--version").output().is_ok_and(|o| o.status.success()),
+        "this test needs prlimit (util-linux) to cap the memory cases' address space"
+    );
+    let dir = scratch("hostile-scene");
+    let cases = scene::cases(&dir);
+    let scenarios: std::collections::BTreeSet<&str> =
+        cases.iter().map(|c| c.name.split(" [").next().unwrap_or(&c.name)).collect();
+    let results = run_all(&cases, &dir);
+    let failed = print_table(&format!("{} scene-file cases", scenarios.len()), &results);
+    // No written file holds the canary's bytes.
+    let mut leaks = Vec::new();
+    let mut stack = vec![dir.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let (p, t) = (e.path(), e.file_type().unwrap());
+            if t.is_dir() {
+                stack.push(p);
+            } else if t.is_file()
+                && p.file_name().is_none_or(|n| n != scene::CANARY_NAME)
+                && e.metadata().is_ok_and(|m| m.len() < 1 << 30)
+                && std::fs::read(&p).is_ok_and(|b| b.windows(scene::CANARY.len()).any(|w| w == scene::CANARY))
+            {
+                leaks.push(p);
+            }
+        }
+    }
+    assert!(leaks.is_empty(), "files holding the canary's bytes: {leaks:?}");
+    assert!(scenarios.len() >= 60, "the scene classes have {} cases", scenarios.len());
     let strays = temporary_files(&dir);
     assert!(strays.is_empty(), "temporary files left behind: {strays:?}");
-    assert!(failures.is_empty(), "{} of {} runs failed the standard (listed above)", failures.len(), results.len());
+    assert!(failed == 0, "{failed} of {} runs failed the standard (listed above)", results.len());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -451,11 +451,21 @@ impl Cyclifier {
         (a, b.min(self.clip.duration_secs() - self.clip.frame_time_secs()))
     }
 
-    /// Refuses a cycle `[a, b)` of fewer frames than a loop needs.
+    /// Refuses a cycle `[a, b)` of fewer frames than a loop needs, or of more joint samples
+    /// than [`super::MAX_LOOP_SAMPLES`].
     fn long_enough(&self, a: f64, b: f64) -> Result<(), CyclifyError> {
         let frames = (b - a) / self.clip.frame_time_secs();
         if frames < super::MIN_LOOP_FRAMES as f64 - 0.5 {
             return Err(CyclifyError::CycleTooShort { start_secs: a, end_secs: b, frames });
+        }
+        let joints = self.clip.skeleton().len();
+        if frames * joints as f64 > super::MAX_LOOP_SAMPLES as f64 {
+            return Err(CyclifyError::CycleTooLong {
+                start_secs: a,
+                end_secs: b,
+                frames: frames.round() as usize,
+                joints,
+            });
         }
         Ok(())
     }
@@ -499,6 +509,7 @@ impl Cyclifier {
                     _ => best,
                 };
                 let cycle = candidates[index].cycle.clone();
+                self.long_enough(cycle.start(), cycle.end())?;
                 Ok((candidates, Some(index), cycle))
             }
         }

@@ -42,6 +42,12 @@ use crate::model::ModelError;
 /// need neighbouring frames either side of it).
 pub const MIN_LOOP_FRAMES: usize = 8;
 
+/// The most joint samples (frames times joints) a loop may hold: 1,048,576, almost five
+/// minutes at 120 fps of a 30-joint skeleton. Every method makes a loop of the cycle's length
+/// and `auto` keeps them side by side while it compares them, so this bounds what looping
+/// takes (about 300 MB) whatever span `--cycle` names.
+pub const MAX_LOOP_SAMPLES: usize = 1 << 20;
+
 /// Why a loop could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum CyclifyError {
@@ -64,6 +70,11 @@ pub enum CyclifyError {
          {MIN_LOOP_FRAMES} (check the key events or the span)"
     )]
     CycleTooShort { start_secs: f64, end_secs: f64, frames: f64 },
+    #[error(
+        "the cycle {start_secs:.3}..{end_secs:.3} s spans {frames} frames of {joints} joints, more than the \
+         {MAX_LOOP_SAMPLES} joint samples a loop may hold; choose a shorter cycle"
+    )]
+    CycleTooLong { start_secs: f64, end_secs: f64, frames: usize, joints: usize },
     #[error("the neighbour fraction is {0}; it must be a number above 0 and at most 0.5 (of the cycle)")]
     BadNeighbourFraction(f64),
     /// A method's own error, already worded (it names the method).

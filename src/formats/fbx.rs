@@ -11,6 +11,7 @@
 use super::gltf::{AnimationChoice, AnimationInfo, MAX_JOINT_SAMPLES, SceneReadOptions, smooth_normals};
 use super::scene::{Forest, NodeSkeleton, joint_name, key_interval, leaf_tips};
 use crate::model::{Clip, INFLUENCES, MeshError, ModelError, SkinnedMesh};
+use crate::text::escaped;
 use glam::{DMat4, DQuat, DVec3, Mat4, Vec3};
 use std::collections::{HashMap, HashSet};
 
@@ -31,6 +32,12 @@ pub struct FbxFile {
 pub enum FbxError {
     #[error("corrupt or unreadable FBX: {0}")]
     Parse(String),
+    #[error(
+        "reading the file would take more than the {} MiB cyclify allows for an FBX scene (a compressed array \
+         inflates past it, or the scene is that large)",
+        MAX_UFBX_BYTES >> 20
+    )]
+    TooBig,
     #[error("the file has no animation (take): nothing to loop")]
     NoAnimation,
     #[error("no take {wanted}; the file has {available}")]
@@ -107,9 +114,12 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         ..Default::default()
     };
     let scene = ufbx::load_memory(bytes, opts).map_err(|e| {
+        if matches!(e.type_, ufbx::ErrorType::MemoryLimit | ufbx::ErrorType::AllocationLimit) {
+            return FbxError::TooBig;
+        }
         let what = e.description.to_string();
         let info = e.info().to_string();
-        FbxError::Parse(if info.is_empty() { what } else { format!("{what} ({info})") })
+        FbxError::Parse(escaped(&if info.is_empty() { what } else { format!("{what} ({info})") }).into_owned())
     })?;
     let mut warnings = Vec::new();
 

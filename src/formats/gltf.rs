@@ -488,8 +488,12 @@ pub fn read_gltf(
     };
     let span = ((t1 - t0) / dt).round();
     let frames = span as usize + 1;
-    if !span.is_finite() || frames.saturating_mul(skeleton_nodes.len().max(1)) > MAX_JOINT_SAMPLES {
-        return Err(GltfError::TooLong { frames, joints: skeleton_nodes.len(), limit: MAX_JOINT_SAMPLES });
+    // Animated nodes above the root are composed on every frame: they count as joints.
+    let is_animated = |n: &usize| (0..3u8).any(|p| tracks.contains_key(&(*n, p)));
+    let first_animated_above = above.iter().position(is_animated).unwrap_or(above.len());
+    let sampled = skeleton_nodes.len().max(1) + (above.len() - first_animated_above);
+    if !span.is_finite() || frames.saturating_mul(sampled) > MAX_JOINT_SAMPLES {
+        return Err(GltfError::TooLong { frames, joints: sampled, limit: MAX_JOINT_SAMPLES });
     }
 
     let rest_local: HashMap<usize, (DVec3, DQuat, DVec3)> =
@@ -511,9 +515,15 @@ pub fn read_gltf(
         }
         DMat4::from_scale_rotation_translation(s, r, tr)
     };
+    // The nodes above the root down to the first animated one compose to the same transform on
+    // every frame: composed once (a long chain above a skeleton costs nothing per frame).
+    let static_above = above
+        .iter()
+        .take(first_animated_above)
+        .fold(DMat4::IDENTITY, |m, &n| m * local_at(n, None, &mut HashMap::new()));
     let pose = |t: Option<f64>, cursor: &mut HashMap<(usize, u8), usize>, out: &mut Vec<DMat4>| {
-        let mut world_above = DMat4::IDENTITY;
-        for &n in &above {
+        let mut world_above = static_above;
+        for &n in &above[first_animated_above..] {
             world_above *= local_at(n, t, cursor);
         }
         let start = out.len();

@@ -622,16 +622,20 @@ fn check_output_size(path: &Path, format: OutputFormat, frames: &dyn Frames) -> 
 }
 
 /// Writes a `.gltf` and its `.bin` as a unit (see [`write_frames`]); returns both paths.
+///
+/// Both are written to temporary files first. Then, holding a lock on the folder (so that two
+/// writers of the same `.gltf` take their turns), the `.bin` is renamed into place, then the
+/// `.gltf`, and only then is the buffer of the `.gltf` it replaced removed: at every point the
+/// `.gltf` in place names a `.bin` that is there.
 fn write_gltf_pair(path: &Path, output: &GltfOutput, inputs: &[&Path]) -> Result<Vec<PathBuf>, FileError> {
     let dir = parent_dir(path).to_owned();
     let stem = file_stem(path);
-    let replaced = referenced_files(path);
     let io_err = |p: &Path| {
         let p = p.to_owned();
         move |cause| FileError::Io { path: p, cause }
     };
-    let mut temp = AtomicFile::create_unnamed(&dir, &format!("{stem}.bin"))?;
-    let mut hashing = Hashing { inner: &mut temp, hasher: blake3::Hasher::new() };
+    let mut bin = AtomicFile::create_unnamed(&dir, &format!("{stem}.bin"))?;
+    let mut hashing = Hashing { inner: &mut bin, hasher: blake3::Hasher::new() };
     output.write_bin(&mut hashing).map_err(io_err(path))?;
     let hash = hashing.hasher.finalize();
     let bin_name = format!("{stem}.{}.bin", &hash.to_hex()[..16]);
@@ -639,25 +643,32 @@ fn write_gltf_pair(path: &Path, output: &GltfOutput, inputs: &[&Path]) -> Result
     if let Some(input) = inputs.iter().find(|i| same_file(i, &bin_path)) {
         return Err(FileError::OutputIsInput { output: bin_path, input: input.to_path_buf() });
     }
-    let already = std::fs::metadata(&bin_path).is_ok_and(|m| m.is_file() && m.len() == output.bin_length() as u64)
-        && std::fs::read(&bin_path).is_ok_and(|b| blake3::hash(&b) == hash);
-    if already {
-        // The same bytes under the same name: nothing to replace.
-        drop(temp);
-    } else {
-        temp.commit_as(&bin_path)?;
-    }
-    write_atomic(path, &output.json(Some(&uri_of_file_name(&bin_name))))?;
-    // The replaced document's own buffer, if it was one of ours and nothing else needs it.
-    let now = referenced_files(path);
+    let mut gltf = AtomicFile::create(path)?;
+    gltf.write_all(&output.json(Some(&uri_of_file_name(&bin_name)))).map_err(io_err(path))?;
+    let _lock = FolderLock::new(&dir);
+    let replaced = referenced_files(path);
+    bin.commit_as(&bin_path)?;
+    gltf.commit()?;
+    // The replaced document's own buffer, when it was one of ours and nothing here needs it.
     let kept = std::fs::canonicalize(&bin_path).ok();
     for old in replaced {
         let ours = old.file_name().and_then(|n| n.to_str()).is_some_and(|n| is_hashed_bin_name(n, &stem));
-        if ours && Some(&old) != kept.as_ref() && !now.contains(&old) && !inputs.iter().any(|i| same_file(i, &old)) {
+        if ours && Some(&old) != kept.as_ref() && !inputs.iter().any(|i| same_file(i, &old)) {
             let _ = std::fs::remove_file(&old);
         }
     }
     Ok(vec![path.to_owned(), bin_path])
+}
+
+/// An advisory lock on a folder, held until dropped (and by the system until the process
+/// ends, however it ends): writers of `.gltf` pairs in one folder take turns to put theirs in
+/// place. Where the folder cannot be locked, nothing is held.
+struct FolderLock(#[allow(dead_code)] Option<File>);
+
+impl FolderLock {
+    fn new(dir: &Path) -> FolderLock {
+        FolderLock(File::open(dir).ok().filter(|f| f.lock().is_ok()))
+    }
 }
 
 /// True for `STEM.<16 hex digits>.bin`, the name [`write_frames`] gives a `.gltf`'s buffer.

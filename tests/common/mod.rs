@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+pub mod fbx;
+
 /// The shared clip folder (`../shared/clips` beside the checkout, or `$CYCLIFY_CLIPS`).
 /// Tests that need it fail, with this message, when it is missing: CI always has it.
 pub fn shared_clips() -> PathBuf {

@@ -491,10 +491,14 @@ fn export_as_writes_glb_and_gltf_that_read_back_and_pass_the_validator() {
     assert_eq!(PathBuf::from(h.state().export.path.trim()), gltf, "the export starts in the input's format");
     h.get_by_label("Export").click();
     h.run();
-    let bin = dir.join("cmu-131_03.loop.bin");
+    // Its buffer is named after its content, beside it.
+    let written: serde_json::Value = serde_json::from_slice(&std::fs::read(&gltf).unwrap()).unwrap();
+    let bin_name = written["buffers"][0]["uri"].as_str().unwrap().to_string();
+    assert!(bin_name.starts_with("cmu-131_03.loop.") && bin_name.ends_with(".bin"), "{bin_name}");
+    let bin = dir.join(&bin_name);
     assert!(gltf.is_file() && bin.is_file(), "no .gltf and .bin in {}", dir.display());
     let text = &h.state().toast.as_ref().unwrap().text;
-    assert!(text.contains("cmu-131_03.loop.gltf and cmu-131_03.loop.bin"), "{text}");
+    assert!(text.contains(&format!("cmu-131_03.loop.gltf and {bin_name}")), "{text}");
     let c = h.state().computed.as_ref().unwrap();
     let l = c.report.result.clip.frame_count();
     let expected = stream(&c.rig, &c.report.result, 2, RootMode::Travel).unwrap().slice(0, l + 1);

@@ -215,8 +215,8 @@ pub fn export_to(app: &mut EditorApp, path: &Path, s: &ExportState) -> Result<us
     let Some(doc) = &app.document else { bail!("no clip is open") };
     let format = Format::of(path).ok_or_else(|| crate::io::FileError::CannotWrite { path: path.to_owned() })?;
     let s = &ExportState { format, ..s.clone() };
-    // Never over the open clip or a file it was read with (a .gltf's .bin), through a link to
-    // one of them, nor a folder or a device.
+    // Never over the open clip or a file it was read with (a .gltf's buffers and images),
+    // through a link to one of them, nor a folder or a device.
     let inputs = doc.file.files();
     let outputs = output_files(path);
     check_outputs(
@@ -229,12 +229,12 @@ pub fn export_to(app: &mut EditorApp, path: &Path, s: &ExportState) -> Result<us
         animation_name: None,
         replace_animation: s.replace_animation && doc.file.gltf.is_some(),
     };
-    write_clip(path, &clip, &options)?;
+    let written = write_clip(path, &clip, &options)?;
     let frames = clip.frame_count();
     app.last_export = Some(path.to_owned());
     let where_ = path.parent().map(|p| p.display().to_string()).unwrap_or_default();
     let names: Vec<String> =
-        outputs.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect();
+        written.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect();
     // A glTF's last key closes the loop: it lasts (keys - 1) frame times.
     let (count, secs) = if format.closing_key() {
         (format!("{frames} keys"), (frames - 1) as f64 * clip.frame_time_secs())

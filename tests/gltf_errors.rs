@@ -228,7 +228,10 @@ fn missing_bin() {
 fn uri_that_is_not_a_file_beside_the_gltf() {
     let mut doc = good();
     doc["buffers"][0]["uri"] = json!("https://example.com/walk.bin");
-    expect(&Case::new("remote").json_error(&doc), &["buffer 0", "not a relative file reference"]);
+    expect(
+        &Case::new("remote").json_error(&doc),
+        &["buffer 0", "names the scheme 'https:'", "inside the glTF's folder"],
+    );
 }
 
 #[test]

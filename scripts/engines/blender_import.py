@@ -13,7 +13,10 @@ for path in files:
     scene.render.fps_base = scene.render.fps / ours["fps"]
     bpy.ops.import_scene.gltf(filepath=path)
     arm = next(o for o in scene.objects if o.type == 'ARMATURE')
-    action = bpy.data.actions.get(ours["animation"]) or next(a for a in bpy.data.actions if a.name.startswith(ours["animation"]))
+    # The armature's own action of that animation (Blender also makes object actions, named
+    # ANIMATION_OBJECT, for animated nodes that are not bones).
+    bone_actions = [a for a in bpy.data.actions if any(fc.data_path.startswith("pose.bones") for fc in a.fcurves)]
+    action = next((a for a in bone_actions if a.name == ours["animation"]), None) or next(a for a in bone_actions if a.name.startswith(ours["animation"]))
     arm.animation_data.action = action
     start, end = action.frame_range
     bones = [b.name for b in arm.pose.bones]

@@ -2,7 +2,8 @@
 meant (FILE.ours.json), and checks the loop conventions: joint names kept, an explicit closing
 key at (keys - 1) / fps equal to the first pose moved on the ground by the loop delta (or the
 first pose itself in place), no pop when a player wraps an in-place loop by time.
-Exits non-zero when a check fails."""
+With --require blender,three a missing FILE.blender.json or FILE.three.json (the engine did not
+run) is a failure, not a skipped comparison. Exits non-zero when a check fails."""
 import json, math, os, sys
 
 
@@ -37,7 +38,12 @@ def check(ok, what):
         failed.append(what)
 
 
-for path in sys.argv[1:]:
+args = sys.argv[1:]
+required = set()
+if args and args[0] == "--require":
+    required = set(args[1].split(","))
+    args = args[2:]
+for path in args:
     ours = json.load(open(path + ".ours.json"))
     frames = ours["frames"]
     n = len(frames)
@@ -49,6 +55,8 @@ for path in sys.argv[1:]:
     check(res < 1e-4 * height, f"closing key = first pose moved by yaw {yaw:.1f} deg, travel {travel / height:.3f} heights (residual {res / height:.1e})")
     if in_place:
         check(travel < 1e-5 * height and abs(yaw) < 1e-3, "in place: no travel or turn per loop")
+    for engine in sorted(required):
+        check(os.path.exists(f"{path}.{engine}.json"), f"{engine}: read the file (wrote {os.path.basename(path)}.{engine}.json)")
     if os.path.exists(path + ".blender.json"):
         bl = json.load(open(path + ".blender.json"))
         check(set(ours["names"]) <= set(bl["bones"]), "Blender: every joint is a bone of the same name")

@@ -107,9 +107,11 @@ failed=0
 for p in "${plays[@]}"; do
   read -r f hips carried mode_godot mode_three mode_blender <<<"$p"
   fps=$(python3 -c "import json; print(json.load(open('$out/$f.ours.json'))['fps'])")
-  gargs=(scene="res://input/$f" loops="$loops" fps="$fps" bones="$hips")
-  targs=(--loops "$loops" --fps "$fps" --bones "$hips")
-  bargs=(--loops "$loops" --fps "$fps" --bones "$hips")
+  bones=$hips
+  [ "$carried" = - ] || [ "$carried" = "$hips" ] || bones=$hips,$carried
+  gargs=(scene="res://input/$f" loops="$loops" fps="$fps" bones="$bones")
+  targs=(--loops "$loops" --fps "$fps" --bones "$bones")
+  bargs=(--loops "$loops" --fps "$fps" --bones "$bones")
   [ "$mode_godot" = wrap ] || gargs+=(root_motion="$carried")
   [ "$mode_three" = wrap ] || targs+=(--root-motion "$carried")
   [ "$mode_blender" = wrap ] || bargs+=(--repeat-offset "$carried")

@@ -1,4 +1,5 @@
-//! Format benchmarks: reading the largest glTF and FBX fixtures, and writing a one-minute
+//! Format benchmarks: reading the largest glTF and FBX fixtures and a glTF below a
+//! 200,000-deep node chain, and writing a one-minute
 //! 120 fps loop as GLB (the closing key included), from a BVH source (new document with a box
 //! body) and from a glTF source (written back whole with the loop added).
 //! They read `../shared/clips` (or `$CYCLIFY_CLIPS`).
@@ -28,6 +29,47 @@ fn read(c: &mut Criterion) {
         b.iter(|| read_gltf(black_box(&glb), &SceneReadOptions::default(), &mut |_| Err("no files".into())).unwrap())
     });
     g.finish();
+    // A glTF whose skeleton lies below a 200,000-deep chain of nodes (target: under 2 s; node
+    // trees are walked in linear time and the nodes above the skeleton composed once).
+    let mut g = c.benchmark_group("read_deep");
+    g.sample_size(10);
+    let deep = deep_chain_glb(200_000);
+    g.throughput(Throughput::Bytes(deep.len() as u64));
+    g.bench_function("glb_200000_deep_chain", |b| {
+        b.iter(|| read_gltf(black_box(&deep), &SceneReadOptions::default(), &mut |_| Err("no files".into())).unwrap())
+    });
+    g.finish();
+}
+
+/// The bundled walk as a GLB whose hips lie below a chain of `depth` plain nodes.
+fn deep_chain_glb(depth: usize) -> Vec<u8> {
+    let clip = common::clip(common::LARGEST);
+    let layout = GltfLayout::Separate { bin_uri: "walk.bin".into() };
+    let bytes = write_gltf_new(&clip.slice(0, 240), &[], 0.01, "walk", &layout);
+    let mut doc: serde_json::Value = serde_json::from_slice(&bytes.main).unwrap();
+    let bin = bytes.bin.unwrap();
+    let joints = doc["nodes"].as_array().unwrap().len();
+    let nodes = doc["nodes"].as_array_mut().unwrap();
+    for k in 0..depth {
+        let child = if k + 1 < depth { joints + k + 1 } else { 0 };
+        nodes.push(serde_json::json!({"name": format!("n{k}"), "children": [child]}));
+    }
+    doc["scenes"][0]["nodes"] = serde_json::json!([joints]);
+    doc["buffers"] = serde_json::json!([{"byteLength": bin.len()}]);
+    let mut json = serde_json::to_vec(&doc).unwrap();
+    while !json.len().is_multiple_of(4) {
+        json.push(b' ');
+    }
+    let mut out = b"glTF".to_vec();
+    for v in [2u32, (28 + json.len() + bin.len()) as u32, json.len() as u32] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
 }
 
 /// `clip` repeated to `frames` frames.

@@ -15,6 +15,13 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
+pub mod batch;
+pub mod manifest;
+pub mod page;
+pub mod pictures;
+
+pub use batch::ExitStatus;
+
 #[derive(Parser, Debug)]
 #[command(name = "cyclify", version, about = "Makes motion-capture cycles loop seamlessly.")]
 #[command(args_conflicts_with_subcommands = true)]
@@ -54,6 +61,10 @@ pub enum Command {
     },
     /// Make one loop (or a stream of loops) and print the seam figures before and after.
     Loop(LoopArgs),
+    /// Loop every clip of a library into a mirror of its folders, incrementally, with a page of
+    /// the results (OUTDIR/index.html). Exit status: 0 when every loop meets the whole bar, 3
+    /// when some were written missing it, 1 when some clips could not be read.
+    Batch(batch::BatchArgs),
     /// Run every method on every clip and tabulate the seam figures.
     Report {
         /// Clips or folders (searched recursively for .bvh, .gltf, .glb and .fbx files).
@@ -62,6 +73,10 @@ pub enum Command {
         /// Also write the table as CSV.
         #[arg(long, value_name = "FILE.csv")]
         csv: Option<PathBuf>,
+        /// Also write a page of every clip's figures and pictures (the clips' details go in
+        /// FILE_files/ beside it); it opens in any browser, offline.
+        #[arg(long, value_name = "FILE.html")]
+        html: Option<PathBuf>,
         #[command(flatten)]
         detect: DetectArgs,
     },
@@ -128,6 +143,22 @@ pub struct LoopArgs {
     /// glTF written back: replace the source animation instead of adding `NAME_loop`.
     #[arg(long)]
     pub replace_animation: bool,
+    #[command(flatten)]
+    pub settings: LoopSettings,
+    /// Write a stream of N loops with the root carried on.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10000))]
+    pub repeat: u32,
+    /// Key events to use instead of detecting them (the JSON `cyclify events --json` prints).
+    #[arg(long, value_name = "FILE.json")]
+    pub events: Option<PathBuf>,
+    /// Allow the output to be the input file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// How a loop is made: the settings `loop` and `batch` share.
+#[derive(Args, Debug, Clone)]
+pub struct LoopSettings {
     #[arg(long, value_enum, default_value_t = Method::Auto)]
     pub method: Method,
     /// `auto`, a candidate number (0, 1, ...), or a span: seconds `1.2..2.4` or frames `120f..240f`.
@@ -137,12 +168,6 @@ pub struct LoopArgs {
     pub blend: BlendArg,
     #[arg(long, value_enum, default_value_t = RootArg::Travel)]
     pub root: RootArg,
-    /// Write a stream of N loops with the root carried on.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10000))]
-    pub repeat: u32,
-    /// Key events to use instead of detecting them (the JSON `cyclify events --json` prints).
-    #[arg(long, value_name = "FILE.json")]
-    pub events: Option<PathBuf>,
     /// Length of neighbour data (guided) and of the crossfade, as a fraction of the cycle.
     #[arg(long, default_value_t = 0.2)]
     pub neighbour: f64,
@@ -156,21 +181,65 @@ pub struct LoopArgs {
     /// engines want it); with `--repeat N`, after the last repetition.
     #[arg(long)]
     pub closing_frame: bool,
-    /// Allow the output to be the input file.
-    #[arg(long)]
-    pub force: bool,
     #[command(flatten)]
     pub detect: DetectArgs,
 }
 
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+impl LoopSettings {
+    /// The core's options for a clip of frame time `frame_time_secs` (a `--cycle` in frames
+    /// needs it).
+    pub fn options(&self, frame_time_secs: f64) -> Result<CyclifyOptions> {
+        Ok(CyclifyOptions {
+            method: self.method,
+            cycle: parse_cycle(&self.cycle, frame_time_secs)?,
+            blend: match self.blend {
+                BlendArg::Smoothstep => WeightCurve::Smoothstep,
+                BlendArg::Linear => WeightCurve::Linear,
+                BlendArg::Cosine => WeightCurve::Cosine,
+            },
+            neighbour_fraction: self.neighbour,
+            reverse_root: if self.root_follows { RootBlend::FollowFirst } else { RootBlend::Blend },
+            foot_lock: self.foot_lock,
+            events: self.detect.options(),
+        })
+    }
+
+    pub fn root_mode(&self) -> RootMode {
+        match self.root {
+            RootArg::Travel => RootMode::Travel,
+            RootArg::InPlace => RootMode::InPlace,
+        }
+    }
+}
+
+/// The clip `loop` writes of a report: `repeats` plays of the loop, and for a format played by
+/// time (or with `closing_frame`) the pose the next repetition starts from as its last frame.
+pub fn loop_clip(
+    cyclifier: &Cyclifier,
+    report: &CyclifyReport,
+    format: OutputFormat,
+    repeats: usize,
+    closing_frame: bool,
+    mode: RootMode,
+) -> Result<crate::model::Clip> {
+    Ok(if format.wants_closing_key() || closing_frame {
+        // Ends on the pose the next repetition would start from: played by time, the last key
+        // at repeats * L / fps, so a player that wraps interpolates across the seam.
+        let frames = repeats * report.result.clip.frame_count() + 1;
+        stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
+    } else {
+        stream(&cyclifier.rig, &report.result, repeats, mode)?
+    })
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BlendArg {
     Smoothstep,
     Linear,
     Cosine,
 }
 
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum RootArg {
     Travel,
     InPlace,
@@ -259,7 +328,8 @@ pub fn run(command: Command) -> Result<()> {
         }
         Command::Loop(args) => run_loop(&args),
         Command::Info { input, read } => run_info(&input, &read),
-        Command::Report { paths, csv, detect } => run_report(&paths, csv.as_deref(), &detect),
+        Command::Batch(args) => batch::run_batch(&args),
+        Command::Report { paths, csv, html, detect } => run_report(&paths, csv.as_deref(), html.as_deref(), &detect),
         Command::Events { input, read, json, curve, detect } => {
             check_paths(&[&input], curve.as_deref().as_slice(), None)?;
             let file = read.read(&input)?;
@@ -366,7 +436,7 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
     let format = OutputFormat::of(&args.output)?;
     let file = args.read.read(&args.input)?;
     let clip = &file.clip;
-    let detect = args.detect.options();
+    let detect = args.settings.detect.options();
     let events = match &args.events {
         Some(path) => {
             let bytes = crate::io::read_input(path)?;
@@ -377,33 +447,16 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         None => None,
     };
     let cyclifier = Cyclifier::new(clip, &detect, events).with_context(|| args.input.display().to_string())?;
-    let options = CyclifyOptions {
-        method: args.method,
-        cycle: parse_cycle(&args.cycle, clip.frame_time_secs())?,
-        blend: match args.blend {
-            BlendArg::Smoothstep => WeightCurve::Smoothstep,
-            BlendArg::Linear => WeightCurve::Linear,
-            BlendArg::Cosine => WeightCurve::Cosine,
-        },
-        neighbour_fraction: args.neighbour,
-        reverse_root: if args.root_follows { RootBlend::FollowFirst } else { RootBlend::Blend },
-        foot_lock: args.foot_lock,
-        events: detect,
-    };
+    let options = args.settings.options(clip.frame_time_secs())?;
     let report = cyclifier.run(&options).with_context(|| args.input.display().to_string())?;
-    let mode = match args.root {
-        RootArg::Travel => RootMode::Travel,
-        RootArg::InPlace => RootMode::InPlace,
-    };
-    let repeats = args.repeat as usize;
-    let out = if format.wants_closing_key() || args.closing_frame {
-        // Ends on the pose the next repetition would start from: played by time, the last key
-        // at repeats * L / fps, so a player that wraps interpolates across the seam.
-        let frames = repeats * report.result.clip.frame_count() + 1;
-        stream(&cyclifier.rig, &report.result, repeats + 1, mode)?.slice(0, frames)
-    } else {
-        stream(&cyclifier.rig, &report.result, repeats, mode)?
-    };
+    let out = loop_clip(
+        &cyclifier,
+        &report,
+        format,
+        args.repeat as usize,
+        args.settings.closing_frame,
+        args.settings.root_mode(),
+    )?;
     let options = WriteOptions { source: Some(&file), animation_name: None, replace_animation: args.replace_animation };
     write_clip(&args.output, &out, &options)?;
     print_report(&args.input, &report);
@@ -618,7 +671,18 @@ pub fn report_each(
     files: &[PathBuf],
     opts: &EventOptions,
     bar: Option<&indicatif::ProgressBar>,
-    mut each: impl FnMut(ReportRow) -> Result<()>,
+    each: impl FnMut(ReportRow) -> Result<()>,
+) -> Result<()> {
+    report_each_with(files, bar, |path| report_row(path, opts), each)
+}
+
+/// [`report_each`] with the work on one file given: `make` runs on the files in parallel and
+/// `each` gets its results in the files' order.
+pub fn report_each_with<T: Send>(
+    files: &[PathBuf],
+    bar: Option<&indicatif::ProgressBar>,
+    make: impl Fn(&Path) -> T + Sync,
+    mut each: impl FnMut(T) -> Result<()>,
 ) -> Result<()> {
     use rayon::prelude::*;
     use std::sync::atomic::{AtomicBool, Ordering};
@@ -629,15 +693,16 @@ pub fn report_each(
         }
     }
     let stop = AtomicBool::new(false);
-    let (tx, rx) = std::sync::mpsc::channel::<(usize, ReportRow)>();
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, T)>();
     std::thread::scope(|scope| {
         let stop = &stop;
+        let make = &make;
         scope.spawn(move || {
             files.par_iter().enumerate().for_each_with(tx, |tx, (i, path)| {
                 if stop.load(Ordering::Relaxed) {
                     return;
                 }
-                let row = report_row(path, opts);
+                let row = make(path);
                 if let Some(bar) = bar {
                     bar.inc(1);
                 }
@@ -676,13 +741,19 @@ fn csv_header() -> String {
     format!("clip,method,{},chosen\n", SeamFigures::CSV_COLUMNS.join(","))
 }
 
-fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectArgs) -> Result<()> {
+fn run_report(paths: &[PathBuf], csv: Option<&Path>, html: Option<&Path>, detect: &DetectArgs) -> Result<()> {
     use indicatif::{ProgressBar, ProgressStyle};
     use std::io::Write as _;
     let (files, mut failures) = walk_clips(paths);
     anyhow::ensure!(!files.is_empty() || !failures.is_empty(), "no .bvh, .gltf, .glb or .fbx files in {paths:?}");
     let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
-    check_paths(&inputs, csv.as_slice(), None)?;
+    let outputs: Vec<&Path> = csv.into_iter().chain(html).collect();
+    check_paths(&inputs, &outputs, None)?;
+    let page_dir = html.map(batch::detail_dir);
+    if let Some(d) = &page_dir {
+        std::fs::create_dir_all(d).map_err(|cause| FileError::Io { path: d.clone(), cause })?;
+    }
+    let mut entries = Vec::new();
     let mut table = csv.map(AtomicFile::create).transpose()?;
     let csv_err = |cause| FileError::Io { path: csv.unwrap_or(Path::new("")).to_owned(), cause };
     if let Some(t) = &mut table {
@@ -697,7 +768,18 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
     // Written with errors returned, not panics: a closed pipe ends the report quietly and stops
     // the work not yet started.
     let mut out = std::io::stdout().lock();
-    report_each(&files, &detect.options(), Some(&bar), |(path, r)| {
+    let opts = detect.options();
+    let make = |path: &Path| -> (ReportRow, Option<manifest::Entry>) {
+        match &page_dir {
+            None => (report_row(path, &opts), None),
+            Some(dir) => match batch::report_entry(path, detect, dir) {
+                Ok(e) => (page::report_row_of(path, &e), Some(e)),
+                Err(e) => ((path.to_owned(), Err(format!("{e:#}"))), None),
+            },
+        }
+    };
+    report_each_with(&files, Some(&bar), make, |((path, r), entry)| {
+        entries.extend(entry);
         bar.suspend(|| -> Result<()> {
             writeln!(out, "\n{}", path.display())?;
             match r {
@@ -743,6 +825,10 @@ fn run_report(paths: &[PathBuf], csv: Option<&std::path::Path>, detect: &DetectA
     }
     if let Some(t) = table {
         t.commit()?;
+    }
+    if let (Some(html), Some(dir)) = (html, &page_dir) {
+        page::write_report_page(html, dir, &entries)?;
+        writeln!(out, "\npage: {}", html.display())?;
     }
     if !failures.is_empty() {
         let total = bars.clips + failures.len();

@@ -12,6 +12,11 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(Ok(())) => std::process::ExitCode::SUCCESS,
         Ok(Err(e)) if closed_pipe(&e) => end_as_closed_pipe(),
+        Ok(Err(e)) if e.downcast_ref::<cyclify::cli::ExitStatus>().is_some() => {
+            let status = e.downcast_ref::<cyclify::cli::ExitStatus>().map_or(1, |s| s.code);
+            eprintln!("{e}");
+            std::process::ExitCode::from(status)
+        }
         Ok(Err(e)) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE

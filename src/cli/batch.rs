@@ -1247,9 +1247,7 @@ pub fn report_entry(path: &Path, detect: &super::DetectArgs, page_dir: &Path) ->
     let name = path.display().to_string();
     let job = Job { input: path.to_owned(), name: name.clone(), base: name, format: FormatArg::of_input(path) };
     let mut entries = loop_file(&job, &settings, None, page_dir)?;
-    let mut e = entries.pop().ok_or_else(|| anyhow::anyhow!("{}: nothing read", path.display()))?;
-    e.output = job.name.clone();
-    Ok(e)
+    entries.pop().ok_or_else(|| anyhow::anyhow!("{}: nothing read", path.display()))
 }
 
 /// Makes one clip's loop again into its library output with the hand edits beside its input

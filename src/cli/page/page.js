@@ -116,17 +116,62 @@
   }
 
   // ---- the table ----------------------------------------------------------------------
+  // Rows are made when first shown and kept (their pictures with them). A change of order or
+  // filter shows the first rows at once and appends the rest in slices, so that the page
+  // answers at once however many clips it holds.
   const tbody = document.getElementById("rows");
-  let trs = [];
+  const made = new Array(ROWS.length);
+  let order = ROWS.map((_, i) => i);
   let sortKey = "verdict";
   let sortDir = 1;
+  let pending = 0;
+  let io = null;
+  const FIRST = 150, SLICE = 400;
+  function rowHtml(i) {
+    const r = ROWS[i];
+    let h = `<tr data-i="${i}" data-id="${r.id}" data-verdict="${r.v}" tabindex="0">`;
+    for (const c of COLUMNS) h += `<td class="${c.cls || ""}">${c.cell(r)}</td>`;
+    return h + "</tr>";
+  }
+  const scratchBody = document.createElement("tbody");
+  function rowsFor(indices) {
+    const missing = indices.filter((i) => !made[i]);
+    if (missing.length) {
+      scratchBody.innerHTML = missing.map(rowHtml).join("");
+      const fresh = Array.from(scratchBody.children);
+      fresh.forEach((tr, k) => {
+        made[missing[k]] = tr;
+        tr.querySelectorAll(".badv").forEach((x) => x.parentElement.classList.add("bad"));
+        if (io) io.observe(tr);
+      });
+    }
+    const frag = document.createDocumentFragment();
+    for (const i of indices) frag.appendChild(made[i]);
+    return frag;
+  }
+  function render() {
+    const token = ++pending;
+    tbody.textContent = "";
+    tbody.appendChild(rowsFor(order.slice(0, FIRST)));
+    let at = FIRST;
+    document.body.dataset.complete = at >= order.length ? "1" : "0";
+    const more = () => {
+      if (token !== pending) return;
+      tbody.appendChild(rowsFor(order.slice(at, at + SLICE)));
+      at += SLICE;
+      if (at < order.length) setTimeout(more, 0);
+      else document.body.dataset.complete = "1";
+    };
+    if (at < order.length) setTimeout(more, 0);
+    document.getElementById("count").textContent = `showing ${order.length} of ${ROWS.length} clips`;
+  }
   function buildTable() {
     const head = document.getElementById("head");
     for (const c of COLUMNS) {
-      const th = el("th", { "data-key": c.key }, c.label);
+      const th = el("th", { "data-key": c.key, class: "col-" + c.key }, c.label);
       if (c.title) th.title = c.title;
       if (c.get) {
-        th.className = "sortable";
+        th.classList.add("sortable");
         th.tabIndex = 0;
         th.setAttribute("aria-sort", "none");
         const go = () => sortBy(c.key, sortKey === c.key ? -sortDir : 1);
@@ -135,15 +180,6 @@
       }
       head.appendChild(th);
     }
-    const parts = [];
-    ROWS.forEach((r, i) => {
-      parts.push(`<tr data-i="${i}" data-id="${r.id}" data-verdict="${r.v}" tabindex="0">`);
-      for (const c of COLUMNS) parts.push(`<td class="${c.cls || ""}">${c.cell(r)}</td>`);
-      parts.push("</tr>");
-    });
-    tbody.innerHTML = parts.join("");
-    trs = Array.from(tbody.children);
-    for (const tr of trs) tr.querySelectorAll(".badv").forEach((x) => x.parentElement.classList.add("bad"));
     tbody.addEventListener("click", (e) => {
       const tr = e.target.closest("tr");
       if (tr && !e.target.closest("a")) openDetail(ROWS[+tr.dataset.i].id);
@@ -154,43 +190,43 @@
     });
     const methods = document.getElementById("f-method");
     for (const m of METHODS) if (m !== "auto") methods.appendChild(el("option", { value: m }, m));
-    observePictures();
+    if ("IntersectionObserver" in window) {
+      io = new IntersectionObserver((items) => {
+        for (const it of items) if (it.isIntersecting) { drawRowPictures(it.target); io.unobserve(it.target); }
+      }, { rootMargin: "300px 0px" });
+    }
   }
 
+  // The rows in the order of the sort, those the filters keep.
+  function update() {
+    const col = COLUMNS.find((c) => c.key === sortKey);
+    const v = document.getElementById("f-verdict").value;
+    const c = document.getElementById("f-class").value;
+    const m = document.getElementById("f-method").value;
+    const t = document.getElementById("f-text").value.trim().toLowerCase();
+    const keep = (r) =>
+      (!v || (v === "fail" ? r.v !== "met" : r.v === v)) &&
+      (!c || r.c === c) &&
+      (!m || r.m === m) &&
+      (!t || (r.n + " " + (r.r || "") + " " + (r.e || "") + " " + (r.x || []).join(" ")).toLowerCase().includes(t));
+    const keyed = [];
+    ROWS.forEach((r, i) => { if (keep(r)) keyed.push({ i, k: col.get(r), n: r.n }); });
+    const dir = sortDir;
+    keyed.sort((a, b) => (a.k < b.k ? -dir : a.k > b.k ? dir : a.n < b.n ? -1 : a.n > b.n ? 1 : 0));
+    order = keyed.map((x) => x.i);
+    render();
+  }
   function sortBy(key, dir) {
     const col = COLUMNS.find((c) => c.key === key);
     if (!col || !col.get) return;
     sortKey = key;
     sortDir = dir;
-    const keyed = trs.map((tr) => ({ tr, k: col.get(ROWS[+tr.dataset.i]), n: ROWS[+tr.dataset.i].n }));
-    keyed.sort((a, b) => (a.k < b.k ? -dir : a.k > b.k ? dir : a.n < b.n ? -1 : a.n > b.n ? 1 : 0));
-    trs = keyed.map((x) => x.tr);
-    const frag = document.createDocumentFragment();
-    for (const tr of trs) frag.appendChild(tr);
-    tbody.appendChild(frag);
     document.querySelectorAll("#head th").forEach((th) => {
       if (th.classList.contains("sortable")) th.setAttribute("aria-sort", th.dataset.key === key ? (dir > 0 ? "ascending" : "descending") : "none");
     });
+    update();
   }
-
-  function applyFilters() {
-    const v = document.getElementById("f-verdict").value;
-    const c = document.getElementById("f-class").value;
-    const m = document.getElementById("f-method").value;
-    const t = document.getElementById("f-text").value.trim().toLowerCase();
-    let shown = 0;
-    for (const tr of trs) {
-      const r = ROWS[+tr.dataset.i];
-      const ok =
-        (!v || (v === "fail" ? r.v !== "met" : r.v === v)) &&
-        (!c || r.c === c) &&
-        (!m || r.m === m) &&
-        (!t || (r.n + " " + (r.r || "") + " " + (r.e || "") + " " + (r.x || []).join(" ")).toLowerCase().includes(t));
-      tr.hidden = !ok;
-      if (ok) shown++;
-    }
-    document.getElementById("count").textContent = `showing ${shown} of ${ROWS.length} clips`;
-  }
+  const applyFilters = update;
 
   // ---- small pictures, drawn as rows come into view ---------------------------------
   function path(values, x0, dx, y0, sy) {
@@ -248,17 +284,6 @@
       stripSvg(bytes(p.strip_before), p.bones, 150, 38, "var(--before)", "poses at the seam, raw cut") +
       stripSvg(bytes(p.strip_after), p.bones, 150, 38, "var(--after)", "poses at the seam, loop");
   }
-  function observePictures() {
-    if (!("IntersectionObserver" in window)) {
-      trs.forEach(drawRowPictures);
-      return;
-    }
-    const io = new IntersectionObserver((items) => {
-      for (const it of items) if (it.isIntersecting) { drawRowPictures(it.target); io.unobserve(it.target); }
-    }, { rootMargin: "300px 0px" });
-    trs.forEach((tr) => io.observe(tr));
-  }
-
   // ---- the detail ---------------------------------------------------------------------
   window.cyclifyDetail = function (id, data) {
     details.set(id, data);
@@ -435,7 +460,6 @@
   summary();
   buildTable();
   sortBy(sortKey, sortDir);
-  applyFilters();
   for (const id of ["f-verdict", "f-class", "f-method"]) document.getElementById(id).addEventListener("change", applyFilters);
   document.getElementById("f-text").addEventListener("input", applyFilters);
   document.getElementById("d-close").addEventListener("click", closeDetail);

@@ -61,7 +61,13 @@ fn check_outputs_read_back(outdir: &Path, manifest: &Manifest) {
         for f in &e.files {
             assert!(outdir.join(f).is_file(), "{key}: {f} is missing");
         }
-        let out = read_clip(&outdir.join(key)).unwrap_or_else(|err| panic!("{key}: does not read back: {err}"));
+        let mut out = read_clip(&outdir.join(key)).unwrap_or_else(|err| panic!("{key}: does not read back: {err}"));
+        if out.animations.len() > 1 {
+            // A glTF written back whole: the loop is the animation added last.
+            let last = cyclify::formats::AnimationChoice::Index(out.animations.len() - 1);
+            let options = cyclify::formats::SceneReadOptions { animation: Some(last), fps: None };
+            out = cyclify::io::read_clip_with(&outdir.join(key), &options).unwrap();
+        }
         let closing = !key.ends_with(".bvh") || r.command.contains("--closing-frame");
         assert_eq!(out.clip.frame_count(), r.frames + closing as usize, "{key}: frames");
         let input = &e.inputs[0].path;

@@ -26,7 +26,7 @@ fn shots(name: &str) -> PathBuf {
 }
 
 /// Runs the browser check on a page; fails saying what to install when it cannot run.
-fn check_page(page: &Path, shots: &Path, text: &str) -> Value {
+fn check_page(page: &Path, shots: &Path, text: &str, light: bool) -> Value {
     let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
     assert!(
         Path::new(&chromium).is_file(),
@@ -47,6 +47,7 @@ fn check_page(page: &Path, shots: &Path, text: &str) -> Value {
         .env("PUPPETEER_MODULE", &module)
         .env("CHROMIUM", &chromium)
         .env("PAGE_TEXT", text)
+        .env("PAGE_LIGHT", if light { "1" } else { "0" })
         .output()
         .expect("run node");
     assert!(
@@ -65,7 +66,8 @@ fn strings(v: &Value) -> Vec<String> {
 
 /// What every page must show, whatever its clips: no errors, nothing fetched but its own
 /// files, every row, sorting and filtering as the data says, a detail that animates.
-fn check_common(r: &Value, page: &Path, rows: &[(String, String, String)]) {
+/// `light`: one sort and one verdict filter checked (a large page).
+fn check_common(r: &Value, page: &Path, rows: &[(String, String, String)], light: bool) {
     assert_eq!(r["console_errors"], Value::Array(vec![]), "console errors: {r}");
     assert_eq!(r["page_errors"], Value::Array(vec![]), "script errors: {r}");
     assert_eq!(r["failed_requests"], Value::Array(vec![]), "{r}");
@@ -85,25 +87,29 @@ fn check_common(r: &Value, page: &Path, rows: &[(String, String, String)]) {
     for (s, n) in shown.iter().zip(&names) {
         assert!(s.starts_with(n.as_str()), "ascending by name: {shown:?} against {names:?}");
     }
-    let down: Vec<String> = strings(&r["names_descending"]).iter().map(|s| s.to_lowercase()).collect();
-    for (s, n) in down.iter().zip(names.iter().rev()) {
-        assert!(s.starts_with(n.as_str()), "descending by name: {down:?}");
+    if !light {
+        let down: Vec<String> = strings(&r["names_descending"]).iter().map(|s| s.to_lowercase()).collect();
+        for (s, n) in down.iter().zip(names.iter().rev()) {
+            assert!(s.starts_with(n.as_str()), "descending by name: {down:?}");
+        }
     }
     let steps: Vec<f64> =
         strings(&r["step_descending"]).iter().map(|s| s.parse().unwrap_or(f64::NEG_INFINITY)).collect();
     assert!(steps.windows(2).all(|w| w[0] >= w[1]), "descending by step: {steps:?}");
     assert_eq!(r["sort_state"], "descending");
     // Filtering by verdict: exactly the clips of that verdict.
-    for v in ["met", "missed", "error"] {
+    for v in if light { &["met"][..] } else { &["met", "missed", "error"][..] } {
         let want = rows.iter().filter(|(_, verdict, _)| verdict == v).count();
         let got = strings(&r[format!("filter_{v}")]);
         assert_eq!(got.len(), want, "filter {v}: {got:?}");
         assert!(got.iter().all(|x| x == v));
     }
-    let fails = rows.iter().filter(|(_, v, _)| v != "met").count();
-    assert_eq!(strings(&r["filter_fail"]).len(), fails);
-    let gait = rows.iter().filter(|(_, _, c)| c == "gait").count();
-    assert_eq!(strings(&r["filter_gait"]).len(), gait);
+    if !light {
+        let fails = rows.iter().filter(|(_, v, _)| v != "met").count();
+        assert_eq!(strings(&r["filter_fail"]).len(), fails);
+        let gait = rows.iter().filter(|(_, _, c)| c == "gait").count();
+        assert_eq!(strings(&r["filter_gait"]).len(), gait);
+    }
     let q = r["filter_text_query"].as_str().unwrap().to_lowercase();
     let with_text = strings(&r["filter_text"]);
     assert!(!with_text.is_empty(), "the text filter finds {q}");
@@ -158,8 +164,8 @@ fn the_batch_page_works_in_chromium() {
     let rows = rows_of(&manifest);
     assert!(rows.iter().any(|(n, _, _)| n.ends_with("#walk_b")), "--animation all: a row per animation");
     let page = out.join("index.html");
-    let r = check_page(&page, &shots("batch"), "walks/");
-    check_common(&r, &page, &rows);
+    let r = check_page(&page, &shots("batch"), "walks/", false);
+    check_common(&r, &page, &rows, false);
     let links = strings(&r["detail_links"]);
     assert_eq!(links.len(), 2, "links to the clip and its loop: {links:?}");
     for l in &links {
@@ -199,8 +205,8 @@ fn the_report_page_works_in_chromium() {
         })
         .collect();
     assert_eq!(rows.len(), 5);
-    let r = check_page(&page, &shots("report"), "LOOP");
-    check_common(&r, &page, &rows);
+    let r = check_page(&page, &shots("report"), "LOOP", false);
+    check_common(&r, &page, &rows, false);
 }
 
 #[test]
@@ -239,13 +245,16 @@ fn a_page_of_3000_clips_loads_in_chromium() {
     cyclify::cli::page::write_batch_page(&out, &big).unwrap();
     let page = out.join("index.html");
     let rows = rows_of(&big);
-    let r = check_page(&page, &shots("3000"), "copy0001/");
-    check_common(&r, &page, &rows);
+    let r = check_page(&page, &shots("3000"), "copy0001/", true);
+    check_common(&r, &page, &rows, true);
     let bytes = std::fs::metadata(&page).unwrap().len();
     println!(
-        "3000-clip page ({:.1} MB): loaded in {} ms, usable at {} ms (Chromium, headless)",
+        "3000-clip page ({:.1} MB): usable at {} ms, load event at {} ms, every row in {} ms, a sort shown in full in {} ms \
+         (Chromium, headless)",
         bytes as f64 / 1e6,
+        r["ready_ms"],
         r["load_ms"],
-        r["ready_ms"]
+        r["complete_ms"],
+        r["sort_ms"]
     );
 }

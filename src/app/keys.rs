@@ -22,6 +22,7 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("A", "plot: show the whole take"),
     ("J", "joint curves panel"),
     ("Ctrl+O", "open"),
+    ("Ctrl+PageDown / Ctrl+PageUp", "library: the next / previous clip"),
     ("Ctrl+S", "save events and settings beside the clip"),
     ("Ctrl+E", "export as…"),
     ("Ctrl+Z / Ctrl+Shift+Z or Ctrl+Y", "undo / redo"),
@@ -44,6 +45,12 @@ pub fn handle(app: &mut EditorApp, ctx: &egui::Context) {
     let shortcut = |m, k| KeyboardShortcut::new(m, k);
     let cmd = Modifiers::COMMAND;
     let cmd_shift = Modifiers::COMMAND | Modifiers::SHIFT;
+    let (next_clip, previous_clip) = ctx.input_mut(|i| {
+        (i.consume_shortcut(&shortcut(cmd, Key::PageDown)), i.consume_shortcut(&shortcut(cmd, Key::PageUp)))
+    });
+    if next_clip || previous_clip {
+        super::library::step(app, if next_clip { 1 } else { -1 });
+    }
     let (redo, undo, redo_y, open, save, export, quit) = ctx.input_mut(|i| {
         (
             i.consume_shortcut(&shortcut(cmd_shift, Key::Z)),

@@ -37,6 +37,14 @@ fn file_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
         app.open_dialog();
         ui.close();
     }
+    if ui
+        .button("Open Library…")
+        .on_hover_text("A folder written by `cyclify batch`: its clips listed beside the view")
+        .clicked()
+    {
+        super::library::open_library_dialog(app);
+        ui.close();
+    }
     ui.menu_button("Open Recent", |ui| {
         let files = app.recent.files.clone();
         if files.is_empty() {

@@ -5,7 +5,7 @@
 //! joint-curve panel), [`timeline`] (transport and time), [`view`] and [`render`] (the 3-D
 //! view), [`export`] (Export As), [`browser`] (the in-window file browser), [`dialogs`]
 //! (questions, help, notices), [`keys`] (shortcuts), [`playback`] (time and its mapping to
-//! the take).
+//! the take), [`library`] (a `cyclify batch` output's clip list).
 
 pub mod browser;
 pub mod curves;
@@ -13,6 +13,7 @@ pub mod dialogs;
 pub mod export;
 pub mod figures;
 pub mod keys;
+pub mod library;
 pub mod menu;
 pub mod playback;
 pub mod plot;
@@ -112,6 +113,9 @@ pub struct EditorApp {
     /// began (a cycle that moves because of the edit is told).
     shown_cycle: Option<(f64, f64)>,
     edit_origin: Option<(f64, f64)>,
+    /// A batch output opened as a library (its clip list beside the view).
+    pub library: Option<library::Library>,
+    pub library_dialog: Option<library::LibraryDialog>,
 }
 
 impl EditorApp {
@@ -126,7 +130,11 @@ impl EditorApp {
         if let Some(p) = &app.recent_path {
             app.recent = Recent::load(p);
         }
-        app.open(path);
+        if library::is_library(path) {
+            library::open_library(&mut app, path);
+        } else {
+            app.open(path);
+        }
         app
     }
 
@@ -164,6 +172,8 @@ impl EditorApp {
             last_export: None,
             shown_cycle: None,
             edit_origin: None,
+            library: None,
+            library_dialog: None,
         }
     }
 
@@ -328,7 +338,10 @@ impl EditorApp {
     pub fn save_sidecar(&mut self) {
         if let Some(d) = self.document.as_mut() {
             match d.save_sidecar() {
-                Ok(p) => self.status = format!("saved {}", p.display()),
+                Ok(p) => {
+                    self.status = format!("saved {}", p.display());
+                    library::after_save(self);
+                }
                 Err(e) => self.error = Some(format!("{e:#}")),
             }
         }
@@ -437,13 +450,20 @@ impl EditorApp {
             i.raw.dropped_files.iter().map(|f| f.path().to_owned()).filter(|p| !p.as_os_str().is_empty()).collect()
         });
         if let Some(p) = dropped.first() {
-            self.open(p);
+            if library::is_library(p) { library::open_library(self, p) } else { self.open(p) }
         }
         keys::handle(self, &ctx);
         let size = ctx.content_rect().size();
         egui::Panel::top("menu").show(ui, |ui| menu::menu_ui(self, ui));
         egui::Panel::bottom("timeline").show(ui, |ui| timeline::timeline_ui(self, ui));
         let side = (0.24 * size.x).clamp(210.0, 420.0);
+        if self.library.is_some() {
+            egui::Panel::left("library")
+                .default_size((0.2 * size.x).clamp(200.0, 360.0))
+                .size_range(160.0..=(0.4 * size.x).max(180.0))
+                .resizable(true)
+                .show(ui, |ui| library::library_ui(self, ui));
+        }
         egui::Panel::left("settings")
             .default_size(side)
             .size_range(180.0..=(0.5 * size.x).max(200.0))
@@ -473,6 +493,7 @@ impl EditorApp {
         dialogs::dialogs_ui(self, &ctx);
         export::export_ui(self, &ctx);
         browser::browser_ui(self, &ctx);
+        library::library_dialog_ui(self, &ctx);
         if self.window_state() != before {
             ctx.request_repaint();
         }

@@ -15,7 +15,7 @@ use super::{LoopSettings, loop_clip, walk_clips};
 use crate::cyclify::{Cyclifier, CyclifyReport, FootLock, Method, MotionClass, RootMode, WeightCurve};
 use crate::events::{EventsDocument, KeyEvent, analyse};
 use crate::formats::{AnimationChoice, SceneReadOptions};
-use crate::io::{FileError, LoadedClip, OutputFormat, WriteOptions, read_clip_with, write_atomic, write_clip};
+use crate::io::{FileError, LoadedClip, OutputFormat, WriteOptions, read_clip_with, write_clip};
 use crate::kinematics::forward_kinematics;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
@@ -691,6 +691,7 @@ fn loop_file(
         Some(a) if a.eq_ignore_ascii_case("all") => None,
         Some(a) => Some(AnimationChoice::parse(a)),
     };
+    let default_read = first_choice.is_none();
     let first = match read(first_choice) {
         Ok(f) => f,
         Err(e) => return Ok(vec![error_entry(e.to_string(), vec![main_input])]),
@@ -708,6 +709,8 @@ fn loop_file(
         vec![first.animation]
     };
     let several = animations.len() > 1;
+    // The editor's hand edits are of the file's default animation.
+    let hand_animation = default_read.then_some(first.animation);
     let mut used = HashSet::new();
     let mut out = Vec::new();
     for a in animations {
@@ -751,9 +754,14 @@ fn loop_file(
             several,
         );
         let id = entry.page_id();
-        match make_loop(&loaded, settings, hand.as_ref(), output.as_deref(), job.format, &job.input, &id) {
+        let hand_here = hand.as_ref().filter(|_| hand_animation == Some(a));
+        match make_loop(&loaded, settings, hand_here, output.as_deref(), job.format, &job.input, &id) {
             Ok(made) => {
-                write_atomic(&page_dir.join(format!("{id}.js")), made.detail.as_bytes())?;
+                // Written in place, unsynced: it is recorded (in the journal, after it) only once
+                // written whole, and a clip not recorded is made again, its detail file with it.
+                let detail = page_dir.join(format!("{id}.js"));
+                std::fs::write(&detail, made.detail.as_bytes())
+                    .map_err(|cause| FileError::Io { path: detail, cause })?;
                 entry.outcome = Outcome::Loop(Box::new(made.record));
             }
             Err(ClipError::Clip(message)) => {
@@ -1044,13 +1052,22 @@ pub fn batch(
         let todo = &todo;
         let page_dir = &page_dir;
         scope.spawn(move || {
-            todo.par_iter().for_each_with(tx, |tx, job| {
-                if stop.load(Ordering::Relaxed) {
-                    return;
-                }
-                let r = loop_file(job, settings, Some(outdir), page_dir);
-                let _ = tx.send((job.clone(), r));
-            })
+            // Twice as many threads as cores: while one waits for its files to reach the disk
+            // (every output is synced before it is renamed), another computes.
+            let threads = 2 * std::thread::available_parallelism().map_or(1, |n| n.get());
+            let work = || {
+                todo.par_iter().for_each_with(tx, |tx, job| {
+                    if stop.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    let r = loop_file(job, settings, Some(outdir), page_dir);
+                    let _ = tx.send((job.clone(), r));
+                })
+            };
+            match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                Ok(pool) => pool.install(work),
+                Err(_) => work(),
+            }
         });
         for (job, result) in rx {
             done += 1;
@@ -1265,7 +1282,8 @@ pub fn remake_entry(outdir: &Path, key: &str) -> Result<Entry> {
     let base =
         key.strip_suffix(&format!(".loop.{}", Path::new(key).extension().and_then(|e| e.to_str()).unwrap_or("")));
     let format = FormatArg::of_output(key);
-    let settings = Settings { animation: old.animation.as_ref().map(|(i, _)| i.to_string()), ..old.settings.clone() };
+    // The editor edits a file's first (default) animation: that is the one made again.
+    let settings = Settings { animation: None, ..old.settings.clone() };
     let page_dir = detail_dir(&outdir.join(PAGE_NAME));
     std::fs::create_dir_all(&page_dir).map_err(|cause| FileError::Io { path: page_dir.clone(), cause })?;
     let job = Job {

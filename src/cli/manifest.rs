@@ -6,7 +6,7 @@
 //! [`Manifest::load`] reads both, so the outputs they describe are always complete files.
 
 use crate::cyclify::{Method, MotionClass, SeamFigures};
-use crate::io::{FileError, write_atomic};
+use crate::io::FileError;
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
 use std::io::Write as _;
@@ -259,8 +259,10 @@ impl Manifest {
 
     /// Writes the manifest atomically and removes the journal it now holds.
     pub fn save(&self, dir: &Path) -> Result<()> {
-        let text = serde_json::to_vec(self)?;
-        write_atomic(&dir.join(MANIFEST_NAME), &text)?;
+        let path = dir.join(MANIFEST_NAME);
+        let mut file = crate::io::AtomicFile::create(&path)?;
+        serde_json::to_writer(&mut file, self).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        file.commit()?;
         match std::fs::remove_file(dir.join(JOURNAL_NAME)) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 Err(FileError::Io { path: dir.join(JOURNAL_NAME), cause: e }.into())

@@ -161,23 +161,50 @@ fn row_json(e: &Entry, output_href: Option<String>, input_href: String) -> Value
     row
 }
 
-/// The page text: the template with the style, the script and the data put in.
-fn page_text(title: &str, detail_folder: &str, header: Value, rows: Vec<Value>) -> Result<String> {
-    let data = json!({
+/// The page text: the template with the style, the script and the data put in. Rows are
+/// serialised one at a time, so a page of 10,000 clips holds its text and one row at once.
+fn page_text(title: &str, detail_folder: &str, header: Value, rows: impl Iterator<Item = Value>) -> Result<String> {
+    // Inside a <script> element, "</" must not appear: JSON allows "<\/" for it.
+    let safe = |s: String| s.replace("</", "<\\/");
+    let head = json!({
         "title": title,
         "details": detail_folder,
         "methods": Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>(),
         "header": header,
-        "rows": rows,
     });
-    // Inside a <script> element, "</" must not appear: JSON allows "<\/" for it.
-    let data = serde_json::to_string(&data)?.replace("</", "<\\/");
+    let mut data = safe(serde_json::to_string(&head)?);
+    data.pop(); // the closing brace: the rows follow
+    data.push_str(",\"rows\":[");
+    for (i, row) in rows.enumerate() {
+        if i > 0 {
+            data.push(',');
+        }
+        data.push_str(&safe(serde_json::to_string(&row)?));
+    }
+    data.push_str("]}");
     let escaped_title = title.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
-    Ok(TEMPLATE
-        .replace("{{TITLE}}", &escaped_title)
-        .replace("{{STYLE}}", STYLE)
-        .replace("{{SCRIPT}}", &SCRIPT.replace("</", "<\\/"))
-        .replace("{{DATA}}", &data))
+    let script = SCRIPT.replace("</", "<\\/");
+    let mut out = String::with_capacity(TEMPLATE.len() + STYLE.len() + script.len() + data.len());
+    let mut rest = TEMPLATE;
+    while let Some(at) = rest.find("{{") {
+        out.push_str(&rest[..at]);
+        let after = &rest[at + 2..];
+        let end = after.find("}}").unwrap_or(after.len());
+        match &after[..end] {
+            "TITLE" => out.push_str(&escaped_title),
+            "STYLE" => out.push_str(STYLE),
+            "SCRIPT" => out.push_str(&script),
+            "DATA" => out.push_str(&data),
+            other => {
+                out.push_str("{{");
+                out.push_str(other);
+                out.push_str("}}");
+            }
+        }
+        rest = after.get(end + 2..).unwrap_or("");
+    }
+    out.push_str(rest);
+    Ok(out)
 }
 
 fn folder_name(dir: &Path) -> String {
@@ -187,15 +214,11 @@ fn folder_name(dir: &Path) -> String {
 /// Writes `OUTDIR/index.html` from the manifest.
 pub fn write_batch_page(outdir: &Path, manifest: &Manifest) -> Result<()> {
     let page = outdir.join(PAGE_NAME);
-    let rows: Vec<Value> = manifest
-        .entries
-        .values()
-        .map(|e| {
-            let output = e.record().map(|_| key_href(&e.output));
-            let input = e.inputs.first().map(|i| relative_href(outdir, &i.path)).unwrap_or_default();
-            row_json(e, output, input)
-        })
-        .collect();
+    let rows = manifest.entries.values().map(|e| {
+        let output = e.record().map(|_| key_href(&e.output));
+        let input = e.inputs.first().map(|i| relative_href(outdir, &i.path)).unwrap_or_default();
+        row_json(e, output, input)
+    });
     let libraries: Vec<String> = manifest.libraries.iter().map(|l| l.display().to_string()).collect();
     let title = format!("cyclify batch: {}", libraries.join(", "));
     let header = json!({
@@ -237,7 +260,7 @@ pub fn write_report_page(page: &Path, dir: &Path, entries: &[Entry]) -> Result<(
         }
     }
     let header = json!({"kind": "report", "version": super::manifest::version()});
-    let text = page_text("cyclify report", &folder_name(dir), header, rows)?;
+    let text = page_text("cyclify report", &folder_name(dir), header, rows.into_iter())?;
     write_atomic(page, text.as_bytes())?;
     Ok(())
 }

@@ -8,7 +8,7 @@
 //! [`MIN_BONE`] body heights from their kept parent (fingers and the like are folded into the
 //! hand), so a 65-joint Mixamo rig draws as plainly as a 22-joint one.
 
-use crate::cyclify::{Cyclifier, CyclifyReport, Piece, RootMode, features_with, stream};
+use crate::cyclify::{Cyclifier, CyclifyReport, Piece, features_with};
 use crate::kinematics::forward_kinematics;
 use crate::model::JointId;
 use base64::Engine as _;
@@ -110,11 +110,16 @@ fn stick_joints(cyclifier: &Cyclifier) -> (Vec<usize>, Vec<i16>) {
     (kept, parents)
 }
 
-/// Features of a piece played twice (the seam at frame `L`).
+/// Features of a piece played twice (the seam at frame `L`). Pose features are relative to the
+/// root's ground position and heading, so the second play's are the first's: one play is
+/// measured and repeated.
 fn two_plays(cyclifier: &Cyclifier, piece: &Piece) -> Option<Vec<Vec<Vec3>>> {
-    let two = stream(&cyclifier.rig, piece, 2, RootMode::Travel).ok()?;
-    let poses = forward_kinematics(&two);
-    Some(features_with(&cyclifier.rig, &two, &poses))
+    let poses = forward_kinematics(&piece.clip);
+    let one = features_with(&cyclifier.rig, &piece.clip, &poses);
+    if one.is_empty() {
+        return None;
+    }
+    Some(one.iter().chain(one.iter()).cloned().collect())
 }
 
 fn foot_distance(cyclifier: &Cyclifier, features: &[Vec<Vec3>]) -> Vec<f32> {

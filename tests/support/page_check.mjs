@@ -48,25 +48,32 @@ try {
   };
   const header = await page.$$eval("#head th", (t) => t.map((x) => x.dataset.key));
   const ix = (k) => header.indexOf(k);
+  const light = process.env.PAGE_LIGHT === "1";
   // Sorting: by name ascending, then descending; by step (numbers) descending.
   await page.click('#head th[data-key="name"]');
+  const sortStart = Date.now();
   out.names_ascending = await column(ix("name"));
-  await page.click('#head th[data-key="name"]');
-  out.names_descending = await column(ix("name"));
+  out.sort_ms = Date.now() - sortStart;
+  if (!light) {
+    await page.click('#head th[data-key="name"]');
+    out.names_descending = await column(ix("name"));
+  }
   await page.click('#head th[data-key="step"]');
   await page.click('#head th[data-key="step"]');
   out.step_descending = await column(ix("step"));
   out.sort_state = await page.$eval('#head th[data-key="step"]', (t) => t.getAttribute("aria-sort"));
   // Filtering: each verdict, a class, a text.
   out.verdicts = await column(ix("verdict"));
-  for (const v of ["met", "missed", "error", "fail"]) {
+  for (const v of light ? ["met"] : ["met", "missed", "error", "fail"]) {
     await page.select("#f-verdict", v);
     out["filter_" + v] = await column(ix("verdict"));
   }
   await page.select("#f-verdict", "");
-  await page.select("#f-class", "gait");
-  out.filter_gait = await column(ix("class"));
-  await page.select("#f-class", "");
+  if (!light) {
+    await page.select("#f-class", "gait");
+    out.filter_gait = await column(ix("class"));
+    await page.select("#f-class", "");
+  }
   await page.type("#f-text", process.env.PAGE_TEXT || "walk");
   out.filter_text = await column(ix("name"));
   out.filter_text_query = process.env.PAGE_TEXT || "walk";

@@ -73,24 +73,24 @@ fn open_library_lists_every_clip_with_its_verdict_and_method() {
     // Verdict, method and name on each row.
     let m = Manifest::load(&out).unwrap();
     for e in m.entries.values() {
-        let method = e.record().map_or("—", |r| r.method.name());
+        let method = e.record().map_or("-", |r| r.method.name());
         let mark = match e.verdict() {
-            Verdict::Met => "✔",
-            Verdict::Missed => "✖",
-            Verdict::Error => "!",
+            Verdict::Met => "met ",
+            Verdict::Missed => "miss",
+            Verdict::Error => "err ",
         };
         h.get_by_label_contains(&format!("{mark} {method:<11} {}", e.name));
     }
     // The first failure opens first; a click on a row opens that clip.
     assert!(open_clip(&h).is_some_and(|n| n != "131_01.bvh"), "{:?}", open_clip(&h));
-    h.get_by_label_contains("walks/131_01.bvh").click();
+    h.get_by_label_contains(" walks/131_01.bvh").click();
     h.run();
     assert_eq!(open_clip(&h).as_deref(), Some("131_01.bvh"));
     assert!(h.state().computed.is_some(), "the clip's loop is shown");
     // The failures alone.
     h.get_by_label("Failures only").click();
     h.run();
-    assert!(h.query_by_label_contains("walks/131_01.bvh").is_none(), "a clip meeting the bar is hidden");
+    assert!(h.query_by_label_contains(" walks/131_01.bvh").is_none(), "a clip meeting the bar is hidden");
     h.get_by_label_contains("14_04.bvh");
     h.get_by_label_contains("broken.bvh");
     // The library also opens from its manifest, as `cyclify OUTDIR` opens the folder.
@@ -129,10 +129,10 @@ fn ctrl_page_down_and_up_step_through_the_list() {
     h.run();
     assert_eq!(selected(&h), order[1]);
     // The buttons do the same.
-    h.get_by_label("Next ▶").click();
+    h.get_by_label("Next").click();
     h.run();
     assert_eq!(selected(&h), order[2]);
-    h.get_by_label("◀ Previous").click();
+    h.get_by_label("Previous").click();
     h.run();
     assert_eq!(selected(&h), order[1]);
     // With the failures alone, the next clip skips those meeting the bar.
@@ -164,7 +164,9 @@ fn saving_a_hand_fix_writes_the_loop_manifest_and_page_and_batch_keeps_it() {
     h.key_press_modifiers(Modifiers::COMMAND, Key::S);
     h.run();
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
-    h.get_by_label_contains("Wrote walks/131_01.loop.bvh into the library");
+    let said = h.state().library.as_ref().unwrap().message.clone().unwrap_or_default();
+    assert!(said.starts_with("Wrote walks/131_01.loop.bvh into the library"), "{said}");
+    assert!(h.query_all_by_label_contains("Wrote walks/131_01.loop.bvh into the library").count() >= 1);
     // The loop, the manifest and the page are the hand fix's.
     let after = Manifest::load(&out).unwrap().entries[&key].clone();
     assert!(after.hand.is_some(), "the entry records the hand edits");

@@ -72,11 +72,11 @@ impl Library {
 pub fn open_library(app: &mut EditorApp, path: &Path) {
     match Library::open(path) {
         Ok(lib) => {
-            let first = lib
-                .listed()
+            let listed = lib.listed();
+            let first = listed
                 .iter()
                 .find(|e| e.verdict() != Verdict::Met)
-                .or_else(|| lib.listed().first())
+                .or_else(|| listed.first())
                 .map(|e| e.output.clone());
             let (met, n) = lib.counts();
             app.status = format!("opened the library {} ({met} of {n} loops meet the bar)", lib.dir.display());
@@ -178,9 +178,9 @@ pub fn after_save(app: &mut EditorApp) {
 
 fn verdict_mark(v: Verdict) -> (&'static str, egui::Color32) {
     match v {
-        Verdict::Met => ("✔", egui::Color32::from_rgb(60, 170, 90)),
-        Verdict::Missed => ("✖", egui::Color32::from_rgb(230, 140, 40)),
-        Verdict::Error => ("!", egui::Color32::from_rgb(225, 70, 70)),
+        Verdict::Met => ("met ", egui::Color32::from_rgb(60, 170, 90)),
+        Verdict::Missed => ("miss", egui::Color32::from_rgb(230, 140, 40)),
+        Verdict::Error => ("err ", egui::Color32::from_rgb(225, 70, 70)),
     }
 }
 
@@ -201,10 +201,10 @@ pub fn library_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     ui.checkbox(&mut lib.failures_only, "Failures only")
         .on_hover_text("List only the clips whose loop misses the bar or that could not be read");
     ui.horizontal(|ui| {
-        if ui.button("◀ Previous").on_hover_text("The previous clip (Ctrl+PageUp)").clicked() {
+        if ui.button("Previous").on_hover_text("The previous clip (Ctrl+PageUp)").clicked() {
             go = -1;
         }
-        if ui.button("Next ▶").on_hover_text("The next clip (Ctrl+PageDown)").clicked() {
+        if ui.button("Next").on_hover_text("The next clip (Ctrl+PageDown)").clicked() {
             go = 1;
         }
     });
@@ -216,9 +216,10 @@ pub fn library_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     egui::ScrollArea::vertical().auto_shrink([false, false]).show_rows(ui, 20.0, list.len(), |ui, rows| {
         for e in &list[rows] {
             let (mark, color) = verdict_mark(e.verdict());
-            let method = e.record().map_or("—", |r| r.method.name());
+            let method = e.record().map_or("-", |r| r.method.name());
             let selected = lib.selected.as_deref() == Some(e.output.as_str());
-            let text = egui::RichText::new(format!("{mark} {method:<11} {}", e.name)).color(if selected {
+            let text = egui::RichText::new(format!("{mark} {method:<11} {}", e.name))
+                .monospace().color(if selected {
                 ui.visuals().strong_text_color()
             } else {
                 color

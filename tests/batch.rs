@@ -368,3 +368,57 @@ fn exit_status_says_whether_every_loop_met_the_bar() {
     assert!(out.join("131_01.loop.bvh").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A folder on a small file system of its own (tmpfs, mounted for the test: CI runs as root),
+/// unmounted when dropped.
+struct SmallDisk(PathBuf);
+
+impl SmallDisk {
+    fn mount(dir: &Path, kib: u64) -> SmallDisk {
+        std::fs::create_dir_all(dir).unwrap();
+        let status = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={kib}k"), "tmpfs"])
+            .arg(dir)
+            .status()
+            .expect("run mount");
+        assert!(status.success(), "the full-disk test mounts a small tmpfs at {} and needs root to", dir.display());
+        SmallDisk(dir.to_owned())
+    }
+
+    fn grow(&self, kib: u64) {
+        let status = Command::new("mount")
+            .args(["-o", &format!("remount,size={kib}k")])
+            .arg(&self.0)
+            .status()
+            .expect("run mount");
+        assert!(status.success());
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_stops_the_run_with_complete_outputs_and_the_next_run_resumes() {
+    let dir = scratch("full");
+    let lib = small_library(&dir);
+    let disk = SmallDisk::mount(&dir.join("disk"), 700);
+    let out = disk.0.join("out");
+    let args = [lib.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    let full = batch(&args);
+    assert_eq!(full.status.code(), Some(1), "{}", text(&full));
+    assert!(String::from_utf8_lossy(&full.stderr).contains("No space left on device"), "{}", text(&full));
+    let manifest = check_only_complete(&out, false);
+    let done = manifest.entries.len();
+    assert!(done < 8, "the disk was not full: {done} clips made");
+    check_outputs_read_back(&out, &manifest);
+    disk.grow(64 * 1024);
+    let resumed = batch(&args);
+    assert_eq!(made(&resumed).len(), 8 - done, "{}", text(&resumed));
+    assert_eq!(check_only_complete(&out, false).entries.len(), 8);
+    drop(disk);
+    let _ = std::fs::remove_dir_all(&dir);
+}

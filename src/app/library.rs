@@ -218,8 +218,7 @@ pub fn library_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
             let (mark, color) = verdict_mark(e.verdict());
             let method = e.record().map_or("-", |r| r.method.name());
             let selected = lib.selected.as_deref() == Some(e.output.as_str());
-            let text = egui::RichText::new(format!("{mark} {method:<11} {}", e.name))
-                .monospace().color(if selected {
+            let text = egui::RichText::new(format!("{mark} {method:<11} {}", e.name)).monospace().color(if selected {
                 ui.visuals().strong_text_color()
             } else {
                 color

@@ -856,6 +856,9 @@ fn remove_stale_temporaries(dir: &Path) {
     }
 }
 
+/// Paths that could not be walked, and why.
+pub type Problems = Vec<(PathBuf, String)>;
+
 /// How a run shows its progress.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Progress {
@@ -932,7 +935,7 @@ pub fn batch(
     settings: &Settings,
     keep_orphans: bool,
     progress: Progress,
-) -> Result<(Manifest, RunCounts, Vec<(PathBuf, String)>)> {
+) -> Result<(Manifest, RunCounts, Problems)> {
     use rayon::prelude::*;
     for lib in libraries {
         anyhow::ensure!(

@@ -41,17 +41,9 @@ fn encode_path(p: &Path) -> String {
         .fold(String::new(), |acc, s| acc + "/" + &s)
 }
 
-/// Percent-encoding of one path part for a URL.
-pub fn encode(s: &str) -> String {
-    let mut out = String::new();
-    for b in s.bytes() {
-        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
-            out.push(b as char);
-        } else {
-            out.push_str(&format!("%{b:02X}"));
-        }
-    }
-    out
+/// Percent-encoding of one path part for a URL (as a glTF's relative URIs are written).
+fn encode(s: &str) -> String {
+    crate::formats::gltf_write::uri_of_file_name(s)
 }
 
 /// An output key (`walks/a.loop.bvh`) as a relative URL.

@@ -8,6 +8,17 @@ import { execSync } from "child_process";
 
 const require = createRequire(import.meta.url);
 const puppeteer = require(path.join(execSync("npm root -g").toString().trim(), "puppeteer-core"));
+// Scrolls to the end of the table until every row is in it, then back to the top.
+async function showAll(page) {
+  await page.evaluate(async () => {
+    while (document.body.dataset.complete !== "1") {
+      window.scrollTo(0, document.body.scrollHeight);
+      await new Promise((r) => requestAnimationFrame(() => r()));
+    }
+    window.scrollTo(0, 0);
+  });
+}
+
 const browser = await puppeteer.launch({ executablePath: process.env.CHROMIUM || "/usr/bin/chromium", headless: true, args: ["--no-sandbox", "--disable-gpu"] });
 try {
   const page = await browser.newPage();
@@ -16,7 +27,7 @@ try {
   await page.goto("file://" + path.resolve(process.argv[2]), { waitUntil: "load", timeout: 120000 });
   const load = Date.now() - t0;
   const usable = await page.evaluate(() => window.cyclifyReady);
-  await page.waitForFunction(() => document.body.dataset.complete === "1", { timeout: 120000, polling: 50 });
+  await showAll(page);
   const complete = Date.now() - t0;
   const rows = await page.$$eval("#rows tr", (t) => t.length);
   const t1 = Date.now();

@@ -14,6 +14,17 @@ const puppeteer = require(moduleDir);
 const browserPath = process.env.CHROMIUM || "/usr/bin/chromium";
 
 const out = { console_errors: [], page_errors: [], requests: [], failed_requests: [] };
+// Scrolls to the end of the table until every row is in it, then back to the top.
+async function showAll(page) {
+  await page.evaluate(async () => {
+    while (document.body.dataset.complete !== "1") {
+      window.scrollTo(0, document.body.scrollHeight);
+      await new Promise((r) => requestAnimationFrame(() => r()));
+    }
+    window.scrollTo(0, 0);
+  });
+}
+
 const browser = await puppeteer.launch({
   executablePath: browserPath,
   headless: true,
@@ -32,7 +43,7 @@ try {
   await page.waitForFunction(() => document.body.dataset.ready === "1", { timeout: 60000 });
   out.load_ms = Date.now() - t0;
   out.ready_ms = await page.evaluate(() => window.cyclifyReady);
-  await page.waitForFunction(() => document.body.dataset.complete === "1", { timeout: 60000 });
+  await showAll(page);
   out.complete_ms = Date.now() - t0;
   // Usable: the first rows' pictures drawn and a click answered.
   out.rows = await page.$$eval("#rows tr", (t) => t.length);
@@ -41,7 +52,7 @@ try {
   out.count_text = await page.$eval("#count", (e) => e.textContent);
   await page.screenshot({ path: path.join(shots, "page.png") });
 
-  const complete = () => page.waitForFunction(() => document.body.dataset.complete === "1", { timeout: 60000 });
+  const complete = () => showAll(page);
   const column = async (i) => {
     await complete();
     return page.$$eval("#rows tr:not([hidden])", (rows, i) => rows.map((r) => r.children[i].textContent.trim()), i);

@@ -117,16 +117,17 @@
 
   // ---- the table ----------------------------------------------------------------------
   // Rows are made when first shown and kept (their pictures with them). A change of order or
-  // filter shows the first rows at once and appends the rest in slices, so that the page
-  // answers at once however many clips it holds.
-  const tbody = document.getElementById("rows");
+  // filter shows the first rows at once; the rest are added as the table is scrolled towards
+  // its end, so that the page answers at once however many clips it holds.
+  let tbody = document.getElementById("rows");
+  const sentinel = document.getElementById("more");
   const made = new Array(ROWS.length);
   let order = ROWS.map((_, i) => i);
   let sortKey = "verdict";
   let sortDir = 1;
-  let pending = 0;
+  let at = 0;
   let io = null;
-  const FIRST = 150, SLICE = 400;
+  const FIRST = 100, SLICE = 200;
   function rowHtml(i) {
     const r = ROWS[i];
     let h = `<tr data-i="${i}" data-id="${r.id}" data-verdict="${r.v}" tabindex="0">`;
@@ -149,21 +150,28 @@
     for (const i of indices) frag.appendChild(made[i]);
     return frag;
   }
-  function render() {
-    const token = ++pending;
-    tbody.textContent = "";
-    tbody.appendChild(rowsFor(order.slice(0, FIRST)));
-    let at = FIRST;
+  function append(n) {
+    if (at >= order.length) return;
+    tbody.appendChild(rowsFor(order.slice(at, at + n)));
+    at = Math.min(at + n, order.length);
     document.body.dataset.complete = at >= order.length ? "1" : "0";
-    const more = () => {
-      if (token !== pending) return;
-      tbody.appendChild(rowsFor(order.slice(at, at + SLICE)));
-      at += SLICE;
-      if (at < order.length) setTimeout(more, 0);
-      else document.body.dataset.complete = "1";
-    };
-    if (at < order.length) setTimeout(more, 0);
+    sentinel.textContent = at >= order.length ? "" : `${order.length - at} more clips below: scroll on`;
+  }
+  // Adds rows while the end of the table is within two screens of the view.
+  function fill() {
+    while (at < order.length && sentinel.getBoundingClientRect().top < 2 * window.innerHeight) append(SLICE);
+  }
+  function render() {
+    // A new body replaces the old one in one step (cheaper than taking thousands of rows out).
+    const body = document.createElement("tbody");
+    body.id = "rows";
+    tbody.replaceWith(body);
+    tbody = body;
+    at = 0;
+    append(FIRST);
+    if (at >= order.length) document.body.dataset.complete = "1";
     document.getElementById("count").textContent = `showing ${order.length} of ${ROWS.length} clips`;
+    requestAnimationFrame(fill);
   }
   function buildTable() {
     const head = document.getElementById("head");
@@ -180,12 +188,13 @@
       }
       head.appendChild(th);
     }
-    tbody.addEventListener("click", (e) => {
-      const tr = e.target.closest("tr");
+    const table = document.getElementById("clips");
+    table.addEventListener("click", (e) => {
+      const tr = e.target.closest("tbody tr");
       if (tr && !e.target.closest("a")) openDetail(ROWS[+tr.dataset.i].id);
     });
-    tbody.addEventListener("keydown", (e) => {
-      const tr = e.target.closest("tr");
+    table.addEventListener("keydown", (e) => {
+      const tr = e.target.closest("tbody tr");
       if (tr && e.key === "Enter") openDetail(ROWS[+tr.dataset.i].id);
     });
     const methods = document.getElementById("f-method");
@@ -462,6 +471,8 @@
   sortBy(sortKey, sortDir);
   for (const id of ["f-verdict", "f-class", "f-method"]) document.getElementById(id).addEventListener("change", applyFilters);
   document.getElementById("f-text").addEventListener("input", applyFilters);
+  window.addEventListener("scroll", fill, { passive: true });
+  window.addEventListener("resize", fill);
   document.getElementById("d-close").addEventListener("click", closeDetail);
   document.getElementById("detail").addEventListener("click", (e) => { if (e.target.id === "detail") closeDetail(); });
   document.addEventListener("keydown", (e) => { if (e.key === "Escape" && !document.getElementById("detail").hidden) closeDetail(); });

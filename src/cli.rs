@@ -17,7 +17,7 @@ use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
 use crate::formats::{AnimationChoice, SceneReadOptions};
 use crate::io::{
     AtomicFile, FileError, LoadedClip, OutputFormat, WriteOptions, check_outputs, read_clip, read_clip_with,
-    write_atomic, write_clip, write_frames,
+    write_atomic, write_clip,
 };
 use crate::kinematics::{FootChoice, forward_kinematics};
 use crate::model::Frames as _;
@@ -71,6 +71,9 @@ pub enum Command {
         read: ReadArgs,
     },
     /// Make one loop (or a stream of loops) and print the seam figures before and after.
+    #[command(after_help = "Exit status: 0 when the loop written meets the whole bar; 3 when nothing does and the \
+                            best loop was written all the same (the reason is printed); 1 when no loop could be \
+                            made or written; 2 for a command line that does not parse.")]
     Loop(LoopArgs),
     /// Loop every clip of a library into a mirror of its folders, incrementally, with a page of
     /// the results (OUTDIR/index.html). Exit status: 0 when every loop meets the whole bar, 3
@@ -88,6 +91,8 @@ pub enum Command {
         /// FILE_files/ beside it); it opens in any browser, offline.
         #[arg(long, value_name = "FILE.html")]
         html: Option<PathBuf>,
+        #[command(flatten)]
+        read: ReadArgs,
         #[command(flatten)]
         detect: DetectArgs,
     },
@@ -111,8 +116,9 @@ pub enum Command {
 /// How to read a glTF or FBX file.
 #[derive(Args, Debug, Clone, Default)]
 pub struct ReadArgs {
-    /// The glTF animation or FBX take to read, by name or index (default: the first).
-    #[arg(long, value_name = "NAME|INDEX")]
+    /// The glTF animation or FBX take to read, by name or index (default: the first that moves
+    /// the skeleton); `all` for every one (`loop`, `report`, `batch`: every animation looped).
+    #[arg(long, value_name = "NAME|INDEX|all")]
     pub animation: Option<String>,
     /// Sample a glTF or FBX animation at this rate instead of its own key rate.
     #[arg(long, value_name = "FPS", value_parser = parse_fps)]
@@ -127,6 +133,36 @@ fn parse_fps(text: &str) -> Result<f64, String> {
 }
 
 impl ReadArgs {
+    /// `--animation all`: every animation of the file.
+    pub fn all_animations(&self) -> bool {
+        self.animation.as_deref().is_some_and(|a| a.trim().eq_ignore_ascii_case("all"))
+    }
+
+    /// Reads each animation of a file (`all`), or the one asked for: each with its name when
+    /// the file has several, or why it could not be read.
+    pub fn read_each(&self, path: &Path) -> Result<Vec<(Option<String>, Result<LoadedClip>)>> {
+        if !self.all_animations() {
+            return Ok(vec![(None, self.read(path))]);
+        }
+        let one = ReadArgs { animation: None, ..self.clone() };
+        let first = one.read(path)?;
+        if first.animations.len() <= 1 {
+            return Ok(vec![(None, Ok(first))]);
+        }
+        let names: Vec<(usize, String)> = first.animations.iter().map(|a| (a.index, a.name.clone())).collect();
+        Ok(names
+            .into_iter()
+            .map(|(i, name)| {
+                let read = if Some(i) == first.animation {
+                    Ok(first.clone())
+                } else {
+                    ReadArgs { animation: Some(i.to_string()), ..self.clone() }.read(path)
+                };
+                (Some(name), read)
+            })
+            .collect())
+    }
+
     pub fn options(&self) -> SceneReadOptions {
         SceneReadOptions { animation: self.animation.as_deref().map(AnimationChoice::parse), fps: self.fps }
     }
@@ -338,7 +374,9 @@ pub fn run(command: Command) -> Result<()> {
         Command::Loop(args) => run_loop(&args),
         Command::Info { input, read } => run_info(&input, &read),
         Command::Batch(args) => batch::run_batch(&args),
-        Command::Report { paths, csv, html, detect } => run_report(&paths, csv.as_deref(), html.as_deref(), &detect),
+        Command::Report { paths, csv, html, read, detect } => {
+            run_report(&paths, csv.as_deref(), html.as_deref(), &read, &detect)
+        }
         Command::Events { input, read, json, curve, detect } => {
             check_paths(&[&input], curve.as_deref().as_slice(), None)?;
             let file = read.read(&input)?;
@@ -463,8 +501,77 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
     inputs.extend(args.events.as_deref());
     check_paths(&inputs, &[&args.output], Some(args.force))?;
     let format = OutputFormat::of(&args.output)?;
-    let file = args.read.read(&args.input)?;
-    check_read_paths(&file, &[&args.output], Some(args.force))?;
+    if args.read.all_animations() {
+        anyhow::ensure!(
+            format != OutputFormat::Bvh,
+            "{}: --animation all writes every animation into one file, and a BVH file holds one; write .glb or .gltf",
+            shown(&args.output)
+        );
+        anyhow::ensure!(args.events.is_none(), "--events names the key events of one animation, not of all");
+    }
+    let mut made = Vec::new();
+    let mut not_looped = Vec::new();
+    for (name, file) in args.read.read_each(&args.input)? {
+        let file = match (file, &name) {
+            (Ok(f), _) => f,
+            (Err(e), Some(n)) => {
+                not_looped.push(format!("'{}': {}", escaped(n), escaped(&format!("{e:#}"))));
+                continue;
+            }
+            (Err(e), None) => return Err(e),
+        };
+        check_read_paths(&file, &[&args.output], Some(args.force))?;
+        let label = match &name {
+            Some(n) => format!("{}#{}", shown(&args.input), escaped(n)),
+            None => shown(&args.input).to_string(),
+        };
+        match loop_one(args, &file, format, &label) {
+            Ok((report, out)) => made.push((file, report, out, label)),
+            Err(e) if name.is_some() => not_looped.push(format!("{label}: {}", escaped(&format!("{e:#}")))),
+            Err(e) => return Err(e),
+        }
+    }
+    anyhow::ensure!(
+        !made.is_empty(),
+        "{}: no animation could be looped:\n  {}",
+        shown(&args.input),
+        not_looped.join("\n  ")
+    );
+    let animations: Vec<(&dyn crate::model::Frames, Option<&LoadedClip>)> =
+        made.iter().map(|(file, _, out, _)| (out as &dyn crate::model::Frames, Some(file))).collect();
+    let options = WriteOptions { source: None, animation_name: None, replace_animation: args.replace_animation };
+    let written = crate::io::write_animations(&args.output, &animations, &options)?;
+    for (_, report, _, label) in &made {
+        print_report(Path::new(label), report);
+    }
+    let frames: Vec<String> = made.iter().map(|(_, _, out, _)| out.frame_count().to_string()).collect();
+    note!("wrote {} ({} frames)", listed(&written), frames.join(" + "));
+    for n in &not_looped {
+        note!("not looped: {n}");
+    }
+    let missed: Vec<String> = made
+        .iter()
+        .filter(|(_, report, _, _)| !report.after.meets_bar())
+        .map(|(_, report, _, label)| format!("{label}: {}", report.reason))
+        .collect();
+    if !missed.is_empty() {
+        // Written all the same (the best there is), and said so in the exit status.
+        return Err(ExitStatus {
+            code: 3,
+            message: format!(
+                "warning: {}: {} written missing the whole bar (exit status 3):\n  {}",
+                shown(&args.output),
+                if missed.len() == 1 { "the loop was".to_string() } else { format!("{} loops were", missed.len()) },
+                missed.join("\n  ")
+            ),
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// One animation's loop as `loop` makes it: the report and the frames to write.
+fn loop_one(args: &LoopArgs, file: &LoadedClip, format: OutputFormat, label: &str) -> Result<(CyclifyReport, Stream)> {
     let clip = &file.clip;
     let detect = args.settings.detect.options();
     let events = match &args.events {
@@ -476,9 +583,9 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         }
         None => None,
     };
-    let cyclifier = Cyclifier::new(clip, &detect, events).with_context(|| shown(&args.input).to_string())?;
+    let cyclifier = Cyclifier::new(clip, &detect, events).with_context(|| label.to_string())?;
     let options = args.settings.options(clip.frame_time_secs())?;
-    let report = cyclifier.run(&options).with_context(|| shown(&args.input).to_string())?;
+    let report = cyclifier.run(&options).with_context(|| label.to_string())?;
     // The repetitions are made as they are written: memory does not grow with --repeat.
     let out = loop_clip(
         &cyclifier,
@@ -488,11 +595,7 @@ fn run_loop(args: &LoopArgs) -> Result<()> {
         args.settings.closing_frame,
         args.settings.root_mode(),
     );
-    let options = WriteOptions { source: Some(&file), animation_name: None, replace_animation: args.replace_animation };
-    let written = write_frames(&args.output, &out, &options)?;
-    print_report(&args.input, &report);
-    note!("wrote {} ({} frames)", listed(&written), out.frame_count());
-    Ok(())
+    Ok((report, out))
 }
 
 /// The name of what a clip was read from: its animation or take, else the file's stem.
@@ -684,13 +787,33 @@ pub type ReportRow = (PathBuf, Result<ClipFigures, String>);
 
 /// Every method on one clip.
 pub fn report_row(path: &Path, opts: &EventOptions) -> ReportRow {
-    let result = (|| -> Result<ClipFigures> {
-        let file = read_clip(path)?;
-        let c = Cyclifier::new(&file.clip, opts, None)?;
-        let report = c.run(&CyclifyOptions { events: opts.clone(), ..CyclifyOptions::default() })?;
-        Ok(ClipFigures::of(&report))
-    })();
+    let result = (|| -> Result<ClipFigures> { figures_of(&read_clip(path)?, opts) })();
     (path.to_owned(), result.map_err(|e| escaped(&format!("{e:#}")).into_owned()))
+}
+
+fn figures_of(file: &LoadedClip, opts: &EventOptions) -> Result<ClipFigures> {
+    let c = Cyclifier::new(&file.clip, opts, None)?;
+    let report = c.run(&CyclifyOptions { events: opts.clone(), ..CyclifyOptions::default() })?;
+    Ok(ClipFigures::of(&report))
+}
+
+/// Every method on each animation of one file that `read` names (with `--animation all`, one
+/// row each, named `FILE#ANIMATION`).
+pub fn report_rows_of(path: &Path, read: &ReadArgs, opts: &EventOptions) -> Vec<ReportRow> {
+    let err = |e: anyhow::Error| escaped(&format!("{e:#}")).into_owned();
+    match read.read_each(path) {
+        Err(e) => vec![(path.to_owned(), Err(err(e)))],
+        Ok(each) => each
+            .into_iter()
+            .map(|(name, file)| {
+                let row = match name {
+                    Some(n) => PathBuf::from(format!("{}#{n}", path.display())),
+                    None => path.to_owned(),
+                };
+                (row, file.and_then(|f| figures_of(&f, opts)).map_err(err))
+            })
+            .collect(),
+    }
 }
 
 /// What `cyclify report` computes: every method on every file, the files in parallel, each
@@ -776,7 +899,13 @@ fn csv_header() -> Vec<&'static str> {
     columns
 }
 
-fn run_report(paths: &[PathBuf], csv: Option<&Path>, html: Option<&Path>, detect: &DetectArgs) -> Result<()> {
+fn run_report(
+    paths: &[PathBuf],
+    csv: Option<&Path>,
+    html: Option<&Path>,
+    read: &ReadArgs,
+    detect: &DetectArgs,
+) -> Result<()> {
     use indicatif::{ProgressBar, ProgressStyle};
     use std::io::Write as _;
     let (files, mut failures) = walk_clips(paths);
@@ -811,55 +940,66 @@ fn run_report(paths: &[PathBuf], csv: Option<&Path>, html: Option<&Path>, detect
     // the work not yet started.
     let mut out = std::io::stdout().lock();
     let opts = detect.options();
-    let make = |path: &Path| -> (ReportRow, Option<manifest::Entry>) {
+    let make = |path: &Path| -> Vec<(ReportRow, Option<manifest::Entry>)> {
         match &page_dir {
-            None => (report_row(path, &opts), None),
-            Some(dir) => match batch::report_entry(path, detect, dir) {
-                Ok(e) => (page::report_row_of(path, &e), Some(e)),
-                Err(e) => ((path.to_owned(), Err(format!("{e:#}"))), None),
+            None => report_rows_of(path, read, &opts).into_iter().map(|r| (r, None)).collect(),
+            Some(dir) => match batch::report_entries(path, detect, read, dir) {
+                Ok(list) => {
+                    let several = list.len() > 1;
+                    list.into_iter()
+                        .map(|e| {
+                            let row = if several { PathBuf::from(&e.name) } else { path.to_owned() };
+                            (page::report_row_of(&row, &e), Some(e))
+                        })
+                        .collect()
+                }
+                Err(e) => vec![((path.to_owned(), Err(format!("{e:#}"))), None)],
             },
         }
     };
-    report_each_with(&files, Some(&bar), make, |((path, r), entry)| {
-        entries.extend(entry);
-        bar.suspend(|| -> Result<()> {
-            writeln!(out, "\n{}", shown(&path))?;
-            match r {
-                Err(e) => {
-                    writeln!(out, "  error: {e}")?;
-                    failures.push((path, e));
-                }
-                Ok(r) => {
-                    writeln!(
-                        out,
-                        "  cycle {:.3}..{:.3} s, auto chose {}: {}",
-                        r.start_secs,
-                        r.end_secs,
-                        r.chosen.name(),
-                        r.reason
-                    )?;
-                    writeln!(out, "  {FIGURES_HEADER}")?;
-                    for (method, outcome) in &r.methods {
-                        match outcome {
-                            Ok(f) => {
-                                writeln!(out, "  {}", figures_row(method.name(), f))?;
-                                if let Some(t) = &mut table {
-                                    let clip = path.to_string_lossy();
-                                    let chosen = if *method == r.chosen { "1" } else { "0" };
-                                    let mut record = vec![clip.into_owned(), method.name().to_string()];
-                                    record.extend(f.csv_values());
-                                    record.push(chosen.to_string());
-                                    t.write_record(&record).map_err(csv_err)?;
-                                }
-                            }
-                            Err(e) => writeln!(out, "  {:<12} not applicable: {e}", method.name())?,
-                        }
+    report_each_with(&files, Some(&bar), make, |rows| {
+        for ((path, r), entry) in rows {
+            entries.extend(entry);
+            bar.suspend(|| -> Result<()> {
+                writeln!(out, "\n{}", shown(&path))?;
+                match r {
+                    Err(e) => {
+                        writeln!(out, "  error: {e}")?;
+                        failures.push((path, e));
                     }
-                    bars.add_figures(&r.after, r.methods.iter().map(|(m, f)| (*m, f.as_ref().ok())));
+                    Ok(r) => {
+                        writeln!(
+                            out,
+                            "  cycle {:.3}..{:.3} s, auto chose {}: {}",
+                            r.start_secs,
+                            r.end_secs,
+                            r.chosen.name(),
+                            r.reason
+                        )?;
+                        writeln!(out, "  {FIGURES_HEADER}")?;
+                        for (method, outcome) in &r.methods {
+                            match outcome {
+                                Ok(f) => {
+                                    writeln!(out, "  {}", figures_row(method.name(), f))?;
+                                    if let Some(t) = &mut table {
+                                        let clip = path.to_string_lossy();
+                                        let chosen = if *method == r.chosen { "1" } else { "0" };
+                                        let mut record = vec![clip.into_owned(), method.name().to_string()];
+                                        record.extend(f.csv_values());
+                                        record.push(chosen.to_string());
+                                        t.write_record(&record).map_err(csv_err)?;
+                                    }
+                                }
+                                Err(e) => writeln!(out, "  {:<12} not applicable: {e}", method.name())?,
+                            }
+                        }
+                        bars.add_figures(&r.after, r.methods.iter().map(|(m, f)| (*m, f.as_ref().ok())));
+                    }
                 }
-            }
-            Ok(())
-        })
+                Ok(())
+            })?;
+        }
+        Ok(())
     })?;
     bar.finish_and_clear();
     // How often each method meets the whole bar, and auto (the method it chose), over the clips

@@ -14,7 +14,8 @@ fn main() -> std::process::ExitCode {
         Ok(Err(e)) if closed_pipe(&e) => end_as_closed_pipe(),
         Ok(Err(e)) if e.downcast_ref::<cyclify::cli::ExitStatus>().is_some() => {
             let status = e.downcast_ref::<cyclify::cli::ExitStatus>().map_or(1, |s| s.code);
-            eprintln!("{e}");
+            use std::io::Write as _;
+            let _ = writeln!(std::io::stderr(), "{}", cyclify::text::escaped_keeping_lines(&e.to_string()));
             std::process::ExitCode::from(status)
         }
         Ok(Err(e)) => {

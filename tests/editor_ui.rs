@@ -537,7 +537,7 @@ fn export_as_writes_glb_and_gltf_that_read_back_and_pass_the_validator() {
     h.run();
     let back = cyclify::io::read_clip(&replaced).unwrap();
     assert_eq!(back.animations.len(), source_animations);
-    assert_eq!(back.animations[0].name, "131_03_loop");
+    assert_eq!(back.animations[0].name, "131_03");
     assert_eq!(back.clip.frame_count(), l + 1);
     // Never over the files the clip was read from, its .bin included.
     let before = std::fs::read(dir.join("cmu-131_03.bin")).unwrap();

@@ -285,7 +285,8 @@ fn info_animation_fps_and_replace_animation() {
     assert!(ok, "{err}");
     let doc = glb_json(&out);
     let names: Vec<&str> = doc["animations"].as_array().unwrap().iter().map(|a| a["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["walk_a", "walk_b_loop"]);
+    // In its place, under its own name (an engine asks for it by name).
+    assert_eq!(names, ["walk_a", "walk_b"]);
     let out2 = dir.join("added.gltf");
     let (ok, _, err) = cyclify(&[&"loop", &two, &"-o", &out2]);
     assert!(ok, "{err}");

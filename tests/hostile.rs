@@ -208,7 +208,8 @@ fn judge(case: &Case, dir: &Path) -> (Outcome, String) {
         return (Outcome::RawControl, detail);
     }
     let outcome = match r.status {
-        Some(0) => {
+        // 3: a loop written that misses the whole bar.
+        Some(0) | Some(3) => {
             if let Some(o) = &case.output {
                 let reads = if o.extension().is_some_and(|e| e == "bvh") {
                     std::fs::read(o).is_ok_and(|b| read_bvh(&b).is_ok())

@@ -694,8 +694,8 @@ fn loop_file(
         Err(e) => return Ok(vec![error_entry(e.to_string(), vec![main_input])]),
     };
     let mut inputs = vec![main_input];
-    for extra in first.files().into_iter().skip(1) {
-        match input_file(&extra) {
+    for extra in first.files().iter().skip(1) {
+        match input_file(extra) {
             Ok(f) => inputs.push(f),
             Err(e) => return Ok(vec![error_entry(e.to_string(), inputs)]),
         }
@@ -1257,17 +1257,25 @@ pub fn summary_text(
 
 /// `report --html FILE`: every clip's figures and pictures, each clip's detail beside the page
 /// in `FILE_files/`. Returns the entries (no outputs) for the page.
-pub fn report_entry(path: &Path, detect: &super::DetectArgs, page_dir: &Path) -> Result<Entry> {
+pub fn report_entries(
+    path: &Path,
+    detect: &super::DetectArgs,
+    read: &super::ReadArgs,
+    page_dir: &Path,
+) -> Result<Vec<Entry>> {
     let settings = Settings {
         ground: detect.ground,
         left_foot: detect.left_foot.clone(),
         right_foot: detect.right_foot.clone(),
+        animation: read.animation.clone(),
+        fps: read.fps,
         ..Settings::default()
     };
     let name = path.display().to_string();
     let job = Job { input: path.to_owned(), name: name.clone(), base: name, format: FormatArg::of_input(path) };
-    let mut entries = loop_file(&job, &settings, None, page_dir)?;
-    entries.pop().ok_or_else(|| anyhow::anyhow!("{}: nothing read", path.display()))
+    let entries = loop_file(&job, &settings, None, page_dir)?;
+    anyhow::ensure!(!entries.is_empty(), "{}: nothing read", path.display());
+    Ok(entries)
 }
 
 /// Makes one clip's loop again into its library output with the hand edits beside its input

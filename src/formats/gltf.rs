@@ -355,7 +355,19 @@ pub fn read_gltf(
         if score(best) == 0 {
             return Err(anim_err("it targets none of the skin's joints".into()));
         }
-        let joints: Vec<usize> = best.joints().map(|j| j.index()).collect();
+        // Every skin of the same hierarchy as the one the animation moves most joins the
+        // skeleton (a character in parts, each skinned to some of the bones).
+        let top = |n: usize| nodes.ancestors(n).last().copied().unwrap_or(n);
+        let tree = best.joints().next().map(|j| top(j.index()));
+        let mut joints: Vec<usize> = best.joints().map(|j| j.index()).collect();
+        for other in skins.iter().filter(|s| s.index() != best.index()) {
+            let first = other.joints().next().map(|j| top(j.index()));
+            if first.is_some() && first == tree && other.joints().all(|j| Some(top(j.index())) == tree) {
+                joints.extend(other.joints().map(|j| j.index()));
+            }
+        }
+        joints.sort_unstable();
+        joints.dedup();
         let root = nodes.common_ancestor(joints.iter().copied()).ok_or_else(|| {
             GltfError::Skeleton(format!(
                 "the joints of skin {} lie in separate trees; there is no one skeleton",
@@ -577,7 +589,7 @@ pub fn read_gltf(
             }
             None => vec![DMat4::IDENTITY; skin_joints.len()],
         };
-        raw_meshes.push(read_mesh(&reader, &node, &mesh, &map, &ibm, &mut warnings)?);
+        raw_meshes.push(read_mesh(&reader, &node, &mesh, &map, &ibm, skeleton_nodes.len(), &mut warnings)?);
     }
     let mut per_joint: Vec<Vec<DVec3>> = vec![Vec::new(); skeleton_nodes.len()];
     for m in &raw_meshes {
@@ -838,10 +850,12 @@ fn read_mesh(
     mesh: &gltf::Mesh,
     map: &[usize],
     skin_ibm: &[DMat4],
+    skeleton_joints: usize,
     warnings: &mut Vec<String>,
 ) -> Result<RawMesh, GltfError> {
     let name = node.name().or(mesh.name()).map(str::to_string).unwrap_or_else(|| format!("mesh{}", mesh.index()));
-    let joints_total = map.iter().copied().max().unwrap_or(0) + 1;
+    // One matrix per joint of the skeleton (a skin may bind to some of them only).
+    let joints_total = skeleton_joints.max(map.iter().copied().max().map_or(0, |m| m + 1));
     let mut out = RawMesh {
         name,
         positions: Vec::new(),

@@ -17,6 +17,7 @@
 use super::gltf::{GltfError, GltfSource};
 use crate::model::{Frames, JointId, SkinnedMesh};
 use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3};
+use serde_json::value::RawValue;
 use serde_json::{Value, json};
 use std::io::Write;
 use std::sync::Arc;
@@ -35,6 +36,74 @@ pub enum GltfLayout {
 pub struct GltfBytes {
     pub main: Vec<u8>,
     pub bin: Option<Vec<u8>>,
+}
+
+/// A document's top-level members in their order, each kept as the JSON text it had: a
+/// document written back keeps every member it does not change exactly as the source wrote it
+/// (its numbers digit for digit, its extensions and extras).
+#[derive(Clone, Debug, Default)]
+struct Members(Vec<(String, Box<RawValue>)>);
+
+impl<'de> serde::Deserialize<'de> for Members {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Members, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = Members;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON object")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Members, A::Error> {
+                let mut out = Vec::new();
+                while let Some((k, v)) = map.next_entry::<String, Box<RawValue>>()? {
+                    out.push((k, v));
+                }
+                Ok(Members(out))
+            }
+        }
+        d.deserialize_map(Visit)
+    }
+}
+
+impl Members {
+    fn of_value(doc: &Value) -> Members {
+        let Some(map) = doc.as_object() else { return Members::default() };
+        Members(map.iter().filter_map(|(k, v)| Some((k.clone(), serde_json::value::to_raw_value(v).ok()?))).collect())
+    }
+
+    /// A member parsed as `T` (`None` when absent or not a `T`).
+    fn get<T: serde::de::DeserializeOwned>(&self, key: &str) -> Option<T> {
+        self.0.iter().find(|(k, _)| k == key).and_then(|(_, v)| serde_json::from_str(v.get()).ok())
+    }
+
+    /// Sets a member (in its place, or at the end when new).
+    fn set(&mut self, key: &str, value: &impl serde::Serialize) {
+        let Ok(raw) = serde_json::value::to_raw_value(value) else { return };
+        match self.0.iter_mut().find(|(k, _)| k == key) {
+            Some(entry) => entry.1 = raw,
+            None => self.0.push((key.to_string(), raw)),
+        }
+    }
+
+    /// The document's text: `{"key": value, ...}`, one member a line when `pretty`.
+    fn to_json(&self, pretty: bool) -> Vec<u8> {
+        let mut out = b"{".to_vec();
+        for (i, (k, v)) in self.0.iter().enumerate() {
+            if i > 0 {
+                out.push(b',');
+            }
+            if pretty {
+                out.extend_from_slice(b"\n  ");
+            }
+            out.extend_from_slice(serde_json::to_string(k).unwrap_or_default().as_bytes());
+            out.extend_from_slice(if pretty { b": " } else { b":" });
+            out.extend_from_slice(v.get().as_bytes());
+        }
+        if pretty {
+            out.push(b'\n');
+        }
+        out.push(b'}');
+        out
+    }
 }
 
 const ARRAY_BUFFER: u32 = 34962;
@@ -57,13 +126,14 @@ enum Part<'a> {
 }
 
 impl Part<'_> {
-    fn write_to(&self, frames: usize, w: &mut dyn Write) -> std::io::Result<()> {
+    fn write_to(&self, w: &mut dyn Write) -> std::io::Result<()> {
         match self {
             Part::Owned(b) => w.write_all(b),
             Part::Borrowed(b) => w.write_all(b),
             Part::Zeros(n) => w.write_all(&vec![0; *n]),
             Part::Track { motion, joint, rotation } => {
                 const CHUNK: usize = 4096;
+                let frames = motion.frames.frame_count();
                 let mut buf = Vec::with_capacity(CHUNK * 16);
                 // Sign-continuous, so that LINEAR slerp between keys takes the short way.
                 let mut previous = Quat::IDENTITY;
@@ -307,9 +377,8 @@ fn mesh_json(mesh: &SkinnedMesh, scale: f32, bin: &mut Bin) -> Value {
 /// A glTF document ready to be written: its JSON and the parts of its one buffer, which are
 /// written in order, the animation's keys made as they go.
 pub struct GltfOutput<'a> {
-    doc: Value,
+    doc: Members,
     bin: Bin<'a>,
-    frames: usize,
 }
 
 impl<'a> GltfOutput<'a> {
@@ -323,6 +392,20 @@ impl<'a> GltfOutput<'a> {
         meters_per_unit: f32,
         animation_name: &str,
     ) -> GltfOutput<'a> {
+        GltfOutput::new_document_all(&[(frames, animation_name.to_string())], meshes, meters_per_unit)
+    }
+
+    /// [`GltfOutput::new_document`] with several animations of one skeleton (the first's
+    /// nodes; each animation on the same joints), named as given.
+    pub fn new_document_all(
+        loops: &[(&'a dyn Frames, String)],
+        meshes: &[SkinnedMesh],
+        meters_per_unit: f32,
+    ) -> GltfOutput<'a> {
+        let Some((frames, animation_name)) = loops.first() else {
+            return GltfOutput { doc: Members::default(), bin: Bin::new(0, 0) };
+        };
+        let (frames, animation_name) = (*frames, animation_name.as_str());
         let sk = frames.skeleton();
         let s = meters_per_unit;
         let mut bin = Bin::new(0, 0);
@@ -361,22 +444,27 @@ impl<'a> GltfOutput<'a> {
             scene_nodes.push(nodes.len());
             nodes.push(json!({"name": mesh.name, "mesh": mesh_json_list.len() - 1, "skin": skins.len() - 1}));
         }
-        let motion = Arc::new(NodeMotion { frames, convention: Convention::Own { scale: s } });
         let rest_t: Vec<Vec3> = sk.joints().iter().map(|j| j.offset * s).collect();
         let joint_nodes: Vec<usize> = (0..sk.len()).collect();
-        let animation = animation_json(&motion, &joint_nodes, &rest_t, animation_name, &mut bin);
+        let animations: Vec<Value> = loops
+            .iter()
+            .map(|(frames, name)| {
+                let motion = Arc::new(NodeMotion { frames: *frames, convention: Convention::Own { scale: s } });
+                animation_json(&motion, &joint_nodes, &rest_t, name, &mut bin)
+            })
+            .collect();
         let mut doc = json!({
             "asset": {"version": "2.0", "generator": concat!("cyclify ", env!("CARGO_PKG_VERSION"))},
             "scene": 0,
             "scenes": [{"name": animation_name, "nodes": scene_nodes}],
             "nodes": nodes,
-            "animations": [animation],
+            "animations": animations,
         });
         if !meshes.is_empty() {
             doc["meshes"] = json!(mesh_json_list);
             doc["skins"] = json!(skins);
         }
-        GltfOutput::finish(doc, bin, frames.frame_count())
+        GltfOutput::finish(Members::of_value(&doc), bin)
     }
 
     /// `source`'s document with `frames` (read from it, or made from a clip read from it) as a
@@ -388,21 +476,35 @@ impl<'a> GltfOutput<'a> {
         animation_name: &str,
         replace: bool,
     ) -> Result<GltfOutput<'a>, GltfError> {
-        if frames.skeleton().len() != source.joint_nodes.len() {
-            return Err(GltfError::Skeleton(format!(
-                "the clip has {} joints but the document's skeleton {}",
-                frames.skeleton().len(),
-                source.joint_nodes.len()
-            )));
+        GltfOutput::into_source_all(&[(source, frames, animation_name.to_string())], replace)
+    }
+
+    /// [`GltfOutput::into_source`] with several loops of one document, each made from a clip
+    /// read from it (`source` says which animation and which nodes), added under its name or,
+    /// with `replace`, each in the place of the animation its clip was read from.
+    pub fn into_source_all(
+        loops: &[(&'a GltfSource, &'a dyn Frames, String)],
+        replace: bool,
+    ) -> Result<GltfOutput<'a>, GltfError> {
+        let Some(&(source, _, _)) = loops.first() else {
+            return Err(GltfError::Skeleton("nothing to write".into()));
+        };
+        for (s, frames, _) in loops {
+            if frames.skeleton().len() != s.joint_nodes.len() {
+                return Err(GltfError::Skeleton(format!(
+                    "the clip has {} joints but the document's skeleton {}",
+                    frames.skeleton().len(),
+                    s.joint_nodes.len()
+                )));
+            }
         }
-        let mut doc: Value =
+        let mut doc: Members =
             serde_json::from_slice(&source.json).map_err(|e| GltfError::Invalid(format!("the document: {e}")))?;
         // One buffer: the file's buffers one after another, then the new data.
         let mut bin = Bin::new(0, 0);
         let mut base = Vec::new();
         let declared: Vec<usize> = doc
-            .get("buffers")
-            .and_then(Value::as_array)
+            .get::<Vec<Value>>("buffers")
             .map(|b| b.iter().map(|x| x.get("byteLength").and_then(Value::as_u64).unwrap_or(0) as usize).collect())
             .unwrap_or_default();
         for (i, buffer) in source.buffers.iter().enumerate() {
@@ -411,59 +513,83 @@ impl<'a> GltfOutput<'a> {
             let len = declared.get(i).copied().unwrap_or(buffer.len()).min(buffer.len());
             bin.push(Part::Borrowed(&buffer[..len]), len);
         }
-        if let Some(views) = doc.get_mut("bufferViews").and_then(Value::as_array_mut) {
-            for v in views {
-                let b = v.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
-                let offset = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
-                v["buffer"] = json!(0);
-                v["byteOffset"] = json!(offset + base.get(b).copied().unwrap_or(0));
-            }
+        // Every buffer view kept, in its place, pointing into the one buffer.
+        let mut views: Vec<Value> = doc.get("bufferViews").unwrap_or_default();
+        for v in &mut views {
+            let b = v.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
+            let offset = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
+            v["buffer"] = json!(0);
+            v["byteOffset"] = json!(offset + base.get(b).copied().unwrap_or(0));
         }
-        bin.view_base = doc.get("bufferViews").and_then(Value::as_array).map_or(0, Vec::len);
-        bin.accessor_base = doc.get("accessors").and_then(Value::as_array).map_or(0, Vec::len);
-        if let Some(images) = doc.get_mut("images").and_then(Value::as_array_mut) {
-            for (i, image) in images.iter_mut().enumerate() {
-                if let Some(Some((bytes, mime))) = source.images.get(i) {
-                    let view = bin.view(Part::Borrowed(bytes), bytes.len(), None);
-                    if let Some(obj) = image.as_object_mut() {
-                        obj.remove("uri");
-                        obj.insert("bufferView".into(), json!(view));
-                        obj.insert("mimeType".into(), json!(mime));
-                    }
+        let accessors: Vec<Box<RawValue>> = doc.get("accessors").unwrap_or_default();
+        bin.view_base = views.len();
+        bin.accessor_base = accessors.len();
+        // Images beside the file are embedded, byte for byte.
+        let mut images: Option<Vec<Value>> = doc.get("images");
+        for (i, image) in images.iter_mut().flatten().enumerate() {
+            if let Some(Some((bytes, mime))) = source.images.get(i) {
+                let view = bin.view(Part::Borrowed(bytes), bytes.len(), None);
+                if let Some(obj) = image.as_object_mut() {
+                    obj.remove("uri");
+                    obj.insert("bufferView".into(), json!(view));
+                    obj.insert("mimeType".into(), json!(mime));
                 }
             }
         }
-
-        lift_skinned_meshes(&mut doc);
-
-        let parents: Vec<Option<usize>> = frames.skeleton().joints().iter().map(|j| j.parent.map(|p| p.0)).collect();
-        let convention = Convention::Source {
-            bind: source.rebase.bind_rotation.iter().map(|q| q.as_dquat()).collect(),
-            rest_scale: source.rebase.rest_scale.iter().map(|s| f64::from(*s)).collect(),
-            parents,
-            above_inv: source.above_root.inverse(),
-        };
-        let motion = Arc::new(NodeMotion { frames, convention });
-        let rest_t: Vec<Vec3> = source.rest.iter().map(|(t, _, _)| t.as_vec3()).collect();
-        let animation = animation_json(&motion, &source.joint_nodes, &rest_t, animation_name, &mut bin);
-        let animations = doc.as_object_mut().map(|o| o.entry("animations").or_insert_with(|| json!([])));
-        match animations.and_then(Value::as_array_mut) {
-            Some(list) if replace && source.animation < list.len() => list[source.animation] = animation,
-            Some(list) => list.push(animation),
-            None => doc["animations"] = json!([animation]),
+        if let Some(images) = &images {
+            doc.set("images", images);
         }
-        Ok(GltfOutput::finish(doc, bin, frames.frame_count()))
-    }
 
-    fn finish(mut doc: Value, mut bin: Bin<'a>, frames: usize) -> GltfOutput<'a> {
-        for (key, new) in [("bufferViews", &mut bin.views), ("accessors", &mut bin.accessors)] {
-            match doc.get_mut(key).and_then(Value::as_array_mut) {
-                Some(list) => list.append(new),
-                None => doc[key] = json!(std::mem::take(new)),
+        let mut animations: Vec<Box<RawValue>> = doc.get("animations").unwrap_or_default();
+        for &(source, frames, ref animation_name) in loops {
+            let parents: Vec<Option<usize>> =
+                frames.skeleton().joints().iter().map(|j| j.parent.map(|p| p.0)).collect();
+            let convention = Convention::Source {
+                bind: source.rebase.bind_rotation.iter().map(|q| q.as_dquat()).collect(),
+                rest_scale: source.rebase.rest_scale.iter().map(|s| f64::from(*s)).collect(),
+                parents,
+                above_inv: source.above_root.inverse(),
+            };
+            let motion = Arc::new(NodeMotion { frames, convention });
+            let rest_t: Vec<Vec3> = source.rest.iter().map(|(t, _, _)| t.as_vec3()).collect();
+            let mut animation = animation_json(&motion, &source.joint_nodes, &rest_t, animation_name, &mut bin);
+            match animations.get_mut(source.animation).filter(|_| replace) {
+                Some(old) => {
+                    // In its place, named as it was (or not, if it was not), with what else it said
+                    // of itself.
+                    let old_value: Value = serde_json::from_str(old.get()).unwrap_or(Value::Null);
+                    for key in ["name", "extras", "extensions"] {
+                        match (old_value.get(key), animation.as_object_mut()) {
+                            (Some(v), Some(a)) => _ = a.insert(key.into(), v.clone()),
+                            (None, Some(a)) => _ = a.remove(key),
+                            _ => {}
+                        }
+                    }
+                    if let Ok(raw) = serde_json::value::to_raw_value(&animation) {
+                        *old = raw;
+                    }
+                }
+                None => animations.extend(serde_json::value::to_raw_value(&animation).ok()),
             }
         }
+        doc.set("animations", &animations);
+        views.append(&mut bin.views);
+        doc.set("bufferViews", &views);
+        let mut accessors = accessors;
+        accessors.extend(bin.accessors.drain(..).filter_map(|a| serde_json::value::to_raw_value(&a).ok()));
+        doc.set("accessors", &accessors);
         bin.align(4);
-        GltfOutput { doc, bin, frames }
+        Ok(GltfOutput { doc, bin })
+    }
+
+    fn finish(mut doc: Members, mut bin: Bin<'a>) -> GltfOutput<'a> {
+        for (key, new) in [("bufferViews", &mut bin.views), ("accessors", &mut bin.accessors)] {
+            let mut list: Vec<Value> = doc.get(key).unwrap_or_default();
+            list.append(new);
+            doc.set(key, &list);
+        }
+        bin.align(4);
+        GltfOutput { doc, bin }
     }
 
     /// The length of the one buffer, bytes (a multiple of 4).
@@ -474,7 +600,7 @@ impl<'a> GltfOutput<'a> {
     /// Writes the one buffer.
     pub fn write_bin(&self, w: &mut dyn Write) -> std::io::Result<()> {
         for part in &self.bin.parts {
-            part.write_to(self.frames, w)?;
+            part.write_to(w)?;
         }
         Ok(())
     }
@@ -484,17 +610,11 @@ impl<'a> GltfOutput<'a> {
     pub fn json(&self, bin_uri: Option<&str>) -> Vec<u8> {
         let mut doc = self.doc.clone();
         let mut buffer = json!({"byteLength": self.bin.len});
-        match bin_uri {
-            Some(uri) => {
-                buffer["uri"] = json!(uri);
-                doc["buffers"] = json!([buffer]);
-                serde_json::to_vec_pretty(&doc).unwrap_or_default()
-            }
-            None => {
-                doc["buffers"] = json!([buffer]);
-                serde_json::to_vec(&doc).unwrap_or_default()
-            }
+        if let Some(uri) = bin_uri {
+            buffer["uri"] = json!(uri);
         }
+        doc.set("buffers", &json!([buffer]));
+        doc.to_json(bin_uri.is_some())
     }
 
     /// The GLB's JSON chunk (padded to 4 bytes) and the file's total size, or why it cannot
@@ -563,72 +683,6 @@ pub fn write_gltf_into(
     layout: &GltfLayout,
 ) -> Result<GltfBytes, GltfError> {
     Ok(GltfOutput::into_source(source, frames, animation_name, replace)?.to_bytes(layout))
-}
-
-/// A node's local transform from its JSON (matrix, or translation, rotation and scale).
-fn node_local(node: &Value) -> DMat4 {
-    let numbers = |key: &str| -> Option<Vec<f64>> {
-        node.get(key).and_then(Value::as_array).map(|a| a.iter().map(|v| v.as_f64().unwrap_or(0.0)).collect())
-    };
-    if let Some(m) = numbers("matrix").filter(|m| m.len() == 16) {
-        return DMat4::from_cols_slice(&m);
-    }
-    let t = numbers("translation").filter(|v| v.len() == 3).map_or(DVec3::ZERO, |v| DVec3::from_slice(&v));
-    let r = numbers("rotation").filter(|v| v.len() == 4).map_or(DQuat::IDENTITY, |v| DQuat::from_slice(&v).normalize());
-    let s = numbers("scale").filter(|v| v.len() == 3).map_or(DVec3::ONE, |v| DVec3::from_slice(&v));
-    DMat4::from_scale_rotation_translation(s, r, t)
-}
-
-/// Moves each skinned mesh node whose parents have no effect on it (their transforms compose to
-/// identity) to the scene root, where the glTF specification says a skinned mesh acts anyway
-/// (Blender puts it under the armature, which the validator warns about). Nothing drawn
-/// changes.
-fn lift_skinned_meshes(doc: &mut Value) {
-    let Some(nodes) = doc.get("nodes").and_then(Value::as_array).cloned() else { return };
-    let mut parent = vec![None; nodes.len()];
-    for (i, n) in nodes.iter().enumerate() {
-        for c in n.get("children").and_then(Value::as_array).map(Vec::as_slice).unwrap_or(&[]) {
-            if let Some(c) = c.as_u64().map(|c| c as usize).filter(|c| *c < nodes.len()) {
-                parent[c] = Some(i);
-            }
-        }
-    }
-    for (i, n) in nodes.iter().enumerate() {
-        let (Some(p), true) = (parent[i], n.get("skin").is_some() && n.get("mesh").is_some()) else { continue };
-        let mut world = DMat4::IDENTITY;
-        let mut top = p;
-        let mut at = Some(p);
-        let mut steps = 0;
-        while let Some(a) = at {
-            world = node_local(&nodes[a]) * world;
-            top = a;
-            at = parent[a];
-            steps += 1;
-            if steps > nodes.len() {
-                return;
-            }
-        }
-        if !world.abs_diff_eq(DMat4::IDENTITY, 1e-6) {
-            continue;
-        }
-        if let Some(children) = doc["nodes"][p].get_mut("children").and_then(Value::as_array_mut) {
-            children.retain(|c| c.as_u64() != Some(i as u64));
-            if children.is_empty()
-                && let Some(o) = doc["nodes"][p].as_object_mut()
-            {
-                o.remove("children");
-            }
-        }
-        if let Some(scenes) = doc.get_mut("scenes").and_then(Value::as_array_mut) {
-            for scene in scenes {
-                if let Some(list) = scene.get_mut("nodes").and_then(Value::as_array_mut)
-                    && list.iter().any(|x| x.as_u64() == Some(top as u64))
-                {
-                    list.push(json!(i));
-                }
-            }
-        }
-    }
 }
 
 /// A file name as a relative URI (reserved characters percent-encoded).

@@ -464,7 +464,8 @@ pub struct WriteOptions<'a> {
     /// an animation; the meshes of a glTF or FBX one are written with the clip.
     pub source: Option<&'a LoadedClip>,
     /// The written animation's name (glTF); default `NAME_loop`, NAME the source animation's
-    /// name (of an FBX take named `Armature|Action`, the action's) or the file's stem.
+    /// name (of an FBX take named `Armature|Action`, the action's) or the file's stem, and the
+    /// source animation's own name when it is replaced.
     pub animation_name: Option<&'a str>,
     /// Replace the source animation instead of adding one (glTF written back).
     pub replace_animation: bool,
@@ -514,31 +515,70 @@ pub fn write_clip(path: &Path, clip: &Clip, options: &WriteOptions) -> Result<Ve
 /// afterwards when it was one such (named for the same file, not read from, no longer named).
 /// A `.bin` named as one of `options.source`'s files is never written.
 pub fn write_frames(path: &Path, frames: &dyn Frames, options: &WriteOptions) -> Result<Vec<PathBuf>, FileError> {
+    write_animations(path, &[(frames, options.source)], options)
+}
+
+/// [`write_frames`] for several animations in one glTF file, each with the clip it was made
+/// from (its `source`, one animation of the same file): written back into a glTF source, each
+/// added as `NAME_loop` (or, with `replace_animation`, in the place of the animation it was
+/// read from, under its name); from any other source, one document with every animation. A
+/// BVH file holds one animation. `options.source` is not used; `options.animation_name`
+/// names a single animation only.
+pub fn write_animations(
+    path: &Path,
+    animations: &[(&dyn Frames, Option<&LoadedClip>)],
+    options: &WriteOptions,
+) -> Result<Vec<PathBuf>, FileError> {
     let format = OutputFormat::of(path)?;
-    check_output_size(path, format, frames)?;
+    let Some(&(frames, source)) = animations.first() else {
+        return Err(FileError::BadOutput { path: path.to_owned(), reason: "there is no animation to write".into() });
+    };
+    for (f, _) in animations {
+        check_output_size(path, format, *f)?;
+    }
     if format == OutputFormat::Bvh {
+        if animations.len() > 1 {
+            return Err(FileError::BadOutput {
+                path: path.to_owned(),
+                reason: format!("a BVH file holds one animation, not {}; write .glb or .gltf", animations.len()),
+            });
+        }
         let mut f = AtomicFile::create(path)?;
         write_bvh_to(frames, &mut f).map_err(|cause| FileError::Io { path: path.to_owned(), cause })?;
         f.commit()?;
         return Ok(vec![path.to_owned()]);
     }
-    let source = options.source;
-    let base_name = source
-        .and_then(|s| s.gltf.as_ref().map(|g| g.animation_name().to_string()))
-        // An FBX take named the DCC way, "Armature|Action": the action's name.
-        .or_else(|| {
-            source
-                .and_then(|s| s.animation.and_then(|i| s.animations.get(i)))
-                .map(|a| a.name.rsplit('|').next().unwrap_or(&a.name).to_string())
-        })
-        .or_else(|| source.and_then(|s| s.path.file_stem()).map(|s| s.to_string_lossy().into_owned()))
-        .unwrap_or_else(|| file_stem(path));
-    let name = options.animation_name.map(str::to_string).unwrap_or_else(|| format!("{base_name}_loop"));
-    let same_skeleton = |s: &LoadedClip| s.clip.skeleton().joints() == frames.skeleton().joints();
+    let name_of = |source: Option<&LoadedClip>| {
+        let base_name = source
+            .and_then(|s| s.gltf.as_ref().map(|g| g.animation_name().to_string()))
+            // An FBX take named the DCC way, "Armature|Action": the action's name.
+            .or_else(|| {
+                source
+                    .and_then(|s| s.animation.and_then(|i| s.animations.get(i)))
+                    .map(|a| a.name.rsplit('|').next().unwrap_or(&a.name).to_string())
+            })
+            .or_else(|| source.and_then(|s| s.path.file_stem()).map(|s| s.to_string_lossy().into_owned()))
+            .unwrap_or_else(|| file_stem(path));
+        let replacing = options.replace_animation && source.is_some_and(|s| s.gltf.is_some());
+        // A replaced animation keeps its name (an engine asks for it by name).
+        match options.animation_name.filter(|_| animations.len() == 1) {
+            Some(n) => n.to_string(),
+            None if replacing => base_name,
+            None => format!("{base_name}_loop"),
+        }
+    };
+    let same_skeleton = |s: &LoadedClip, frames: &dyn Frames| s.clip.skeleton().joints() == frames.skeleton().joints();
     let gltf_err = |cause| FileError::Gltf { path: path.to_owned(), cause };
+    let written_back: Option<Vec<_>> = animations
+        .iter()
+        .map(|(f, s)| {
+            let s = (*s)?;
+            s.gltf.as_ref().filter(|_| same_skeleton(s, *f)).map(|g| (g, *f, name_of(Some(s))))
+        })
+        .collect();
     let meshes;
-    let output = match source.and_then(|s| s.gltf.as_ref().filter(|_| same_skeleton(s))) {
-        Some(gltf) => GltfOutput::into_source(gltf, frames, &name, options.replace_animation).map_err(gltf_err)?,
+    let output = match written_back {
+        Some(loops) => GltfOutput::into_source_all(&loops, options.replace_animation).map_err(gltf_err)?,
         None => {
             let rest = rest_clip(frames);
             let body = rest.as_ref().and_then(|c| Body::measure(c, &forward_kinematics(c), &FootChoice::Auto).ok());
@@ -546,14 +586,29 @@ pub fn write_frames(path: &Path, frames: &dyn Frames, options: &WriteOptions) ->
                 .and_then(|s| s.meters_per_unit)
                 .or_else(|| body.as_ref().map(|b| b.unit.meters_per_unit()))
                 .unwrap_or(1.0);
-            meshes = match source.filter(|s| !s.meshes.is_empty() && same_skeleton(s)) {
+            meshes = match source.filter(|s| !s.meshes.is_empty() && same_skeleton(s, frames)) {
                 Some(s) => s.meshes.clone(),
                 None => rest.as_ref().and_then(|c| rest_bone_mesh(c, body.as_ref())).into_iter().collect(),
             };
-            GltfOutput::new_document(frames, &meshes, meters_per_unit, &name)
+            let loops: Vec<(&dyn Frames, String)> = animations.iter().map(|(f, s)| (*f, name_of(*s))).collect();
+            if let Some((f, _)) = loops.iter().find(|(f, _)| f.skeleton().len() != frames.skeleton().len()) {
+                return Err(FileError::BadOutput {
+                    path: path.to_owned(),
+                    reason: format!(
+                        "its animations move skeletons of {} and {} joints; one document holds one skeleton",
+                        frames.skeleton().len(),
+                        f.skeleton().len()
+                    ),
+                });
+            }
+            GltfOutput::new_document_all(&loops, &meshes, meters_per_unit)
         }
     };
-    let inputs: Vec<&Path> = source.map(|s| s.files().iter().map(PathBuf::as_path).collect()).unwrap_or_default();
+    let mut inputs: Vec<&Path> = Vec::new();
+    for (_, s) in animations {
+        inputs.extend(s.iter().flat_map(|s| s.files().iter().map(PathBuf::as_path)));
+    }
+
     match format {
         OutputFormat::Gltf => write_gltf_pair(path, &output, &inputs),
         _ => {

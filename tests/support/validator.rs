@@ -93,6 +93,30 @@ pub fn assert_clean(files: &[PathBuf]) {
     println!("glTF validator: {} files, 0 errors, 0 warnings", verdicts.len());
 }
 
+/// Fails unless every written file passes with no error and no warning of its own: each
+/// issue it has (by code) the source it was written back from has too.
+pub fn assert_clean_beside(pairs: &[(PathBuf, PathBuf)]) {
+    let files: Vec<PathBuf> = pairs.iter().flat_map(|(o, s)| [o.clone(), s.clone()]).collect();
+    let verdicts = validate(&files);
+    let mut bad = Vec::new();
+    for pair in verdicts.chunks(2) {
+        let (out, source) = (&pair[0], &pair[1]);
+        let known: std::collections::HashSet<&str> = source.messages.iter().map(|m| m.0.as_str()).collect();
+        let own: Vec<String> = out
+            .messages
+            .iter()
+            .filter(|m| m.1 <= 1 && !known.contains(m.0.as_str()))
+            .take(5)
+            .map(|m| format!("{} at {}: {}", m.0, m.2, m.3))
+            .collect();
+        if !own.is_empty() {
+            bad.push(format!("{}: {}", out.file, own.join("; ")));
+        }
+    }
+    assert!(bad.is_empty(), "files with validator issues of their own:\n{}", bad.join("\n"));
+    println!("glTF validator: {} files, no issue their sources do not have", pairs.len());
+}
+
 /// A fresh folder for a test's output files.
 pub fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("cyclify-{name}-{}", std::process::id()));

@@ -630,7 +630,10 @@ fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
         println!("{} {kind}:", file.animations.len());
         for a in &file.animations {
             let mark = if Some(a.index) == file.animation { "*" } else { " " };
-            let rate = a.key_fps.map(|f| format!("{f:.3} fps")).unwrap_or_else(|| "one key".into());
+            let mut rate = a.key_fps.map(|f| format!("{f:.3} fps")).unwrap_or_else(|| "one key".into());
+            if !a.moves {
+                rate.push_str("  (moves nothing)");
+            }
             println!(
                 " {mark} {:>3}  {:<32} {:>9.3} s  {:>4} joints  {rate}",
                 a.index,

@@ -76,6 +76,21 @@ pub fn is_fbx(bytes: &[u8]) -> bool {
     text.trim_start_matches('\u{feff}').trim_start().starts_with("; FBX") || text.contains("FBXHeaderExtension:")
 }
 
+/// The frame rate a file states by its time mode (`None` for the default mode, which states
+/// none); a custom rate within a thousandth of a whole number is that number (Blender writes
+/// 120 fps as 120.00048).
+fn stated_fps(settings: &ufbx::SceneSettings) -> Option<f64> {
+    if settings.time_mode == ufbx::TimeMode::Default {
+        return None;
+    }
+    let fps = settings.frames_per_second;
+    if !(fps.is_finite() && (0.1..=10_000.0).contains(&fps)) {
+        return None;
+    }
+    let whole = fps.round();
+    Some(if (fps - whole).abs() <= 1e-3 { whole } else { fps })
+}
+
 fn matrix(m: &ufbx::Matrix) -> DMat4 {
     DMat4::from_cols_array(&[
         m.m00, m.m10, m.m20, 0.0, m.m01, m.m11, m.m21, 0.0, m.m02, m.m12, m.m22, 0.0, m.m03, m.m13, m.m23, 1.0,
@@ -131,11 +146,12 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         let n = s.element.name.to_string();
         if n.is_empty() { format!("take{i}") } else { n }
     };
-    let chosen = match &options.animation {
-        None => 0,
-        Some(AnimationChoice::Index(i)) if *i < stacks.len() => *i,
+    // `None`: the first take that moves the skeleton, found once the takes are summed up.
+    let asked = match &options.animation {
+        None => None,
+        Some(AnimationChoice::Index(i)) if *i < stacks.len() => Some(*i),
         Some(AnimationChoice::Name(n)) if stacks.iter().enumerate().any(|(i, s)| name_of(s, i) == *n) => {
-            stacks.iter().enumerate().position(|(i, s)| name_of(s, i) == *n).unwrap_or(0)
+            stacks.iter().enumerate().position(|(i, s)| name_of(s, i) == *n)
         }
         Some(wanted) => {
             let list: Vec<String> =
@@ -196,11 +212,12 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
     let node_of_element: HashMap<u32, usize> =
         scene.nodes.iter().map(|n| (n.element.element_id, index_of(n))).collect();
     let mut infos = Vec::new();
-    let mut chosen_times = Vec::new();
+    let mut take_times = Vec::new();
     for (i, s) in stacks.iter().enumerate() {
         let mut times = Vec::new();
         let mut seen = HashSet::new();
         let mut animated = HashSet::new();
+        let mut moving = false;
         for layer in s.layers.iter() {
             for prop in layer.anim_props.iter() {
                 let Some(&owner) = node_of_element.get(&prop.element.element_id) else { continue };
@@ -214,6 +231,7 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
                     if let Some(j) = joint {
                         animated.insert(j);
                     }
+                    moving |= keys.iter().any(|k| (k.value - first.value).abs() > 1e-9 * first.value.abs().max(1.0));
                     if seen.insert((first.time.to_bits(), last.time.to_bits(), keys.len())) {
                         times.extend(keys.iter().map(|k| k.time));
                     }
@@ -232,25 +250,25 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
             duration_secs,
             joints: animated.len(),
             key_fps: key_interval(&times, false).map(|dt| 1.0 / dt),
+            moves: moving && duration_secs > 0.0,
         });
-        if i == chosen {
-            if animated.is_empty() {
-                return Err(FbxError::NotAnimated(name_of(s, i)));
-            }
-            chosen_times = times;
-        }
+        take_times.push(times);
     }
+    // A DCC tool's export often starts with an empty or still take ("Take 001").
+    let chosen = asked.unwrap_or_else(|| infos.iter().position(|a| a.moves).unwrap_or(0));
+    if infos[chosen].joints == 0 {
+        return Err(FbxError::NotAnimated(name_of(stacks[chosen], chosen)));
+    }
+    let chosen_times = std::mem::take(&mut take_times[chosen]);
     let stack = stacks[chosen];
     let (t0, t1) = match (chosen_times.first(), chosen_times.last()) {
         (Some(a), Some(b)) => (*a, *b),
         _ => (stack.time_begin, stack.time_end.max(stack.time_begin)),
     };
-    let dt = match options.fps {
+    // Sampled at the file's own frame rate (its time mode), else its keys' rate.
+    let dt = match options.fps.or_else(|| stated_fps(&scene.settings)) {
         Some(fps) => 1.0 / fps,
-        None => key_interval(&chosen_times, false).unwrap_or_else(|| {
-            let fps = scene.settings.frames_per_second;
-            if fps.is_finite() && fps > 0.0 { 1.0 / fps } else { 1.0 / 30.0 }
-        }),
+        None => key_interval(&chosen_times, false).unwrap_or(1.0 / 30.0),
     };
     let span = ((t1 - t0) / dt).round();
     let frames = span as usize + 1;

@@ -57,6 +57,9 @@ pub struct AnimationInfo {
     pub joints: usize,
     /// Its key rate (frames per second), if it has two keys or more.
     pub key_fps: Option<f64>,
+    /// Whether it moves anything (an FBX take whose curves all hold one value, or that spans
+    /// no time, does not; a glTF animation with a channel on the skeleton does).
+    pub moves: bool,
 }
 
 /// A glTF file read: the clip of the chosen animation, the skinned meshes bound to its
@@ -423,6 +426,7 @@ pub fn read_gltf(
             duration_secs,
             joints: animated.len(),
             key_fps: key_interval(&times, true).map(|dt| 1.0 / dt),
+            moves: !animated.is_empty() && duration_secs > 0.0,
         });
     }
 

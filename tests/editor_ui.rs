@@ -557,7 +557,8 @@ fn export_as_writes_glb_and_gltf_that_read_back_and_pass_the_validator() {
         h.state().export.problem
     );
 
-    validator::assert_clean(&[glb, gltf, replaced]);
+    // The glTF written back keeps the source's own nodes (and what the validator says of them).
+    validator::assert_clean_from(&[(glb, None), (gltf, Some(source.clone())), (replaced, Some(source.clone()))]);
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! Known answers: the Blender-exported FBX fixtures read to the joint world positions of the
 //! BVH clips they were made from (`../shared/clips/fbx/README.md`), in metres, within 1e-4 of
-//! body height on every frame, at the file's own key rate.
+//! body height on every frame, at the file's own frame rate (its time mode).
 
 mod common;
 
@@ -37,7 +37,8 @@ const FIXTURES: &[Fixture] = &[
         frames: 760,
         joints: 43,
         scale: 1.0,
-        fps: 120.0000500679,
+        // Its time mode says 120 fps (its keys lie 1/120.00005 s apart): the file's own rate.
+        fps: 120.0,
     },
     Fixture {
         file: "fbx/bandai-dataset-2_walk_normal_001.fbx",

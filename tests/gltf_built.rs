@@ -293,9 +293,11 @@ fn a_gltf_written_back_keeps_meshes_skins_materials_textures_and_other_animation
             assert_eq!(a, b, "{name}: node {k} changed");
         }
         let animations = doc["animations"].as_array().unwrap();
+        // A replaced animation keeps its name.
+        let loop_name = if replace { "steps" } else { "steps_loop" };
         if replace {
             assert_eq!(animations.len(), 2, "{name}");
-            assert_eq!(animations[0]["name"], "steps_loop");
+            assert_eq!(animations[0]["name"], "steps");
             assert_eq!(animations[1], source_doc["animations"][1], "{name}: the other animation changed");
         } else {
             assert_eq!(animations.len(), 3, "{name}");
@@ -321,7 +323,7 @@ fn a_gltf_written_back_keeps_meshes_skins_materials_textures_and_other_animation
         // The new animation reads back as the clip it was made from.
         let again = read_clip_with(
             &out,
-            &SceneReadOptions { animation: Some(AnimationChoice::Name("steps_loop".into())), fps: None },
+            &SceneReadOptions { animation: Some(AnimationChoice::Name(loop_name.into())), fps: None },
         )
         .unwrap();
         let (pa, pb) = (forward_kinematics(&again.clip), forward_kinematics(&input.clip));

@@ -30,7 +30,8 @@ use std::process::Command;
 fn cyclify(args: &[&dyn AsRef<std::ffi::OsStr>]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_cyclify")).args(args.iter().map(|a| a.as_ref())).output().unwrap();
     (
-        out.status.success(),
+        // 3: the loop was written, missing the whole bar (these tests compare figures).
+        matches!(out.status.code(), Some(0) | Some(3)),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
@@ -110,11 +111,11 @@ fn loop_on_gltf_and_fbx_gives_the_bvh_cycle_method_and_figures() {
             if !differences.is_empty() {
                 failures.push(format!("{other}: {}\n{want}\n---\n{got}", differences.join(", ")));
             }
-            written.push(out);
+            written.push((out, validator::gltf_source(&clips.join(other))));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
-    validator::assert_clean(&written);
+    validator::assert_clean_from(&written);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -299,6 +300,6 @@ fn info_animation_fps_and_replace_animation() {
     let back = read_clip(&out2).unwrap();
     let names: Vec<&str> = back.animations.iter().map(|a| a.name.as_str()).collect();
     assert_eq!(names, ["walk_a", "walk_b", "walk_a_loop"]);
-    validator::assert_clean(&[out, out2]);
+    validator::assert_clean_beside(&[(out, two.clone()), (out2, two.clone())]);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -126,8 +126,8 @@ fn blender_fixtures_written_back_keep_their_accessors_and_other_animations() {
             assert_eq!(x.clip.translations(), y.clip.translations(), "{rel}: animation {a}");
             assert_eq!(x.meshes, y.meshes, "{rel}: meshes");
         }
-        files.push(out);
+        files.push((out, clips.join(rel)));
     }
-    validator::assert_clean(&files);
+    validator::assert_clean_beside(&files);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -76,19 +76,18 @@ pub fn is_fbx(bytes: &[u8]) -> bool {
     text.trim_start_matches('\u{feff}').trim_start().starts_with("; FBX") || text.contains("FBXHeaderExtension:")
 }
 
-/// The frame rate a file states by its time mode (`None` for the default mode, which states
-/// none); a custom rate within a thousandth of a whole number is that number (Blender writes
-/// 120 fps as 120.00048).
+/// The frame rate a file states by its time mode, a custom one as it is written (Blender's
+/// keys for 120 fps lie at 1/120.00048 s, as its custom rate says); `None` for the default
+/// mode, which states none.
 fn stated_fps(settings: &ufbx::SceneSettings) -> Option<f64> {
-    if settings.time_mode == ufbx::TimeMode::Default {
-        return None;
-    }
+    // A file without a TimeMode property states nothing (ufbx fills in a default).
+    let written = settings
+        .props
+        .find_prop("TimeMode")
+        .is_some_and(|p| !p.flags.has_any(ufbx::PropFlags::NOT_FOUND | ufbx::PropFlags::SYNTHETIC));
     let fps = settings.frames_per_second;
-    if !(fps.is_finite() && (0.1..=10_000.0).contains(&fps)) {
-        return None;
-    }
-    let whole = fps.round();
-    Some(if (fps - whole).abs() <= 1e-3 { whole } else { fps })
+    (written && settings.time_mode != ufbx::TimeMode::Default && fps.is_finite() && (0.1..=10_000.0).contains(&fps))
+        .then_some(fps)
 }
 
 fn matrix(m: &ufbx::Matrix) -> DMat4 {

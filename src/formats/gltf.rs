@@ -512,54 +512,62 @@ pub fn read_gltf(
         return Err(GltfError::TooLong { frames, joints: sampled, limit: MAX_JOINT_SAMPLES });
     }
 
-    let rest_local: HashMap<usize, (DVec3, DQuat, DVec3)> =
-        skeleton_nodes.iter().chain(&above).map(|&n| (n, nodes.rest[n])).collect();
-    let local_at = |n: usize, t: Option<f64>, cursor: &mut HashMap<(usize, u8), usize>| -> DMat4 {
-        let (mut tr, mut r, mut s) = rest_local[&n];
+    // The nodes sampled, by slot: those above the root, then the skeleton's; each with its rest
+    // transform, its tracks (translation, rotation, scale) and where sampling each got to.
+    let sampled: Vec<usize> = above.iter().chain(&skeleton_nodes).copied().collect();
+    let slot_rest: Vec<(DVec3, DQuat, DVec3)> = sampled.iter().map(|&n| nodes.rest[n]).collect();
+    let slot_tracks: Vec<[Option<Track>; 3]> =
+        sampled.iter().map(|&n| [0u8, 1, 2].map(|p| tracks.remove(&(n, p)))).collect();
+    let local_at = |slot: usize, t: Option<f64>, cursor: &mut [[usize; 3]]| -> DMat4 {
+        let (mut tr, mut r, mut s) = slot_rest[slot];
         if let Some(t) = t {
-            for path in 0..3u8 {
-                if let Some(track) = tracks.get(&(n, path)) {
-                    let c = cursor.entry((n, path)).or_insert(0);
-                    let v = track.sample(t, c);
-                    match path {
-                        0 => tr = DVec3::new(v[0], v[1], v[2]),
-                        1 => r = DQuat::from_xyzw(v[0], v[1], v[2], v[3]).normalize(),
-                        _ => s = DVec3::new(v[0], v[1], v[2]),
-                    }
+            for (path, track) in slot_tracks[slot].iter().enumerate() {
+                let Some(track) = track else { continue };
+                let v = track.sample(t, &mut cursor[slot][path]);
+                match path {
+                    0 => tr = DVec3::new(v[0], v[1], v[2]),
+                    1 => r = DQuat::from_xyzw(v[0], v[1], v[2], v[3]).normalize(),
+                    _ => s = DVec3::new(v[0], v[1], v[2]),
                 }
             }
         }
         DMat4::from_scale_rotation_translation(s, r, tr)
     };
+    let mut no_cursor = vec![[0usize; 3]; sampled.len()];
     // The nodes above the root down to the first animated one compose to the same transform on
     // every frame: composed once (a long chain above a skeleton costs nothing per frame).
-    let static_above = above
-        .iter()
-        .take(first_animated_above)
-        .fold(DMat4::IDENTITY, |m, &n| m * local_at(n, None, &mut HashMap::new()));
-    let pose = |t: Option<f64>, cursor: &mut HashMap<(usize, u8), usize>, out: &mut Vec<DMat4>| {
+    let static_above =
+        (0..first_animated_above).fold(DMat4::IDENTITY, |m, slot| m * local_at(slot, None, &mut no_cursor));
+    let skeleton_slot = above.len();
+    let pose = |t: Option<f64>, cursor: &mut [[usize; 3]], out: &mut Vec<DMat4>| {
         let mut world_above = static_above;
-        for &n in &above[first_animated_above..] {
-            world_above *= local_at(n, t, cursor);
+        for slot in first_animated_above..skeleton_slot {
+            world_above *= local_at(slot, t, cursor);
         }
         let start = out.len();
-        for (j, &n) in skeleton_nodes.iter().enumerate() {
+        for j in 0..skeleton_nodes.len() {
             let parent = parents[j].map_or(world_above, |p| out[start + p]);
-            out.push(parent * local_at(n, t, cursor));
+            out.push(parent * local_at(skeleton_slot + j, t, cursor));
         }
     };
     let mut rest = Vec::with_capacity(skeleton_nodes.len());
-    pose(None, &mut HashMap::new(), &mut rest);
-    let mut cursor = HashMap::new();
-    let mut frame = Vec::with_capacity(skeleton_nodes.len());
+    pose(None, &mut no_cursor, &mut rest);
+    // A block's frames are sampled in parallel runs, each with cursors of its own.
     let mut world = |first: usize, out: &mut [DMat4]| {
-        for (k, chunk) in out.chunks_exact_mut(skeleton_nodes.len().max(1)).enumerate() {
-            frame.clear();
-            pose(Some(t0 + (first + k) as f64 * dt), &mut cursor, &mut frame);
-            chunk.copy_from_slice(&frame);
-        }
+        use rayon::prelude::*;
+        let joints = skeleton_nodes.len().max(1);
+        const RUN: usize = 32;
+        out.par_chunks_mut(joints * RUN).enumerate().for_each(|(run, frames)| {
+            let mut cursor = vec![[usize::MAX; 3]; sampled.len()];
+            let mut frame = Vec::with_capacity(joints);
+            for (k, chunk) in frames.chunks_exact_mut(joints).enumerate() {
+                frame.clear();
+                pose(Some(t0 + (first + run * RUN + k) as f64 * dt), &mut cursor, &mut frame);
+                chunk.copy_from_slice(&frame);
+            }
+        });
     };
-    let above_root = above.iter().fold(DMat4::IDENTITY, |m, &n| m * local_at(n, None, &mut HashMap::new()));
+    let above_root = (0..skeleton_slot).fold(DMat4::IDENTITY, |m, slot| m * local_at(slot, None, &mut no_cursor));
 
     // Names.
     let mut taken = HashSet::new();
@@ -792,7 +800,8 @@ impl Track {
             return out;
         }
         if *cursor >= n - 1 || self.times[*cursor] > t {
-            *cursor = 0;
+            // Found again by bisection (sampling starts anywhere in the keys).
+            *cursor = self.times.partition_point(|k| *k <= t).saturating_sub(1).min(n - 2);
         }
         while *cursor + 1 < n - 1 && self.times[*cursor + 1] <= t {
             *cursor += 1;
@@ -1040,15 +1049,26 @@ impl Reader<'_> {
         self.decoded.set(decoded);
         let mut out = vec![0.0; values];
         if let Some((data, stride)) = backed {
-            for e in 0..count {
-                let at = a.offset() + e * stride;
-                for c in 0..components {
-                    out[e * components + c] = read_component(
-                        data,
-                        at + column_offset(a.dimensions(), c, csize),
-                        a.data_type(),
-                        a.normalized(),
-                    );
+            let (dims, kind, normalized) = (a.dimensions(), a.data_type(), a.normalized());
+            let packed_floats =
+                kind == DataType::F32 && !matches!(dims, Dimensions::Mat2 | Dimensions::Mat3 | Dimensions::Mat4);
+            if packed_floats {
+                // The common case (every float accessor but small matrices): each element's
+                // components lie one after another; the bounds were checked above.
+                let elem = 4 * components;
+                for (e, values) in out.chunks_exact_mut(components).enumerate() {
+                    let at = a.offset() + e * stride;
+                    for (v, b) in values.iter_mut().zip(data[at..at + elem].chunks_exact(4)) {
+                        *v = f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+                    }
+                }
+            } else {
+                for e in 0..count {
+                    let at = a.offset() + e * stride;
+                    for c in 0..components {
+                        out[e * components + c] =
+                            read_component(data, at + column_offset(dims, c, csize), kind, normalized);
+                    }
                 }
             }
         }

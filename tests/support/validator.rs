@@ -93,6 +93,25 @@ pub fn assert_clean(files: &[PathBuf]) {
     println!("glTF validator: {} files, 0 errors, 0 warnings", verdicts.len());
 }
 
+/// [`assert_clean_beside`] for the files written back from a glTF source, [`assert_clean`] for
+/// the others (`None`: not from a glTF).
+pub fn assert_clean_from(files: &[(PathBuf, Option<PathBuf>)]) {
+    let beside: Vec<(PathBuf, PathBuf)> =
+        files.iter().filter_map(|(o, s)| s.as_ref().map(|s| (o.clone(), s.clone()))).collect();
+    let alone: Vec<PathBuf> = files.iter().filter(|(_, s)| s.is_none()).map(|(o, _)| o.clone()).collect();
+    if !beside.is_empty() {
+        assert_clean_beside(&beside);
+    }
+    if !alone.is_empty() {
+        assert_clean(&alone);
+    }
+}
+
+/// The glTF a file in the shared clips was read from, if it is one (`None` for BVH and FBX).
+pub fn gltf_source(path: &Path) -> Option<PathBuf> {
+    path.extension().is_some_and(|e| e == "glb" || e == "gltf").then(|| path.to_owned())
+}
+
 /// Fails unless every written file passes with no error and no warning of its own: each
 /// issue it has (by code) the source it was written back from has too.
 pub fn assert_clean_beside(pairs: &[(PathBuf, PathBuf)]) {

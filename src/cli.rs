@@ -608,17 +608,20 @@ fn source_name(file: &LoadedClip) -> String {
 }
 
 fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
-    let file = read.read(input)?;
-    let clip = &file.clip;
+    // Described, not sampled: a glTF or FBX file's animation is checked but not made a clip.
+    let file = crate::io::read_summary(input, &read.options())?;
+    for w in &file.warnings {
+        note!("warning: {}: {}", shown(&input), escaped(w));
+    }
+    let channels = file.translated.map(|t| format!(" ({t} with position channels)")).unwrap_or_default();
     println!(
-        "{}: {}, {} frames at {:.3} fps ({:.3} s), {} joints ({} with position channels)",
+        "{}: {}, {} frames at {:.3} fps ({:.3} s), {} joints{channels}",
         shown(&input),
         file.format.name(),
-        clip.frame_count(),
-        1.0 / clip.frame_time_secs(),
-        clip.duration_secs(),
-        clip.skeleton().len(),
-        clip.skeleton().translated_joints().len()
+        file.frames,
+        1.0 / file.frame_time_secs,
+        file.frames as f64 * file.frame_time_secs,
+        file.joints,
     );
     if !file.animations.is_empty() {
         let kind = match (file.format == crate::io::Format::Fbx, file.animations.len() == 1) {
@@ -643,8 +646,8 @@ fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
             );
         }
     }
-    for m in &file.meshes {
-        println!("mesh '{}': {} vertices, {} triangles", escaped(&m.name), m.positions().len(), m.triangle_count());
+    for (name, vertices, triangles) in &file.meshes {
+        println!("mesh '{}': {vertices} vertices, {triangles} triangles", escaped(name));
     }
     Ok(())
 }

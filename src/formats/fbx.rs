@@ -8,7 +8,7 @@
 //! is the bind pose (skin clusters, else the file's bind pose, else the nodes' static
 //! transforms), and the clip is in the BVH convention (see `scene.rs`).
 
-use super::gltf::{AnimationChoice, AnimationInfo, MAX_JOINT_SAMPLES, SceneReadOptions, smooth_normals};
+use super::gltf::{AnimationChoice, AnimationInfo, MAX_JOINT_SAMPLES, SceneReadOptions, SceneSummary, smooth_normals};
 use super::scene::{Forest, NodeSkeleton, joint_name, key_interval, leaf_tips};
 use crate::model::{Clip, INFLUENCES, MeshError, ModelError, SkinnedMesh};
 use crate::text::escaped;
@@ -76,6 +76,9 @@ pub fn is_fbx(bytes: &[u8]) -> bool {
     text.trim_start_matches('\u{feff}').trim_start().starts_with("; FBX") || text.contains("FBXHeaderExtension:")
 }
 
+/// Frames a summary checks, spread over the take from its first to its last.
+const SUMMARY_FRAMES: usize = 16;
+
 /// The frame rate a file states by its time mode, a custom one as it is written (Blender's
 /// keys for 120 fps lie at 1/120.00048 s, as its custom rate says); `None` for the default
 /// mode, which states none.
@@ -106,6 +109,35 @@ fn transform(t: &ufbx::Transform) -> DMat4 {
 
 /// Reads an FBX file from its bytes.
 pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, FbxError> {
+    match read(bytes, options, false)? {
+        Read::File(f) => Ok(*f),
+        Read::Summary(_) => unreachable!("a file is read whole unless its summary is asked for"),
+    }
+}
+
+/// [`read_fbx`]'s checks and what `cyclify info` says (see [`SceneSummary`]), without sampling
+/// the take or reading the meshes' vertices (their control points are counted).
+pub fn read_fbx_summary(bytes: &[u8], options: &SceneReadOptions) -> Result<SceneSummary, FbxError> {
+    match read(bytes, options, true)? {
+        Read::Summary(s) => Ok(s),
+        Read::File(f) => Ok(SceneSummary {
+            frames: f.clip.frame_count(),
+            frame_time_secs: f.clip.frame_time_secs(),
+            joints: f.clip.skeleton().len(),
+            animations: f.animations,
+            animation: f.animation,
+            meshes: f.meshes.iter().map(|m| (m.name.clone(), m.positions().len(), m.triangle_count())).collect(),
+            warnings: f.warnings,
+        }),
+    }
+}
+
+enum Read {
+    File(Box<FbxFile>),
+    Summary(SceneSummary),
+}
+
+fn read(bytes: &[u8], options: &SceneReadOptions, summary: bool) -> Result<Read, FbxError> {
     if bytes.is_empty() {
         return Err(FbxError::Parse("the file is empty".into()));
     }
@@ -200,6 +232,7 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         .ok_or_else(|| FbxError::Skeleton("the bones form more than one skeleton".into()))?;
     let on_path = forest.paths_up_to(sorted_bones.iter().copied(), root);
     let skeleton_nodes = forest.subtree(root, &|n| on_path.contains(&n));
+    super::scene::check_joint_count(skeleton_nodes.len())?;
     let above: Vec<usize> = forest.ancestors(root).into_iter().rev().collect();
     let above_set: HashSet<usize> = above.iter().copied().collect();
     let joint_of: HashMap<usize, usize> = skeleton_nodes.iter().enumerate().map(|(j, &n)| (n, j)).collect();
@@ -274,7 +307,6 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
     if !span.is_finite() || frames.saturating_mul(skeleton_nodes.len()) > MAX_JOINT_SAMPLES {
         return Err(FbxError::TooLong { frames, joints: skeleton_nodes.len(), limit: MAX_JOINT_SAMPLES });
     }
-
     // World transforms per frame.
     let anim = &stack.anim;
     let nodes: Vec<&ufbx::Node> = skeleton_nodes.iter().map(|&n| &scene.nodes[n]).collect();
@@ -307,6 +339,38 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         .iter()
         .map(|&n| joint_name(Some(scene.nodes[n].element.name.as_ref()), &format!("node{n}"), &mut taken))
         .collect();
+
+    if summary {
+        // The poses a read would refuse, looked for at rest and on frames spread over the take
+        // (a read checks every frame).
+        super::scene::check_pose(&names, &rest, None)?;
+        let mut frame = vec![DMat4::IDENTITY; skeleton_nodes.len()];
+        for k in 0..SUMMARY_FRAMES.min(frames) {
+            let f = k * (frames - 1) / (SUMMARY_FRAMES - 1).max(1);
+            shared.world_transforms(t0 + f as f64 * dt, dt, &mut frame);
+            super::scene::check_pose(&names, &frame, Some(f))?;
+        }
+        let skinned_here = |mesh: &ufbx::Mesh| {
+            mesh.skin_deformers.first().is_some_and(|skin| {
+                skin.clusters.iter().all(|c| c.bone_node.as_ref().is_some_and(|b| joint_of.contains_key(&index_of(b))))
+            })
+        };
+        let meshes = scene
+            .meshes
+            .iter()
+            .filter(|m| skinned_here(m))
+            .map(|m| (m.element.name.to_string(), m.num_vertices, m.num_triangles))
+            .collect();
+        return Ok(Read::Summary(SceneSummary {
+            frames,
+            frame_time_secs: dt,
+            joints: skeleton_nodes.len(),
+            animations: infos,
+            animation: chosen,
+            meshes,
+            warnings,
+        }));
+    }
 
     // Skinned meshes.
     let mut raw = Vec::new();
@@ -346,7 +410,7 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
             inverse_bind,
         )?);
     }
-    Ok(FbxFile { clip, meshes, animations: infos, animation: chosen, warnings })
+    Ok(Read::File(Box::new(FbxFile { clip, meshes, animations: infos, animation: chosen, warnings })))
 }
 
 /// What evaluating the take needs, to be shared by the threads that evaluate its frames.

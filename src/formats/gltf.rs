@@ -228,6 +228,62 @@ pub fn read_gltf(
     options: &SceneReadOptions,
     resolve: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
 ) -> Result<GltfFile, GltfError> {
+    match read(bytes, options, resolve, false)? {
+        Read::File(f) => Ok(*f),
+        Read::Summary(_) => unreachable!("a file is read whole unless its summary is asked for"),
+    }
+}
+
+/// Frames a summary checks, spread over the take from its first to its last.
+const SUMMARY_FRAMES: usize = 16;
+
+/// What `cyclify info` says of a glTF or FBX file, found without sampling its animation or
+/// reading its meshes' vertices: everything is checked as for a read, and the sizes are those
+/// the read would give.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneSummary {
+    /// Frames of the chosen animation, sampled at its key rate (or the rate asked for).
+    pub frames: usize,
+    pub frame_time_secs: f64,
+    pub joints: usize,
+    pub animations: Vec<AnimationInfo>,
+    pub animation: usize,
+    /// Each mesh read with the clip: name, vertices, triangles.
+    pub meshes: Vec<(String, usize, usize)>,
+    pub warnings: Vec<String>,
+}
+
+/// [`read_gltf`]'s checks (every buffer and image resolved) and [`SceneSummary`].
+pub fn read_gltf_summary(
+    bytes: &[u8],
+    options: &SceneReadOptions,
+    resolve: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+) -> Result<SceneSummary, GltfError> {
+    match read(bytes, options, resolve, true)? {
+        Read::Summary(s) => Ok(s),
+        Read::File(f) => Ok(SceneSummary {
+            frames: f.clip.frame_count(),
+            frame_time_secs: f.clip.frame_time_secs(),
+            joints: f.clip.skeleton().len(),
+            animations: f.animations,
+            animation: f.animation,
+            meshes: f.meshes.iter().map(|m| (m.name.clone(), m.positions().len(), m.triangle_count())).collect(),
+            warnings: f.warnings,
+        }),
+    }
+}
+
+enum Read {
+    File(Box<GltfFile>),
+    Summary(SceneSummary),
+}
+
+fn read(
+    bytes: &[u8],
+    options: &SceneReadOptions,
+    resolve: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+    summary: bool,
+) -> Result<Read, GltfError> {
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(GltfError::NotGltf("the file is empty".into()));
     }
@@ -511,7 +567,6 @@ pub fn read_gltf(
     if !span.is_finite() || frames.saturating_mul(sampled) > MAX_JOINT_SAMPLES {
         return Err(GltfError::TooLong { frames, joints: sampled, limit: MAX_JOINT_SAMPLES });
     }
-
     // The nodes sampled, by slot: those above the root, then the skeleton's; each with its rest
     // transform, its tracks (translation, rotation, scale) and where sampling each got to.
     let sampled: Vec<usize> = above.iter().chain(&skeleton_nodes).copied().collect();
@@ -545,8 +600,8 @@ pub fn read_gltf(
             world_above *= local_at(slot, t, cursor);
         }
         let start = out.len();
-        for j in 0..skeleton_nodes.len() {
-            let parent = parents[j].map_or(world_above, |p| out[start + p]);
+        for (j, parent) in parents.iter().enumerate() {
+            let parent = parent.map_or(world_above, |p| out[start + p]);
             out.push(parent * local_at(skeleton_slot + j, t, cursor));
         }
     };
@@ -567,6 +622,53 @@ pub fn read_gltf(
             }
         });
     };
+    if summary {
+        // The poses a read would refuse, looked for at rest and on frames spread over the take
+        // (a read checks every frame).
+        let names: Vec<String> = skeleton_nodes
+            .iter()
+            .map(|&n| document.nodes().nth(n).and_then(|d| d.name()).map_or_else(|| format!("node{n}"), str::to_string))
+            .collect();
+        super::scene::check_pose(&names, &rest, None)?;
+        let mut cursor = vec![[usize::MAX; 3]; sampled.len()];
+        let mut frame = Vec::with_capacity(skeleton_nodes.len());
+        for k in 0..SUMMARY_FRAMES.min(frames) {
+            let f = k * (frames - 1) / (SUMMARY_FRAMES - 1).max(1);
+            frame.clear();
+            pose(Some(t0 + f as f64 * dt), &mut cursor, &mut frame);
+            super::scene::check_pose(&names, &frame, Some(f))?;
+        }
+        // The meshes a read would keep, counted from their accessors.
+        let mut meshes = Vec::new();
+        for node in document.nodes() {
+            let (Some(mesh), Some(skin)) = (node.mesh(), node.skin()) else { continue };
+            if !skin.joints().all(|j| joint_of.contains_key(&j.index())) {
+                continue;
+            }
+            let name =
+                node.name().or(mesh.name()).map(str::to_string).unwrap_or_else(|| format!("mesh{}", mesh.index()));
+            let (mut vertices, mut triangles) = (0, 0);
+            for p in mesh.primitives().filter(|p| p.mode() == gltf::mesh::Mode::Triangles) {
+                let Some(pos) = p.get(&gltf::Semantic::Positions) else { continue };
+                if p.get(&gltf::Semantic::Joints(0)).is_none() || p.get(&gltf::Semantic::Weights(0)).is_none() {
+                    continue;
+                }
+                vertices += pos.count();
+                triangles += p.indices().map_or(pos.count(), |i| i.count()) / 3;
+            }
+            meshes.push((name, vertices, triangles));
+        }
+        return Ok(Read::Summary(SceneSummary {
+            frames,
+            frame_time_secs: dt,
+            joints: skeleton_nodes.len(),
+            animations: infos,
+            animation: chosen,
+            meshes,
+            warnings,
+        }));
+    }
+
     let above_root = (0..skeleton_slot).fold(DMat4::IDENTITY, |m, slot| m * local_at(slot, None, &mut no_cursor));
 
     // Names.
@@ -646,7 +748,7 @@ pub fn read_gltf(
         animation: chosen,
         animation_name: anim_name,
     };
-    Ok(GltfFile { clip, meshes, animations: infos, animation: chosen, source, warnings })
+    Ok(Read::File(Box::new(GltfFile { clip, meshes, animations: infos, animation: chosen, source, warnings })))
 }
 
 /// The `gltf` crate's validation leaves some enumerated fields and animation targets unchecked

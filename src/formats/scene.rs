@@ -88,6 +88,17 @@ pub(crate) fn check_joint_count(joints: usize) -> Result<(), SceneError> {
     if joints > MAX_SCENE_JOINTS { Err(SceneError::TooManyJoints(joints)) } else { Ok(()) }
 }
 
+/// Refuses a pose (`world_from_node` of each joint, named) that holds a transform
+/// [`NodeSkeleton::to_clip`] would refuse.
+pub(crate) fn check_pose(names: &[String], world: &[DMat4], frame: Option<usize>) -> Result<(), SceneError> {
+    for (name, m) in names.iter().zip(world) {
+        if let Some(what) = implausible(m) {
+            return Err(SceneError::Value { joint: name.clone(), frame, what });
+        }
+    }
+    Ok(())
+}
+
 /// Why `m` is not a joint transform a clip can hold, if it is not.
 fn implausible(m: &DMat4) -> Option<String> {
     if !m.is_finite() {

@@ -80,29 +80,7 @@ pub fn read_clip_with(path: &Path, options: &SceneReadOptions) -> Result<LoadedC
         return Err(FileError::Unsupported { path: path.to_owned() });
     }
     let bytes = read_input(path)?;
-    let text_start = bytes.iter().copied().find(|b| !b.is_ascii_whitespace() && *b != 0xEF && *b != 0xBB && *b != 0xBF);
-    let format = if crate::formats::gltf::is_glb(&bytes) {
-        Format::Glb
-    } else if is_fbx(&bytes) {
-        Format::Fbx
-    } else if text_start == Some(b'{') {
-        Format::Gltf
-    } else if bytes.len() >= 9
-        && String::from_utf8_lossy(&bytes[..bytes.len().min(64)])
-            .trim_start_matches('\u{feff}')
-            .trim_start()
-            .to_ascii_uppercase()
-            .starts_with("HIERARCHY")
-    {
-        Format::Bvh
-    } else {
-        match ext.as_deref() {
-            Some("gltf") => Format::Gltf,
-            Some("glb") => Format::Glb,
-            Some("fbx") => Format::Fbx,
-            _ => Format::Bvh,
-        }
-    };
+    let format = format_of(&bytes, ext.as_deref());
     let loaded = |clip, warnings, meshes, animations, animation, gltf, meters_per_unit| LoadedClip {
         path: path.to_owned(),
         format,
@@ -134,6 +112,101 @@ pub fn read_clip_with(path: &Path, options: &SceneReadOptions) -> Result<LoadedC
         Format::Fbx => {
             let file = read_fbx(&bytes, options).map_err(|cause| FileError::Fbx { path: path.to_owned(), cause })?;
             Ok(loaded(file.clip, file.warnings, file.meshes, file.animations, Some(file.animation), None, Some(1.0)))
+        }
+    }
+}
+
+/// What a clip file is by its content (GLB magic, FBX header, glTF JSON, BVH text), else by its
+/// extension.
+fn format_of(bytes: &[u8], ext: Option<&str>) -> Format {
+    let text_start = bytes.iter().copied().find(|b| !b.is_ascii_whitespace() && *b != 0xEF && *b != 0xBB && *b != 0xBF);
+    if crate::formats::gltf::is_glb(bytes) {
+        Format::Glb
+    } else if is_fbx(bytes) {
+        Format::Fbx
+    } else if text_start == Some(b'{') {
+        Format::Gltf
+    } else if bytes.len() >= 9
+        && String::from_utf8_lossy(&bytes[..bytes.len().min(64)])
+            .trim_start_matches('\u{feff}')
+            .trim_start()
+            .to_ascii_uppercase()
+            .starts_with("HIERARCHY")
+    {
+        Format::Bvh
+    } else {
+        match ext {
+            Some("gltf") => Format::Gltf,
+            Some("glb") => Format::Glb,
+            Some("fbx") => Format::Fbx,
+            _ => Format::Bvh,
+        }
+    }
+}
+
+/// What `cyclify info` says of a clip file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FileSummary {
+    pub format: Format,
+    pub frames: usize,
+    pub frame_time_secs: f64,
+    pub joints: usize,
+    /// Joints with position channels (BVH only: a scene file's are known once it is sampled).
+    pub translated: Option<usize>,
+    pub animations: Vec<AnimationInfo>,
+    pub animation: Option<usize>,
+    /// Each mesh: name, vertices, triangles.
+    pub meshes: Vec<(String, usize, usize)>,
+    pub warnings: Vec<String>,
+}
+
+/// A clip file described as [`read_clip_with`] would read it, checked as it checks, but a glTF
+/// or FBX file's animation is not sampled nor its meshes read (nor a glTF's images): quick.
+pub fn read_summary(path: &Path, options: &SceneReadOptions) -> Result<FileSummary, FileError> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("bvh" | "gltf" | "glb" | "fbx")) {
+        check_input(path)?;
+        return Err(FileError::Unsupported { path: path.to_owned() });
+    }
+    let bytes = read_input(path)?;
+    let format = format_of(&bytes, ext.as_deref());
+    let scene = |s: crate::formats::SceneSummary| FileSummary {
+        format,
+        frames: s.frames,
+        frame_time_secs: s.frame_time_secs,
+        joints: s.joints,
+        translated: None,
+        animations: s.animations,
+        animation: Some(s.animation),
+        meshes: s.meshes,
+        warnings: s.warnings,
+    };
+    match format {
+        Format::Gltf | Format::Glb => {
+            let mut references = refs::References::new(path)?;
+            let s = crate::formats::read_gltf_summary(&bytes, options, &mut |uri| references.read(uri))
+                .map_err(|cause| FileError::Gltf { path: path.to_owned(), cause })?;
+            Ok(scene(s))
+        }
+        Format::Fbx => {
+            let s = crate::formats::read_fbx_summary(&bytes, options)
+                .map_err(|cause| FileError::Fbx { path: path.to_owned(), cause })?;
+            Ok(scene(s))
+        }
+        Format::Bvh => {
+            drop(bytes);
+            let c = read_clip_with(path, options)?;
+            Ok(FileSummary {
+                format,
+                frames: c.clip.frame_count(),
+                frame_time_secs: c.clip.frame_time_secs(),
+                joints: c.clip.skeleton().len(),
+                translated: Some(c.clip.skeleton().translated_joints().len()),
+                animations: c.animations,
+                animation: c.animation,
+                meshes: Vec::new(),
+                warnings: c.warnings,
+            })
         }
     }
 }

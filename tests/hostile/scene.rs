@@ -838,7 +838,7 @@ fn values(s: &mut Scene) {
         .as_array_mut()
         .unwrap()
         .push(json!({"sampler": samplers, "target": {"node": 0, "path": "scale"}}));
-    docs.push(("a scale key of 1e30 on key 50", d, b, "(frame 49)"));
+    docs.push(("a scale key of 1e30 on key 50", d, b, "(frame "));
     let mut d = doc.clone();
     node(&mut d, 3, "scale", json!([0.0, 0.0, 0.0]));
     docs.push(("a foot scaled to nothing", d, bin.clone(), ""));

@@ -251,7 +251,9 @@ fn every_shared_scene_file_loops_and_converts() {
         for (sub, ext) in [("convert", "glb"), ("convert", "gltf"), ("loop", "glb"), ("loop", "bvh")] {
             let out = dir.join(format!("{}.{sub}.{ext}", f.file_name().unwrap().to_string_lossy()));
             let o = Command::new(BIN).arg(sub).arg(f).arg("-o").arg(&out).output().unwrap();
-            assert!(o.status.success(), "{sub} {}: {}", f.display(), String::from_utf8_lossy(&o.stderr));
+            // `loop` exits 3 when it wrote a loop that misses the whole bar: written all the same.
+            let written = o.status.success() || (sub == "loop" && o.status.code() == Some(3));
+            assert!(written, "{sub} {}: {}", f.display(), String::from_utf8_lossy(&o.stderr));
             let back = read_clip(&out).unwrap_or_else(|e| panic!("{}: {e}", out.display()));
             assert_eq!(back.clip.skeleton().len(), source.clip.skeleton().len(), "{}", out.display());
         }

@@ -705,6 +705,11 @@ impl Cyclifier {
         if !(fraction > 0.0 && fraction <= 0.5) {
             return Err(CyclifyError::BadNeighbourFraction(fraction));
         }
+        if options.method == Method::Auto && options.cycle == CycleChoice::Auto {
+            if let Some(r) = self.own_wrap(options) {
+                return Ok(r);
+            }
+        }
         let (candidates, chosen, cycle) = self.cycle(&options.cycle)?;
         let first = self.run_on(candidates, chosen, cycle, options)?;
         if options.method != Method::Auto || options.cycle != CycleChoice::Auto || first.after.meets_bar() {
@@ -741,6 +746,43 @@ impl Cyclifier {
             }
         }
         Ok(first)
+    }
+
+    /// The clip's own wrap (spec section 8): the whole clip, its last frame joined to its
+    /// first (a closing frame that repeats the first pose dropped), as a raw loop; the report
+    /// on it when it meets the whole bar, `None` otherwise. An authored loop comes back whole
+    /// and unchanged. Not tried for a clip longer than [`MAX_WHOLE_CLIP_SECS`].
+    fn own_wrap(&self, options: &CyclifyOptions) -> Option<CyclifyReport> {
+        let (a, b) = match self.junction {
+            // A clip taken as a loop: its first play.
+            Some(j) => (0.0, j),
+            None => {
+                let (a, b, _) = self.whole_clip_span();
+                (a, b)
+            }
+        };
+        if b - a > MAX_WHOLE_CLIP_SECS + 1e-9 || self.long_enough(a, b).is_err() {
+            return None;
+        }
+        let cycle = self.span_cycle(a, b, None).ok()?;
+        let raw = self.run_method(Method::Raw, &cycle, options).ok()?;
+        if !seam_figures_against(&self.rig, &raw, &self.reference(&raw, &cycle)).meets_bar() {
+            return None;
+        }
+        let candidates = candidate_cycles(&self.events);
+        let candidates =
+            if candidates.is_empty() { Vec::new() } else { choose_cycle(&self.rig, &self.clip, candidates).ok()?.0 };
+        // Every method is measured beside it (for the tables); the rule keeps a raw cut that
+        // meets the whole bar.
+        let mut r = self.run_on(candidates, None, cycle, options).ok()?;
+        if r.method != Method::Raw {
+            return None;
+        }
+        r.reason = format!(
+            "the clip is already a loop: its own wrap ({:.3}..{:.3} s) meets the whole bar, so it comes back unchanged",
+            a, b
+        );
+        Some(r)
     }
 
     /// What the figures of every loop of `cycle` are measured against: its raw cut `raw`

@@ -17,8 +17,14 @@
 # check. Needs blender, npm/node, godot3-server and python3-numpy (apt-get install blender npm
 # godot3-server python3-numpy); three.js is installed into target/engine-check.
 #   scripts/check_engines.sh [--loops N] [--root-forms]
-# --root-forms also writes and checks `--root motion` and `--root in-place --face +z` loops
-# (the root joint `root`, or CYCLIFY_ROOT_JOINT).
+# --root-forms also writes and checks the root forms for engines: `--root motion` (a root joint
+# `root` added above the hips, or CYCLIFY_ROOT_JOINT) and `--root in-place --face +z` of the
+# CMU walk, and `--root in-place` and `--root motion` of a capture that turns 96 degrees a loop
+# (Bandai's walk turning left, whose reference joint joint_Root carries the root motion). Each
+# is played several times; the in-place loops' seams are compared with the root-motion loops'
+# as Godot and three.js carry them on (engines/check_seams.py). This script is run by hand
+# (it takes minutes and three engines); CI runs the Rust tests of the same forms
+# (tests/root_forms.rs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 loops=3
@@ -69,8 +75,14 @@ if [ "$root_forms" = 1 ]; then
     || { echo "check_engines: cyclify loop --root motion failed" >&2; exit 1; }
   "$bin" loop "$walk" -o "$out/walk_inplace_face.glb" --root in-place --face +z \
     || { echo "check_engines: cyclify loop --root in-place --face +z failed" >&2; exit 1; }
-  files+=("$out/walk_motion.glb" "$out/walk_inplace_face.glb")
-  plays+=("walk_motion.glb Hips $root_joint carry carry carry-translation" "walk_inplace_face.glb Hips - wrap wrap wrap")
+  turn=$clips/bandai-namco/dataset-2/dataset-2_walk-turn-left_feminine_001.bvh
+  "$bin" loop "$turn" -o "$out/turn_inplace.glb" --root in-place \
+    || { echo "check_engines: cyclify loop --root in-place (turning walk) failed" >&2; exit 1; }
+  "$bin" loop "$turn" -o "$out/turn_motion.glb" --root motion \
+    || { echo "check_engines: cyclify loop --root motion (turning walk) failed" >&2; exit 1; }
+  files+=("$out/walk_motion.glb" "$out/walk_inplace_face.glb" "$out/turn_inplace.glb" "$out/turn_motion.glb")
+  plays+=("walk_motion.glb Hips $root_joint carry carry carry-translation" "walk_inplace_face.glb Hips - wrap wrap wrap"
+    "turn_motion.glb Hips joint_Root carry carry carry-translation" "turn_inplace.glb Hips - wrap wrap wrap")
 fi
 target/release/examples/joint_positions "${files[@]}"
 
@@ -125,6 +137,14 @@ for p in "${plays[@]}"; do
   python3 scripts/engines/check_repeats.py "$out/$f" "$out/$f.three.csv" "$mode_three" "$hips" || failed=$((failed + 1))
   python3 scripts/engines/check_repeats.py "$out/$f" "$out/$f.blender.csv" "$mode_blender" "$hips" || failed=$((failed + 1))
 done
+if [ "$root_forms" = 1 ]; then
+  echo "== seams: in place against root motion carried on (Godot 3, three.js)"
+  python3 scripts/engines/check_seams.py \
+    "$out/walk_inplace_face.glb.godot.csv:$out/walk_motion.glb.godot.csv" \
+    "$out/walk_inplace_face.glb.three.csv:$out/walk_motion.glb.three.csv" \
+    "$out/turn_inplace.glb.godot.csv:$out/turn_motion.glb.godot.csv" \
+    "$out/turn_inplace.glb.three.csv:$out/turn_motion.glb.three.csv" || failed=$((failed + 1))
+fi
 if [ "$failed" -gt 0 ]; then
   echo "check_engines: $failed repetition checks failed" >&2
   exit 1

@@ -10,8 +10,8 @@ macro_rules! note {
 }
 
 use crate::cyclify::{
-    CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, FootLock, Method, RootBlend, RootMode, SeamFigures, Stream,
-    WeightCurve,
+    CycleChoice, Cyclifier, CyclifyOptions, CyclifyReport, Facing, FootLock, Method, RootBlend, RootForm, RootMode,
+    SeamFigures, Stream, WeightCurve,
 };
 use crate::events::{DistanceMode, EventOptions, EventsDocument, analyse};
 use crate::formats::{AnimationChoice, SceneReadOptions};
@@ -213,8 +213,15 @@ pub struct LoopSettings {
     pub cycle: String,
     #[arg(long, value_enum, default_value_t = BlendArg::Smoothstep)]
     pub blend: BlendArg,
+    /// The root's form: travel as captured; in place (travel and turn taken out, the first
+    /// frame at the origin); or motion (a root joint at the ground carries the travel and turn,
+    /// the hips the rest, for engines' root motion).
     #[arg(long, value_enum, default_value_t = RootArg::Travel)]
     pub root: RootArg,
+    /// Turn the loop so that the character starts facing this axis (+x, -x, +y, -y, +z or -z,
+    /// one across up; glTF's forward is +z).
+    #[arg(long, value_name = "AXIS", value_parser = parse_face, allow_hyphen_values = true)]
+    pub face: Option<Facing>,
     /// Length of neighbour data (guided) and of the crossfade, as a fraction of the cycle.
     #[arg(long, default_value_t = 0.2)]
     pub neighbour: f64,
@@ -255,26 +262,36 @@ impl LoopSettings {
         match self.root {
             RootArg::Travel => RootMode::Travel,
             RootArg::InPlace => RootMode::InPlace,
+            RootArg::Motion => RootMode::Motion,
         }
+    }
+
+    /// The root's form: `--root` and `--face`.
+    pub fn root_form(&self) -> RootForm {
+        RootForm { mode: self.root_mode(), face: self.face }
     }
 }
 
-/// The frames `loop` writes of a report, made as they are written: `repeats` plays of the loop,
-/// and for a format played by time (or with `closing_frame`) the pose the next repetition
-/// starts from as its last frame.
+fn parse_face(text: &str) -> Result<Facing, String> {
+    Facing::parse(text).ok_or_else(|| format!("{text:?} is not an axis: one of +x, -x, +y, -y, +z, -z"))
+}
+
+/// The frames `loop` writes of a report, made as they are written: `repeats` plays of the loop
+/// with its root in `form`, and for a format played by time (or with `closing_frame`) the
+/// pose the next repetition starts from as its last frame.
 pub fn loop_clip(
     cyclifier: &Cyclifier,
     report: &CyclifyReport,
     format: OutputFormat,
     repeats: usize,
     closing_frame: bool,
-    mode: RootMode,
-) -> Stream {
+    form: RootForm,
+) -> Result<Stream> {
     // Ending on the pose the next repetition would start from: played by time, the last key
     // at repeats * L / fps, so a player that wraps interpolates across the seam.
     let closing = format.wants_closing_key() || closing_frame;
     let frames = repeats.saturating_mul(report.result.clip.frame_count()) + closing as usize;
-    Stream::new(&cyclifier.rig, &report.result, mode, frames)
+    Ok(Stream::new(&cyclifier.rig, &report.result, form, frames)?)
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -288,6 +305,7 @@ pub enum BlendArg {
 pub enum RootArg {
     Travel,
     InPlace,
+    Motion,
 }
 
 /// Parses `--cycle`: `auto`, a candidate index, `A..B` seconds or `Af..Bf` frames.
@@ -587,14 +605,11 @@ fn loop_one(args: &LoopArgs, file: &LoadedClip, format: OutputFormat, label: &st
     let options = args.settings.options(clip.frame_time_secs())?;
     let report = cyclifier.run(&options).with_context(|| label.to_string())?;
     // The repetitions are made as they are written: memory does not grow with --repeat.
-    let out = loop_clip(
-        &cyclifier,
-        &report,
-        format,
-        args.repeat as usize,
-        args.settings.closing_frame,
-        args.settings.root_mode(),
-    );
+    let form = args.settings.root_form();
+    let out = loop_clip(&cyclifier, &report, format, args.repeat as usize, args.settings.closing_frame, form)
+        .with_context(|| label.to_string())?;
+    // The figures printed (and the exit status) are those of the loop as written.
+    let report = crate::cyclify::figures_in_form(&cyclifier, &report, &form).with_context(|| label.to_string())?;
     Ok((report, out))
 }
 

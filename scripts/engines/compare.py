@@ -55,6 +55,31 @@ for path in args:
     check(res < 1e-4 * height, f"closing key = first pose moved by yaw {yaw:.1f} deg, travel {travel / height:.3f} heights (residual {res / height:.1e})")
     if in_place:
         check(travel < 1e-5 * height and abs(yaw) < 1e-3, "in place: no travel or turn per loop")
+    base = os.path.basename(path)
+    engines = [("cyclify", frames)] + [(e, json.load(open(f"{path}.{e}.json"))["frames"]) for e in ("blender", "three") if os.path.exists(f"{path}.{e}.json")]
+    hips = next((j for j, name in enumerate(ours["names"]) if name.lower() == "hips"), None)
+    if hips is not None and (in_place or "motion" in base):
+        # In place and root motion start at the origin (the hips' ground position on the first key).
+        for engine, fr in engines:
+            h0 = fr[0][hips]
+            check(math.hypot(h0[0], h0[2]) < 1e-4 * height, f"{engine}: starts at the origin (hips on the ground at ({h0[0]:.5f}, {h0[2]:.5f}))")
+    if "face" in base:
+        # Turned to face +Z: the hips' heading (the thighs' axis turned a quarter about up),
+        # averaged over the loop (in place, the turn is gone and the sway averages out).
+        left, right = (ours["names"].index(n) if n in ours["names"] else None for n in ("LeftUpLeg", "RightUpLeg"))
+        check(left is not None and right is not None, "face: the thighs LeftUpLeg and RightUpLeg found")
+        if left is not None and right is not None:
+            for engine, fr in engines:
+                c = s_ = 0.0
+                for f in fr[:-1]:
+                    lx, lz = f[left][0] - f[right][0], f[left][2] - f[right][2]
+                    # facing = lateral x up (+Y) = (-lz, 0, lx)
+                    fx, fz = -lz, lx
+                    a = math.atan2(fx, fz)
+                    c += math.cos(a)
+                    s_ += math.sin(a)
+                mean = math.degrees(math.atan2(s_, c))
+                check(abs(mean) < 3.0, f"{engine}: faces +Z (mean heading {mean:.2f} deg from +Z)")
     for engine in sorted(required):
         check(os.path.exists(f"{path}.{engine}.json"), f"{engine}: read the file (wrote {os.path.basename(path)}.{engine}.json)")
     if os.path.exists(path + ".blender.json"):

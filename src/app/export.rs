@@ -11,7 +11,7 @@
 
 use super::state::Document;
 use super::{EditorApp, Toast};
-use crate::cyclify::{RootMode, stream, with_closing_frame};
+use crate::cyclify::{Facing, RootForm, RootMode, stream, with_closing_frame};
 use crate::io::{OutputFormat, WriteOptions, check_outputs, output_files, write_clip};
 use anyhow::{Result, bail};
 use std::path::{Path, PathBuf};
@@ -95,6 +95,8 @@ pub struct ExportState {
     /// A single loop with its first frame repeated at the end.
     pub closing_frame: bool,
     pub root: RootMode,
+    /// Turn the character to start facing +Z.
+    pub face_z: bool,
     /// Frames of the output to write, first and last (inclusive); `None`: all.
     pub range: Option<(usize, usize)>,
     /// glTF written back: the loop replaces the animation it was made from instead of being
@@ -116,6 +118,7 @@ impl Default for ExportState {
             loops: 4,
             closing_frame: false,
             root: RootMode::Travel,
+            face_z: false,
             range: None,
             replace_animation: false,
             confirm: None,
@@ -188,12 +191,13 @@ pub fn output_clip(app: &EditorApp, s: &ExportState) -> Result<crate::model::Cli
     let Some(c) = &app.computed else { bail!("nothing to export: {}", app.unavailable().unwrap_or_default()) };
     let (rig, piece) = (&c.rig, &c.report.result);
     let loops = if s.what == What::Stream { s.loops.max(1) } else { 1 };
+    let form = RootForm { mode: s.root, face: s.face_z.then_some(Facing::PlusZ) };
     let clip = if s.effective_format().closing_key() {
-        stream(rig, piece, loops + 1, s.root)?.slice(0, loops * piece.clip.frame_count() + 1)
+        stream(rig, piece, loops + 1, form)?.slice(0, loops * piece.clip.frame_count() + 1)
     } else if s.what == What::Loop && s.closing_frame {
-        with_closing_frame(rig, piece, s.root)?
+        with_closing_frame(rig, piece, form)?
     } else {
-        stream(rig, piece, loops, s.root)?
+        stream(rig, piece, loops, form)?
     };
     Ok(match s.range {
         Some((a, b)) => {
@@ -405,7 +409,10 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
                     ui.radio_value(&mut s.root, RootMode::Travel, "Travel (as captured)")
                         .on_hover_text("The root moves and turns as captured");
                     ui.radio_value(&mut s.root, RootMode::InPlace, "In place (travel removed)")
-                        .on_hover_text("Travel and heading drift removed, for engines that drive the root");
+                        .on_hover_text("Travel and turn removed, the first frame at the origin, for engines that drive the root");
+                    ui.radio_value(&mut s.root, RootMode::Motion, "Root motion")
+                        .on_hover_text("A root joint at the ground carries the travel and turn, the hips the rest (Unreal, Unity)");
+                    ui.checkbox(&mut s.face_z, "Face +Z").on_hover_text("Turn the character to start facing +Z");
                 });
                 ui.end_row();
                 ui.label("Frames");

@@ -198,8 +198,10 @@ fn finish(cache: &mut Cache, job: &Job, options: &CyclifyOptions, all: bool) -> 
             None => return Err(format!("the {} method did not run", job.options.method.name())),
         }
     }
-    let original_stream = stream(&c.rig, &report.raw, job.repeats, job.root_mode).map_err(|e| e.to_string())?;
-    let corrected_stream = stream(&c.rig, &report.result, job.repeats, job.root_mode).map_err(|e| e.to_string())?;
+    // Root motion moves the body as travelling does (its root joint is for export only).
+    let view_mode = if job.root_mode == RootMode::Motion { RootMode::Travel } else { job.root_mode };
+    let original_stream = stream(&c.rig, &report.raw, job.repeats, view_mode).map_err(|e| e.to_string())?;
+    let corrected_stream = stream(&c.rig, &report.result, job.repeats, view_mode).map_err(|e| e.to_string())?;
     let original_poses = forward_kinematics(&original_stream);
     let corrected_poses = forward_kinematics(&corrected_stream);
     let dt = original_stream.frame_time_secs();

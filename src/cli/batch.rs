@@ -103,6 +103,9 @@ pub struct Settings {
     pub cycle: String,
     pub blend: String,
     pub root: String,
+    /// `--face`: the axis the character is turned to face (`+z`), if any.
+    #[serde(default)]
+    pub face: Option<String>,
     pub neighbour: f64,
     pub root_follows: bool,
     pub foot_lock: FootLock,
@@ -128,6 +131,7 @@ impl Settings {
             cycle: s.cycle.trim().to_string(),
             blend: value_name(&s.blend),
             root: value_name(&s.root),
+            face: s.face.map(|f| f.name().to_string()),
             neighbour: s.neighbour,
             root_follows: s.root_follows,
             foot_lock: s.foot_lock,
@@ -149,6 +153,10 @@ impl Settings {
             cycle: self.cycle.clone(),
             blend: super::BlendArg::from_str(&self.blend, true).map_err(|_| parse("blend", &self.blend))?,
             root: super::RootArg::from_str(&self.root, true).map_err(|_| parse("root", &self.root))?,
+            face: match &self.face {
+                Some(f) => Some(crate::cyclify::Facing::parse(f).ok_or_else(|| parse("face", f))?),
+                None => None,
+            },
             neighbour: self.neighbour,
             root_follows: self.root_follows,
             foot_lock: self.foot_lock,
@@ -195,6 +203,9 @@ impl Settings {
         if root != d.root {
             out.push(format!("--root {root}"));
         }
+        if let Some(face) = &self.face {
+            out.push(format!("--face={face}"));
+        }
         if neighbour != d.neighbour {
             out.push(format!("--neighbour {neighbour}"));
         }
@@ -227,6 +238,7 @@ impl Default for Settings {
             cycle: "auto".into(),
             blend: "smoothstep".into(),
             root: "travel".into(),
+            face: None,
             neighbour: 0.2,
             root_follows: false,
             foot_lock: FootLock::Auto,
@@ -358,6 +370,7 @@ impl Hand {
             root: match s.root_mode {
                 RootMode::Travel => "travel".into(),
                 RootMode::InPlace => "in-place".into(),
+                RootMode::Motion => "motion".into(),
             },
             root_follows: s.root_follows,
             foot_lock: s.foot_lock,
@@ -542,6 +555,9 @@ fn make_loop(
     let cyclifier = Cyclifier::new(clip, &detect, events).map_err(|e| clip_err(e.into()))?;
     let options = loop_settings.options(clip.frame_time_secs()).map_err(clip_err)?;
     let report = cyclifier.run(&options).map_err(|e| clip_err(e.into()))?;
+    // Figures of the loop as written (in place: with its travel and turn taken out).
+    let report = crate::cyclify::figures_in_form(&cyclifier, &report, &loop_settings.root_form())
+        .map_err(|e| clip_err(e.into()))?;
     let out_format = match format {
         FormatArg::Bvh => OutputFormat::Bvh,
         FormatArg::Glb => OutputFormat::Glb,
@@ -549,7 +565,8 @@ fn make_loop(
     };
     let mut written = Vec::new();
     if let Some(path) = output {
-        let out = loop_clip(&cyclifier, &report, out_format, 1, loop_settings.closing_frame, loop_settings.root_mode());
+        let out = loop_clip(&cyclifier, &report, out_format, 1, loop_settings.closing_frame, loop_settings.root_form())
+            .map_err(clip_err)?;
         let write = || -> Result<Vec<PathBuf>> {
             if let Some(dir) = path.parent() {
                 std::fs::create_dir_all(dir).map_err(|cause| FileError::Io { path: dir.to_owned(), cause })?;

@@ -7,6 +7,7 @@ mod baselines;
 mod extract;
 mod fidelity;
 mod footlock;
+mod forms;
 mod metrics;
 mod ops;
 mod rig;
@@ -23,6 +24,7 @@ pub use baselines::{crossfade, inertialize, offset_linear, raw_cut, rest_spread}
 pub use extract::{Candidate, candidate_cycles, choose_cycle};
 pub use fidelity::{KEPT_RATIO, Limbs, NEAREST_TOLERANCE, POSE_SAMPLES, Take};
 pub use footlock::lock_feet;
+pub use forms::{Facing, RootForm, RootSplit, figures_in_form};
 pub use metrics::{
     Changes, FOOT_SKATE_FLOOR, FOOT_SKATE_LIMIT, Fidelity, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures,
     TURN_ERROR_LIMIT_DEG, features, features_with, foot_skate, foot_skate_allowed, seam_figures, seam_figures_against,
@@ -80,19 +82,28 @@ pub enum CyclifyError {
     /// A method's own error, already worded (it names the method).
     #[error("{0}")]
     MethodFailed(String),
+    #[error(
+        "the character cannot be turned to face {axis}: that is the clip's up axis or its opposite (it can face {choices})"
+    )]
+    BadFacing { axis: &'static str, choices: String },
     #[error(transparent)]
     Body(#[from] crate::kinematics::BodyError),
     #[error(transparent)]
     Model(#[from] ModelError),
 }
 
-/// Whether the output keeps the root's travel.
+/// Which form the output's root takes (spec section 8, "Roots for engines").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RootMode {
     /// The root moves and turns as captured; each repetition carries on from the last.
     #[default]
     Travel,
-    /// Horizontal travel and heading drift removed, for engines that drive the root.
+    /// Horizontal travel and the loop's turn removed, the first frame's ground position at the
+    /// origin, for engines that drive the root.
     InPlace,
+    /// Root motion: a root joint at the ground (added above the skeleton, or the skeleton's
+    /// own top joint when it sits at the ground above the hips) carries the steady travel and
+    /// turn; the hips keep everything else, as in place (Unreal's and Unity's convention).
+    Motion,
 }

@@ -134,4 +134,24 @@ impl GroundTransform {
     pub fn after(&self, rig: &Rig, other: &GroundTransform) -> GroundTransform {
         GroundTransform { yaw: self.yaw + other.yaw, shift: rig.yaw_rotation(self.yaw) * other.shift + self.shift }
     }
+
+    /// The transform that undoes `self`.
+    pub fn inverse(&self, rig: &Rig) -> GroundTransform {
+        GroundTransform { yaw: -self.yaw, shift: -(rig.yaw_rotation(-self.yaw) * self.shift) }
+    }
+
+    /// `self` to the power `u`: the steady motion (constant turn rate and speed, along a
+    /// circular arc, or a straight line without a turn) that is the identity at `u = 0` and
+    /// `self` at `u = 1`, `power(u + 1) = self.after(power(u))`. The turn is taken the short
+    /// way, within (-180, 180] degrees. For a turn `t` about the arc's centre `c`, the shift
+    /// at `u` is `(1 - R(u t)) c`, written as `R((u - 1) t / 2) sin(u t / 2) / sin(t / 2)` times
+    /// the whole shift, which holds for any turn and tends to `u` times it as the turn goes.
+    pub fn power(&self, rig: &Rig, u: f32) -> GroundTransform {
+        let t = f64::from(wrap_angle(self.yaw));
+        let u64 = f64::from(u);
+        let half = (0.5 * t).sin();
+        let ratio = if half.abs() < 1e-9 { u64 } else { (0.5 * u64 * t).sin() / half };
+        let turn = rig.yaw_rotation((0.5 * (u64 - 1.0) * t) as f32);
+        GroundTransform { yaw: (u64 * t) as f32, shift: turn * self.shift * ratio as f32 }
+    }
 }

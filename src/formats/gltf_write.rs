@@ -255,8 +255,17 @@ enum Convention {
     /// Nodes as the clip's joints, lengths scaled.
     Own { scale: f32 },
     /// A source document's nodes: each joint's rest frame rotated by its bind rotation, scaled
-    /// by its rest scale, and the root below the nodes above it.
-    Source { bind: Vec<DQuat>, rest_scale: Vec<f64>, parents: Vec<Option<usize>>, above_inv: DMat4 },
+    /// by its rest scale, and the root below the nodes above it. With `added_root`, joint 0 is
+    /// a root joint added above the document's skeleton (root motion), a node of its own
+    /// between the skeleton's top node and the nodes above it (`above`), the identity at rest.
+    Source {
+        bind: Vec<DQuat>,
+        rest_scale: Vec<f64>,
+        parents: Vec<Option<usize>>,
+        above: DMat4,
+        above_inv: DMat4,
+        added_root: bool,
+    },
 }
 
 impl NodeMotion<'_> {
@@ -264,11 +273,15 @@ impl NodeMotion<'_> {
         let t = self.frames.translation(f, JointId(j));
         match &self.convention {
             Convention::Own { scale } => t * *scale,
-            Convention::Source { bind, rest_scale, parents, .. } => match parents[j] {
+            Convention::Source { bind, rest_scale, parents, added_root, .. } => match parents[j] {
+                None if *added_root => self.added_root_local(f).0,
+                // The skeleton's top node below the added root: as the root of the skeleton,
+                // relative to the added node (the added node's motion cancels).
+                Some(0) if *added_root => self.root_local(f, j).0,
                 // A child's position relative to its parent, in the parent node's frame:
                 // (bind_parent^-1 * model_parent^-1) * (model_parent * t) / scale.
                 Some(pa) => (bind[pa].inverse() * t.as_dvec3() / rest_scale[pa].max(1e-12)).as_vec3(),
-                None => self.root_local(f).0,
+                None => self.root_local(f, j).0,
             },
         }
     }
@@ -277,22 +290,39 @@ impl NodeMotion<'_> {
         let q = self.frames.rotation(f, JointId(j));
         match &self.convention {
             Convention::Own { .. } => q,
-            Convention::Source { bind, parents, .. } => match parents[j] {
+            Convention::Source { bind, parents, added_root, .. } => match parents[j] {
+                None if *added_root => self.added_root_local(f).1,
+                Some(0) if *added_root => self.root_local(f, j).1,
                 Some(pa) => (bind[pa].inverse() * q.as_dquat() * bind[j]).normalize().as_quat(),
-                None => self.root_local(f).1,
+                None => self.root_local(f, j).1,
             },
         }
     }
 
-    /// The root joint's node transform: its world transform brought below the nodes above it.
-    fn root_local(&self, f: usize) -> (Vec3, Quat) {
+    /// The node transform of the skeleton's top joint `j`: its transform (world, or relative
+    /// to an added root joint) brought below the nodes above it.
+    fn root_local(&self, f: usize, j: usize) -> (Vec3, Quat) {
         let Convention::Source { bind, rest_scale, above_inv, .. } = &self.convention else {
+            return (self.frames.translation(f, JointId(j)), self.frames.rotation(f, JointId(j)));
+        };
+        let world_r = self.frames.rotation(f, JointId(j)).as_dquat() * bind[j];
+        let p = self.frames.translation(f, JointId(j)).as_dvec3();
+        let local = *above_inv * DMat4::from_scale_rotation_translation(DVec3::splat(rest_scale[j]), world_r, p);
+        let (_, r, t) = local.to_scale_rotation_translation();
+        (t.as_vec3(), r.normalize().as_quat())
+    }
+
+    /// The added root joint's node transform: its (rigid) world motion `M` seen from below the
+    /// nodes above it, `above^-1 M above`.
+    fn added_root_local(&self, f: usize) -> (Vec3, Quat) {
+        let Convention::Source { above, above_inv, .. } = &self.convention else {
             return (self.frames.translation(f, JointId(0)), self.frames.rotation(f, JointId(0)));
         };
-        let world_r = self.frames.rotation(f, JointId(0)).as_dquat() * bind[0];
-        let p = self.frames.translation(f, JointId(0)).as_dvec3();
-        let local = *above_inv * DMat4::from_scale_rotation_translation(DVec3::splat(rest_scale[0]), world_r, p);
-        let (_, r, t) = local.to_scale_rotation_translation();
+        let m = DMat4::from_rotation_translation(
+            self.frames.rotation(f, JointId(0)).as_dquat(),
+            self.frames.translation(f, JointId(0)).as_dvec3(),
+        );
+        let (_, r, t) = (*above_inv * m * *above).to_scale_rotation_translation();
         (t.as_vec3(), r.normalize().as_quat())
     }
 }
@@ -489,17 +519,27 @@ impl<'a> GltfOutput<'a> {
         let Some(&(source, _, _)) = loops.first() else {
             return Err(GltfError::Skeleton("nothing to write".into()));
         };
+        // A clip with one joint more than the document's skeleton has a root joint added above
+        // it (root motion): every loop of one document has, or none.
+        let added_root = loops.iter().any(|(s, frames, _)| frames.skeleton().len() == s.joint_nodes.len() + 1);
         for (s, frames, _) in loops {
-            if frames.skeleton().len() != s.joint_nodes.len() {
+            if frames.skeleton().len() != s.joint_nodes.len() + added_root as usize {
                 return Err(GltfError::Skeleton(format!(
-                    "the clip has {} joints but the document's skeleton {}",
+                    "the clip has {} joints but the document's skeleton {}{}",
                     frames.skeleton().len(),
-                    s.joint_nodes.len()
+                    s.joint_nodes.len(),
+                    if added_root { " (and a root joint added above it)" } else { "" }
                 )));
             }
         }
         let mut doc: Members =
             serde_json::from_slice(&source.json).map_err(|e| GltfError::Invalid(format!("the document: {e}")))?;
+        let root_node = match loops.first().filter(|_| added_root) {
+            Some(&(source, frames, _)) => {
+                Some(add_root_node(&mut doc, source, &frames.skeleton().joint(JointId(0)).name)?)
+            }
+            None => None,
+        };
         // One buffer: the file's buffers one after another, then the new data.
         let mut bin = Bin::new(0, 0);
         let mut base = Vec::new();
@@ -524,6 +564,29 @@ impl<'a> GltfOutput<'a> {
         let accessors: Vec<Box<RawValue>> = doc.get("accessors").unwrap_or_default();
         bin.view_base = views.len();
         bin.accessor_base = accessors.len();
+        if let Some(plan) = &root_node {
+            // The skins that hold the skeleton hold its added root too, with an inverse bind
+            // matrix of its own (the inverse of its rest transform, the nodes' above it).
+            let mut skins: Vec<Box<RawValue>> = doc.get("skins").unwrap_or_default();
+            for (i, matrices) in &plan.skins {
+                let Some(raw) = skins.get_mut(*i) else { continue };
+                let mut skin: Members =
+                    serde_json::from_str(raw.get()).map_err(|e| GltfError::Invalid(format!("skin {i}: {e}")))?;
+                let mut joints: Vec<usize> = skin.get("joints").unwrap_or_default();
+                joints.push(plan.node);
+                skin.set("joints", &joints);
+                if let Some(m) = matrices {
+                    let accessor = bin.floats(m, 16, "MAT4", None, false);
+                    skin.set("inverseBindMatrices", &accessor);
+                }
+                if skin.get::<usize>("skeleton") == Some(plan.old_top) {
+                    skin.set("skeleton", &plan.node);
+                }
+                *raw = RawValue::from_string(String::from_utf8_lossy(&skin.to_json(false)).into_owned())
+                    .map_err(|e| GltfError::Invalid(format!("skin {i}: {e}")))?;
+            }
+            doc.set("skins", &skins);
+        }
         // Images beside the file are embedded, byte for byte.
         let mut images: Option<Vec<Value>> = doc.get("images");
         for (i, image) in images.iter_mut().flatten().enumerate() {
@@ -544,15 +607,30 @@ impl<'a> GltfOutput<'a> {
         for &(source, frames, ref animation_name) in loops {
             let parents: Vec<Option<usize>> =
                 frames.skeleton().joints().iter().map(|j| j.parent.map(|p| p.0)).collect();
+            // With an added root, its entries come first (unused: it has conventions of its own).
+            let first = root_node.as_ref().map(|_| (DQuat::IDENTITY, 1.0, Vec3::ZERO));
             let convention = Convention::Source {
-                bind: source.rebase.bind_rotation.iter().map(|q| q.as_dquat()).collect(),
-                rest_scale: source.rebase.rest_scale.iter().map(|s| f64::from(*s)).collect(),
+                bind: first
+                    .map(|f| f.0)
+                    .into_iter()
+                    .chain(source.rebase.bind_rotation.iter().map(|q| q.as_dquat()))
+                    .collect(),
+                rest_scale: first
+                    .map(|f| f.1)
+                    .into_iter()
+                    .chain(source.rebase.rest_scale.iter().map(|s| f64::from(*s)))
+                    .collect(),
                 parents,
+                above: source.above_root,
                 above_inv: source.above_root.inverse(),
+                added_root: root_node.is_some(),
             };
             let motion = Arc::new(NodeMotion { frames, convention });
-            let rest_t: Vec<Vec3> = source.rest.iter().map(|(t, _, _)| t.as_vec3()).collect();
-            let mut animation = animation_json(&motion, &source.joint_nodes, &rest_t, animation_name, &mut bin);
+            let rest_t: Vec<Vec3> =
+                first.map(|f| f.2).into_iter().chain(source.rest.iter().map(|(t, _, _)| t.as_vec3())).collect();
+            let nodes: Vec<usize> =
+                root_node.as_ref().map(|p| p.node).into_iter().chain(source.joint_nodes.iter().copied()).collect();
+            let mut animation = animation_json(&motion, &nodes, &rest_t, animation_name, &mut bin);
             match animations.get_mut(source.animation).filter(|_| replace) {
                 Some(old) => {
                     // In its place, named as it was (or not, if it was not), with what else it said
@@ -661,6 +739,133 @@ impl<'a> GltfOutput<'a> {
             }
         }
     }
+}
+
+/// A root node added to a document (root motion): its index, the skeleton's top node it is
+/// the parent of, and for each skin that holds the skeleton its inverse bind matrices with the
+/// new node's appended (`None` for a skin without them, all identities).
+struct RootNode {
+    node: usize,
+    old_top: usize,
+    skins: Vec<(usize, Option<Vec<f32>>)>,
+}
+
+/// Adds a node named `name` (made unique among the document's) as the parent of `source`'s
+/// skeleton top node, in that node's place (its parent's children, or the scenes' roots), the
+/// identity at rest; every other node stays as written. Reads the inverse bind matrices of the
+/// skins that hold the skeleton, to which the caller adds the node.
+fn add_root_node(doc: &mut Members, source: &GltfSource, name: &str) -> Result<RootNode, GltfError> {
+    let old_top = source.joint_nodes[0];
+    let mut nodes: Vec<Box<RawValue>> = doc.get("nodes").unwrap_or_default();
+    let node = nodes.len();
+    let parse = |what: String, raw: &RawValue| -> Result<Members, GltfError> {
+        serde_json::from_str(raw.get()).map_err(|e| GltfError::Invalid(format!("{what}: {e}")))
+    };
+    let raw_of = |what: String, m: &Members| -> Result<Box<RawValue>, GltfError> {
+        RawValue::from_string(String::from_utf8_lossy(&m.to_json(false)).into_owned())
+            .map_err(|e| GltfError::Invalid(format!("{what}: {e}")))
+    };
+    let mut names = std::collections::HashSet::new();
+    let mut parent = None;
+    for (i, raw) in nodes.iter().enumerate() {
+        let n = parse(format!("node {i}"), raw)?;
+        if let Some(s) = n.get::<String>("name") {
+            names.insert(s);
+        }
+        if n.get::<Vec<usize>>("children").is_some_and(|c| c.contains(&old_top)) {
+            parent = Some(i);
+        }
+    }
+    let mut unique = name.to_string();
+    let mut k = 2;
+    while names.contains(&unique) {
+        unique = format!("{name}{k}");
+        k += 1;
+    }
+    let swap =
+        |list: Vec<usize>| -> Vec<usize> { list.into_iter().map(|c| if c == old_top { node } else { c }).collect() };
+    match parent {
+        Some(p) => {
+            let mut m = parse(format!("node {p}"), &nodes[p])?;
+            let children = swap(m.get("children").unwrap_or_default());
+            m.set("children", &children);
+            nodes[p] = raw_of(format!("node {p}"), &m)?;
+        }
+        None => {
+            let mut scenes: Vec<Box<RawValue>> = doc.get("scenes").unwrap_or_default();
+            for (i, raw) in scenes.iter_mut().enumerate() {
+                let mut m = parse(format!("scene {i}"), raw)?;
+                if let Some(roots) = m.get::<Vec<usize>>("nodes").filter(|r| r.contains(&old_top)) {
+                    m.set("nodes", &swap(roots));
+                    *raw = raw_of(format!("scene {i}"), &m)?;
+                }
+            }
+            doc.set("scenes", &scenes);
+        }
+    }
+    nodes.extend(serde_json::value::to_raw_value(&json!({"name": unique, "children": [old_top]})).ok());
+    doc.set("nodes", &nodes);
+
+    let skins: Vec<Box<RawValue>> = doc.get("skins").unwrap_or_default();
+    let accessors: Vec<Value> = doc.get("accessors").unwrap_or_default();
+    let views: Vec<Value> = doc.get("bufferViews").unwrap_or_default();
+    let ibm = ibm_values(&source.above_root.inverse().as_mat4());
+    let mut out = Vec::new();
+    for (i, raw) in skins.iter().enumerate() {
+        let skin = parse(format!("skin {i}"), raw)?;
+        let joints: Vec<usize> = skin.get("joints").unwrap_or_default();
+        if !joints.iter().any(|j| source.joint_nodes.contains(j)) {
+            continue;
+        }
+        let matrices = match skin.get::<usize>("inverseBindMatrices") {
+            Some(a) => {
+                let mut m = mat4_accessor(&accessors, &views, &source.buffers, a)?;
+                m.extend_from_slice(&ibm);
+                Some(m)
+            }
+            None => None,
+        };
+        out.push((i, matrices));
+    }
+    Ok(RootNode { node, old_top, skins: out })
+}
+
+/// The floats of a MAT4 accessor of 32-bit floats (as inverse bind matrices are), read from
+/// the document's buffers.
+fn mat4_accessor(
+    accessors: &[Value],
+    views: &[Value],
+    buffers: &[Vec<u8>],
+    index: usize,
+) -> Result<Vec<f32>, GltfError> {
+    let bad = |what: &str| GltfError::Accessor { index, what: what.to_string() };
+    let a = accessors.get(index).ok_or_else(|| bad("does not exist"))?;
+    let uint = |v: &Value, key: &str| v.get(key).and_then(Value::as_u64).map(|x| x as usize);
+    if a.get("sparse").is_some()
+        || uint(a, "componentType") != Some(FLOAT as usize)
+        || a.get("type").and_then(Value::as_str) != Some("MAT4")
+    {
+        return Err(bad("inverse bind matrices that are not plain 32-bit float MAT4s cannot be extended"));
+    }
+    let count = uint(a, "count").ok_or_else(|| bad("has no count"))?;
+    let view = uint(a, "bufferView").and_then(|v| views.get(v)).ok_or_else(|| bad("has no buffer view"))?;
+    let buffer = uint(view, "buffer").and_then(|b| buffers.get(b)).ok_or_else(|| bad("names no buffer"))?;
+    let start = uint(view, "byteOffset").unwrap_or(0) + uint(a, "byteOffset").unwrap_or(0);
+    let stride = uint(view, "byteStride").unwrap_or(64).max(64);
+    let view_end = uint(view, "byteOffset").unwrap_or(0) + uint(view, "byteLength").unwrap_or(0);
+    let end = match count {
+        0 => start,
+        n => start + (n - 1) * stride + 64,
+    };
+    if end > view_end.min(buffer.len()) {
+        return Err(bad("lies outside its buffer view"));
+    }
+    let mut out = Vec::with_capacity(count * 16);
+    for k in 0..count {
+        let at = start + k * stride;
+        out.extend(buffer[at..at + 64].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])));
+    }
+    Ok(out)
 }
 
 /// [`GltfOutput::new_document`] in memory.

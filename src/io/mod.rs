@@ -568,12 +568,15 @@ pub fn write_animations(
         }
     };
     let same_skeleton = |s: &LoadedClip, frames: &dyn Frames| s.clip.skeleton().joints() == frames.skeleton().joints();
+    // Root motion may add a root joint above the source's skeleton: written back with a node
+    // added for it, and the source's meshes bound one joint on.
+    let adds_root = |s: &LoadedClip, frames: &dyn Frames| frames.skeleton().adds_root_to(s.clip.skeleton());
     let gltf_err = |cause| FileError::Gltf { path: path.to_owned(), cause };
     let written_back: Option<Vec<_>> = animations
         .iter()
         .map(|(f, s)| {
             let s = (*s)?;
-            s.gltf.as_ref().filter(|_| same_skeleton(s, *f)).map(|g| (g, *f, name_of(Some(s))))
+            s.gltf.as_ref().filter(|_| same_skeleton(s, *f) || adds_root(s, *f)).map(|g| (g, *f, name_of(Some(s))))
         })
         .collect();
     let meshes;
@@ -586,9 +589,16 @@ pub fn write_animations(
                 .and_then(|s| s.meters_per_unit)
                 .or_else(|| body.as_ref().map(|b| b.unit.meters_per_unit()))
                 .unwrap_or(1.0);
-            meshes = match source.filter(|s| !s.meshes.is_empty() && same_skeleton(s, frames)) {
-                Some(s) => s.meshes.clone(),
-                None => rest.as_ref().and_then(|c| rest_bone_mesh(c, body.as_ref())).into_iter().collect(),
+            let own = source.filter(|s| !s.meshes.is_empty());
+            meshes = match own {
+                Some(s) if same_skeleton(s, frames) => s.meshes.clone(),
+                Some(s) if adds_root(s, frames) => s
+                    .meshes
+                    .iter()
+                    .map(|m| m.with_joint_added_above(frames.skeleton()))
+                    .collect::<Result<_, _>>()
+                    .map_err(|e| FileError::BadOutput { path: path.to_owned(), reason: e.to_string() })?,
+                _ => rest.as_ref().and_then(|c| rest_bone_mesh(c, body.as_ref())).into_iter().collect(),
             };
             let loops: Vec<(&dyn Frames, String)> = animations.iter().map(|(f, s)| (*f, name_of(*s))).collect();
             if let Some((f, _)) = loops.iter().find(|(f, _)| f.skeleton().len() != frames.skeleton().len()) {

@@ -129,4 +129,23 @@ impl SkinnedMesh {
     pub fn inverse_bind_of(&self, joint: JointId) -> Mat4 {
         self.inverse_bind[joint.0]
     }
+    /// The mesh bound to `skeleton`, the skeleton it was made for with a joint added as joint
+    /// 0 above it (every joint one index on; the new joint at the origin at bind, binding no
+    /// vertex).
+    pub fn with_joint_added_above(&self, skeleton: &Skeleton) -> Result<SkinnedMesh, MeshError> {
+        let joints = self.joints.iter().map(|js| js.map(|j| j.saturating_add(1))).collect();
+        let mut inverse_bind = Vec::with_capacity(self.inverse_bind.len() + 1);
+        inverse_bind.push(Mat4::IDENTITY);
+        inverse_bind.extend_from_slice(&self.inverse_bind);
+        SkinnedMesh::new(
+            self.name.clone(),
+            skeleton,
+            self.positions.clone(),
+            self.normals.clone(),
+            joints,
+            self.weights.clone(),
+            self.indices.clone(),
+            inverse_bind,
+        )
+    }
 }

@@ -146,6 +146,18 @@ impl Skeleton {
         Ok(skeleton)
     }
 
+    /// Whether this is `base` with a root joint added above it (as root motion makes it): one
+    /// joint more, joint 0 the new top, every other joint `base`'s of the same name one index
+    /// on, under the same parent (`base`'s top under joint 0).
+    pub fn adds_root_to(&self, base: &Skeleton) -> bool {
+        self.len() == base.len() + 1
+            && base
+                .joints()
+                .iter()
+                .zip(&self.joints()[1..])
+                .all(|(b, s)| b.name == s.name && s.parent == Some(b.parent.map_or(JointId(0), |p| JointId(p.0 + 1))))
+    }
+
     /// Number of joints.
     pub fn len(&self) -> usize {
         self.joints.len()

@@ -565,7 +565,7 @@ fn the_figures_printed_for_an_in_place_loop_are_its_own() {
 
 fn glb_json(path: &Path) -> Value {
     let bytes = std::fs::read(path).unwrap();
-    let (json, _) = cyclify::formats::split_glb_json(&bytes).unwrap();
+    let json = cyclify::formats::split_glb_json(&bytes).unwrap();
     serde_json::from_slice(json).unwrap()
 }
 

@@ -13,6 +13,7 @@
 //! travelling loop, seams included: nothing is removed as a straight line while the heading
 //! is removed as a turn.
 
+use crate::model::Frames as _;
 use super::{CyclifyError, GroundTransform, Piece, Rig, RootMode, RootPose};
 use glam::{Quat, Vec3};
 

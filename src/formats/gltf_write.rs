@@ -585,7 +585,9 @@ impl<'a> GltfOutput<'a> {
                 *raw = RawValue::from_string(String::from_utf8_lossy(&skin.to_json(false)).into_owned())
                     .map_err(|e| GltfError::Invalid(format!("skin {i}: {e}")))?;
             }
-            doc.set("skins", &skins);
+            if !plan.skins.is_empty() {
+                doc.set("skins", &skins);
+            }
         }
         // Images beside the file are embedded, byte for byte.
         let mut images: Option<Vec<Value>> = doc.get("images");

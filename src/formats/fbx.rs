@@ -11,7 +11,7 @@
 use super::gltf::{AnimationChoice, AnimationInfo, MAX_JOINT_SAMPLES, SceneReadOptions, smooth_normals};
 use super::scene::{NodeSkeleton, joint_name, key_interval, leaf_tips};
 use crate::model::{Clip, INFLUENCES, MeshError, ModelError, SkinnedMesh};
-use glam::{DMat4, DQuat, DVec3, Mat4, Vec3};
+use glam::{DMat4, DQuat, DVec3, Mat4, Vec2, Vec3};
 use std::collections::{HashMap, HashSet};
 
 /// An FBX file read: the clip of the chosen take and the meshes skinned to its skeleton.
@@ -309,9 +309,10 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
 
     // Skinned meshes.
     let mut raw = Vec::new();
+    let mut textures = HashMap::new();
     for mesh in scene.meshes.iter() {
         let Some(skin) = mesh.skin_deformers.first() else { continue };
-        match read_mesh(mesh, skin, &joint_of, index_of, &rest) {
+        match read_mesh(mesh, skin, &joint_of, index_of, &rest, &mut textures, &mut warnings) {
             Ok(Some(m)) => raw.push(m),
             Ok(None) => warnings
                 .push(format!("mesh '{}' is skinned to bones outside the skeleton; left out", mesh.element.name)),
@@ -333,16 +334,19 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         let inverse_bind: Vec<Mat4> = (0..skeleton_nodes.len())
             .map(|j| (rebase.file_joint_to_clip_joint(j).as_dmat4() * m.world_to_bone[j]).as_mat4())
             .collect();
-        meshes.push(SkinnedMesh::new(
-            m.name,
-            clip.skeleton(),
-            m.positions,
-            m.normals,
-            m.joints,
-            m.weights,
-            m.indices,
-            inverse_bind,
-        )?);
+        meshes.push(
+            SkinnedMesh::new(
+                m.name,
+                clip.skeleton(),
+                m.positions,
+                m.normals,
+                m.joints,
+                m.weights,
+                m.indices,
+                inverse_bind,
+            )?
+            .with_materials(m.uvs, &m.triangle_materials, m.materials)?,
+        );
     }
     Ok(FbxFile { clip, meshes, animations: infos, animation: chosen, warnings })
 }
@@ -398,6 +402,11 @@ struct RawMesh {
     indices: Vec<u32>,
     /// `bone_from_world` at bind, per skeleton joint.
     world_to_bone: Vec<DMat4>,
+    /// Texture coordinates (v down the image, as glTF has them; empty without), each
+    /// triangle's material, and the mesh's materials (a default one without any).
+    uvs: Vec<Vec2>,
+    triangle_materials: Vec<usize>,
+    materials: Vec<crate::model::Material>,
 }
 
 /// One vertex per face corner (FBX attributes live on corners), triangulated, with the four
@@ -408,6 +417,8 @@ fn read_mesh(
     joint_of: &HashMap<usize, usize>,
     index_of: impl Fn(&ufbx::Node) -> usize,
     rest: &[DMat4],
+    textures: &mut HashMap<u32, Option<std::sync::Arc<crate::model::Texture>>>,
+    warnings: &mut Vec<String>,
 ) -> Result<Option<RawMesh>, String> {
     let mut cluster_joint = Vec::with_capacity(skin.clusters.len());
     let mut world_to_bone: Vec<DMat4> = rest.iter().map(|m| m.inverse()).collect();
@@ -431,14 +442,24 @@ fn read_mesh(
         weights: Vec::new(),
         indices: Vec::new(),
         world_to_bone,
+        uvs: Vec::new(),
+        triangle_materials: Vec::new(),
+        materials: mesh.materials.iter().map(|m| super::material::fbx_material(m, textures, warnings)).collect(),
     };
+    if out.materials.is_empty() {
+        out.materials.push(crate::model::Material::default());
+    }
+    let has_uvs = mesh.vertex_uv.exists;
     let mut tri = Vec::new();
     let has_normals = mesh.vertex_normal.exists;
-    for face in mesh.faces.iter() {
+    for (face_index, face) in mesh.faces.iter().enumerate() {
         if face.num_indices < 3 {
             continue;
         }
         let n = ufbx::triangulate_face_vec(&mut tri, mesh, *face);
+        let material = mesh.face_material.get(face_index).map_or(0, |m| *m as usize);
+        let material = if material < out.materials.len() { material } else { 0 };
+        out.triangle_materials.extend(std::iter::repeat_n(material, (n as usize).min(tri.len() / 3)));
         for &corner in &tri[..(3 * n as usize).min(tri.len())] {
             let corner = corner as usize;
             let vertex = *mesh.vertex_indices.get(corner).ok_or("a face corner outside the mesh")? as usize;
@@ -483,6 +504,17 @@ fn read_mesh(
             } else {
                 // An unweighted vertex follows the skeleton's root.
                 weights[0] = 1.0;
+            }
+            if has_uvs {
+                // FBX counts v up from the image's bottom row; glTF (and the view) down from
+                // its top.
+                let uv = mesh
+                    .vertex_uv
+                    .indices
+                    .get(corner)
+                    .and_then(|k| mesh.vertex_uv.values.get(*k as usize))
+                    .map_or(Vec2::ZERO, |uv| Vec2::new(uv.x as f32, 1.0 - uv.y as f32));
+                out.uvs.push(if uv.is_finite() { uv } else { Vec2::ZERO });
             }
             out.indices.push(out.positions.len() as u32);
             out.positions.push(p.as_vec3());

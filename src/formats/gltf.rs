@@ -497,6 +497,7 @@ pub fn read_gltf(
         .collect();
 
     // Skinned meshes (read before the clip: their vertices give the leaf joints' tips).
+    let materials = super::material::gltf_materials(&document, &buffers, &images, &mut warnings);
     let mut raw_meshes = Vec::new();
     for node in document.nodes() {
         let (Some(mesh), Some(s)) = (node.mesh(), node.skin()) else { continue };
@@ -521,7 +522,7 @@ pub fn read_gltf(
             }
             None => vec![DMat4::IDENTITY; skin_joints.len()],
         };
-        raw_meshes.push(read_mesh(&reader, &node, &mesh, &map, &ibm, &mut warnings)?);
+        raw_meshes.push(read_mesh(&reader, &node, &mesh, &map, &ibm, &materials, &mut warnings)?);
     }
     let mut per_joint: Vec<Vec<DVec3>> = vec![Vec::new(); skeleton_nodes.len()];
     for m in &raw_meshes {
@@ -543,16 +544,19 @@ pub fn read_gltf(
             .map(|j| (rebase.file_joint_to_clip_joint(j).as_dmat4() * m.ibm[j]).as_mat4())
             .collect();
         let joints = m.joints.iter().map(|js| js.map(|j| j as u16)).collect();
-        meshes.push(SkinnedMesh::new(
-            m.name,
-            clip.skeleton(),
-            m.positions,
-            m.normals,
-            joints,
-            m.weights,
-            m.indices,
-            inverse_bind,
-        )?);
+        meshes.push(
+            SkinnedMesh::new(
+                m.name,
+                clip.skeleton(),
+                m.positions,
+                m.normals,
+                joints,
+                m.weights,
+                m.indices,
+                inverse_bind,
+            )?
+            .with_materials(m.uvs, &m.triangle_materials, materials.0.clone())?,
+        );
     }
     let source = GltfSource {
         json,
@@ -837,6 +841,10 @@ struct RawMesh {
     indices: Vec<u32>,
     /// The file's inverse bind matrix per skeleton joint (identity for joints not in the skin).
     ibm: Vec<DMat4>,
+    /// Texture coordinates (one per vertex, zero where a primitive has none) and each
+    /// triangle's material (see `material::gltf_materials`).
+    uvs: Vec<glam::Vec2>,
+    triangle_materials: Vec<usize>,
 }
 
 fn read_mesh(
@@ -845,6 +853,7 @@ fn read_mesh(
     mesh: &gltf::Mesh,
     map: &[usize],
     skin_ibm: &[DMat4],
+    materials: &(Vec<crate::model::Material>, Vec<u32>),
     warnings: &mut Vec<String>,
 ) -> Result<RawMesh, GltfError> {
     let name = node.name().or(mesh.name()).map(str::to_string).unwrap_or_else(|| format!("mesh{}", mesh.index()));
@@ -857,6 +866,8 @@ fn read_mesh(
         weights: Vec::new(),
         indices: Vec::new(),
         ibm: vec![DMat4::IDENTITY; joints_total],
+        uvs: Vec::new(),
+        triangle_materials: Vec::new(),
     };
     for (k, &j) in map.iter().enumerate() {
         out.ibm[j] = skin_ibm[k];
@@ -937,6 +948,16 @@ fn read_mesh(
         }
         let whole = out.indices.len() / 3 * 3;
         out.indices.truncate(whole);
+        // The primitive's material (glTF's default one, last, without) and the texture
+        // coordinates its base-colour texture reads.
+        let material = primitive.material().index().unwrap_or(materials.0.len() - 1);
+        let set = materials.1.get(material).copied().unwrap_or(0);
+        let uvs = match get(gltf::Semantic::TexCoords(set)) {
+            Some(a) => reader.floats(&a).ok().and_then(|(v, w)| super::material::uvs_from(&v, w, count)),
+            None => None,
+        };
+        out.uvs.extend(uvs.unwrap_or_else(|| vec![glam::Vec2::ZERO; count]));
+        out.triangle_materials.resize(out.indices.len() / 3, material);
         if normals.is_none() {
             smooth_normals(&out.positions, &out.indices, base as usize, &mut out.normals);
         }

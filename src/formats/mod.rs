@@ -6,6 +6,7 @@ pub mod bvh;
 pub mod fbx;
 pub mod gltf;
 pub mod gltf_write;
+mod material;
 mod scene;
 
 pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh, write_bvh_to};

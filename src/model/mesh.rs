@@ -1,5 +1,6 @@
+use super::material::{Material, MeshPart};
 use super::{JointId, Skeleton};
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec2, Vec3};
 
 /// How many joints may influence one vertex.
 pub const INFLUENCES: usize = 4;
@@ -17,7 +18,11 @@ pub const INFLUENCES: usize = 4;
 /// - every joint index is a joint of the skeleton the mesh was built for, and each vertex's
 ///   weights are finite, non-negative and sum to 1 (within 1e-3);
 /// - `indices` holds whole triangles (a multiple of 3), each index a vertex;
-/// - `inverse_bind` holds one finite matrix per skeleton joint, `[joint]`.
+/// - `inverse_bind` holds one finite matrix per skeleton joint, `[joint]`;
+/// - `uvs` is empty or holds one finite texture coordinate per vertex (u across, v down the
+///   image, as glTF has them);
+/// - `parts` is empty (no materials: the whole mesh is drawn alike) or covers `indices` with
+///   consecutive runs of whole triangles, each naming one of `materials`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SkinnedMesh {
     pub name: String,
@@ -27,6 +32,9 @@ pub struct SkinnedMesh {
     weights: Vec<[f32; INFLUENCES]>,
     indices: Vec<u32>,
     inverse_bind: Vec<Mat4>,
+    uvs: Vec<Vec2>,
+    materials: Vec<Material>,
+    parts: Vec<MeshPart>,
 }
 
 /// What is wrong with the parts of a mesh.
@@ -42,6 +50,10 @@ pub enum MeshError {
     BadIndex { name: String, index: u32, vertices: usize },
     #[error("mesh '{name}': the inverse bind matrix of joint {joint} is not finite")]
     BadInverseBind { name: String, joint: usize },
+    #[error("mesh '{name}': texture coordinate {vertex} is not finite")]
+    BadUv { name: String, vertex: usize },
+    #[error("mesh '{name}': triangle {triangle} names material {material}, but there are {materials}")]
+    BadMaterial { name: String, triangle: usize, material: usize, materials: usize },
 }
 
 impl SkinnedMesh {
@@ -90,7 +102,104 @@ impl SkinnedMesh {
         if let Some(joint) = inverse_bind.iter().position(|m| !m.is_finite()) {
             return Err(MeshError::BadInverseBind { name, joint });
         }
-        Ok(SkinnedMesh { name, positions, normals, joints, weights, indices, inverse_bind })
+        Ok(SkinnedMesh {
+            name,
+            positions,
+            normals,
+            joints,
+            weights,
+            indices,
+            inverse_bind,
+            uvs: Vec::new(),
+            materials: Vec::new(),
+            parts: Vec::new(),
+        })
+    }
+
+    /// The mesh with texture coordinates (one per vertex, or none) and materials, triangle
+    /// `t` drawn with `materials[triangle_material[t]]`. The triangles are regrouped by
+    /// material (in the order of their first appearance, each keeping its order within), so
+    /// that each material covers one run ([`SkinnedMesh::parts`]); the vertices stay as they
+    /// are.
+    pub fn with_materials(
+        mut self,
+        uvs: Vec<Vec2>,
+        triangle_material: &[usize],
+        materials: Vec<Material>,
+    ) -> Result<SkinnedMesh, MeshError> {
+        let name = self.name.clone();
+        let triangles = self.triangle_count();
+        if !uvs.is_empty() && uvs.len() != self.positions.len() {
+            return Err(MeshError::WrongLength {
+                name,
+                what: "texture coordinates",
+                expected: self.positions.len(),
+                got: uvs.len(),
+            });
+        }
+        if let Some(vertex) = uvs.iter().position(|uv| !uv.is_finite()) {
+            return Err(MeshError::BadUv { name, vertex });
+        }
+        if triangle_material.len() != triangles {
+            return Err(MeshError::WrongLength {
+                name,
+                what: "triangle materials",
+                expected: triangles,
+                got: triangle_material.len(),
+            });
+        }
+        if let Some(t) = triangle_material.iter().position(|m| *m >= materials.len()) {
+            return Err(MeshError::BadMaterial {
+                name,
+                triangle: t,
+                material: triangle_material[t],
+                materials: materials.len(),
+            });
+        }
+        let mut order: Vec<usize> = Vec::new();
+        for &m in triangle_material {
+            if !order.contains(&m) {
+                order.push(m);
+            }
+        }
+        let mut indices = Vec::with_capacity(self.indices.len());
+        let mut parts = Vec::with_capacity(order.len());
+        for &m in &order {
+            let first = indices.len() as u32;
+            for (t, _) in triangle_material.iter().enumerate().filter(|(_, x)| **x == m) {
+                indices.extend_from_slice(&self.indices[3 * t..3 * t + 3]);
+            }
+            parts.push(MeshPart { first_index: first, index_count: indices.len() as u32 - first, material: Some(m) });
+        }
+        self.indices = indices;
+        self.uvs = uvs;
+        self.materials = materials;
+        self.parts = parts;
+        Ok(self)
+    }
+
+    /// Per vertex, its texture coordinate; empty for a mesh without.
+    pub fn uvs(&self) -> &[Vec2] {
+        &self.uvs
+    }
+
+    pub fn materials(&self) -> &[Material] {
+        &self.materials
+    }
+
+    /// The runs of triangles and their materials: one run of the whole mesh without a
+    /// material when it has none.
+    pub fn parts(&self) -> Vec<MeshPart> {
+        if self.parts.is_empty() {
+            vec![MeshPart { first_index: 0, index_count: self.indices.len() as u32, material: None }]
+        } else {
+            self.parts.clone()
+        }
+    }
+
+    /// The material of a part.
+    pub fn material_of(&self, part: &MeshPart) -> Option<&Material> {
+        part.material.and_then(|m| self.materials.get(m))
     }
 
     pub fn positions(&self) -> &[Vec3] {

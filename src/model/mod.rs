@@ -1,12 +1,14 @@
 //! The clip model: [`Skeleton`] (hierarchy, rest offsets, channel layout, left/right map),
-//! [`Clip`] (per-frame parent-local rotations and translations) and [`SkinnedMesh`] (a mesh
-//! bound to a skeleton). All are validated at construction, so algorithms never re-check them.
+//! [`Clip`] (per-frame parent-local rotations and translations), [`SkinnedMesh`] (a mesh
+//! bound to a skeleton) and its [`Material`]s (base colour, [`Texture`]). All are validated at construction, so algorithms never re-check them.
 
 mod clip;
+mod material;
 mod mesh;
 mod skeleton;
 
 pub use clip::{Clip, LocalPose};
+pub use material::{Image, ImageError, Material, MeshPart, Texture, Wrap};
 pub use mesh::{INFLUENCES, MeshError, SkinnedMesh};
 pub(crate) use skeleton::base_name as skeleton_base_name;
 pub use skeleton::{Channel, Joint, JointId, Skeleton};

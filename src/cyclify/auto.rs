@@ -4,8 +4,8 @@ use super::extract::{Candidate, candidate_cycles, choose_cycle};
 use super::fidelity::Take;
 use super::fidelity::{KEPT_RATIO, Limbs, one_sided};
 use super::metrics::{
-    FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG,
-    figures_but_pose_deviation, foot_skate_allowed, seam_figures_against,
+    FOOT_LOCK_OFFSET_LIMIT, FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures,
+    TURN_ERROR_LIMIT_DEG, figures_but_pose_deviation, foot_skate_allowed, seam_figures_against,
 };
 use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
 use super::techniques::{CycleEvents, Neighbours, guided, mirrored, reversed};
@@ -94,7 +94,9 @@ pub const LOCK_INTERIOR_ACCEL_LIMIT: f32 = 1.6;
 pub enum FootLock {
     /// Where it lowers foot skate without raising the seam's step or acceleration ratio
     /// above the targets, nor the loop's `interior_accel` above [`LOCK_INTERIOR_ACCEL_LIMIT`]
-    /// (or above the loop's own without the lock), nor losing fidelity.
+    /// (or above the loop's own without the lock), nor losing fidelity, nor holding a foot
+    /// farther than [`FOOT_LOCK_OFFSET_LIMIT`] from where the capture planted it
+    /// (`SeamFigures::foot_lock_offset`).
     #[default]
     Auto,
     On,
@@ -817,13 +819,27 @@ impl Cyclifier {
             let (p, mut f, features) = if !is_technique || options.foot_lock == FootLock::Off {
                 (p, f, features)
             } else {
-                let planted = if standing { p.in_place(&self.rig) } else { Ok(p.clone()) };
-                match planted.and_then(|q| super::lock_feet(&self.rig, &q)) {
+                // Feet held where the capture planted them: in place where the cycle stands
+                // (closing the loop then moves the body, never the feet), else relative to the
+                // body at each contact's middle.
+                let (planted, captured, anchor) = if standing {
+                    (p.in_place(&self.rig), reference.piece.in_place(&self.rig), super::footlock::Anchor::World)
+                } else {
+                    (Ok(p.clone()), Ok(reference.piece.clone()), super::footlock::Anchor::Body)
+                };
+                let locked = planted.and_then(|q| {
+                    let l = super::footlock::lock_feet_to(&self.rig, &q, &captured?, anchor)?;
+                    Ok((l.piece, l.offset))
+                });
+                match locked {
                     Err(_) => (p, f, features),
-                    Ok(locked) => {
-                        let (fl, locked_features) = figures_but_pose_deviation(&self.rig, &locked, reference);
-                        // Decided before the nearest-pose search, which leg IK hardly changes.
+                    Ok((locked, offset)) => {
+                        let (mut fl, locked_features) = figures_but_pose_deviation(&self.rig, &locked, reference);
+                        fl.foot_lock_offset = offset;
+                        // Decided before the nearest-pose search, which leg IK hardly changes;
+                        // never a lock that holds a foot away from where the capture planted it.
                         let helps = fl.foot_skate < f.foot_skate
+                            && fl.foot_lock_offset <= FOOT_LOCK_OFFSET_LIMIT
                             && fl.step_ratio <= f.step_ratio.max(f.class.step_limit())
                             && fl.accel_ratio <= f.accel_ratio.max(f.class.accel_limit())
                             && fl.interior_accel <= f.interior_accel.max(LOCK_INTERIOR_ACCEL_LIMIT)

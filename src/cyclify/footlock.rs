@@ -1,5 +1,6 @@
-//! Contact-preserving correction: planted feet are pinned where they stand by two-bone leg IK,
-//! so that blending does not make them slide.
+//! Contact-preserving correction: planted feet are pinned by two-bone leg IK where the
+//! capture planted them, so that blending does not make them slide, and how far a held foot
+//! stays from the capture's (`foot_lock_offset`).
 
 use super::ops::Piece;
 use super::root::GroundTransform;
@@ -15,29 +16,115 @@ use glam::{Quat, Vec3};
 const RAMP_SECS: f64 = 0.1;
 const MIN_RAMP_FRAMES: usize = 3;
 
-/// The loop with its feet pinned during contacts. Contacts are found on three plays of the
-/// loop (so the ones that cross the seam are whole), and each contact's ground position is
-/// held at its middle frame's; heights are left as they are. The knee bends and the thigh turns
-/// to reach the pinned ankle; the foot keeps its model-space orientation.
+/// The loop with its feet pinned during contacts, each contact's foot held where the loop has
+/// it on the contact's middle frame (see [`lock_feet_to`], which holds it where the capture
+/// planted it).
 pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
+    Ok(lock(rig, piece, None)?.0)
+}
+
+/// Which frames of a loop the foot lock pins, per foot: the pin's weight on each frame (0: the
+/// foot as the loop has it, 1: held on its pin; in between while it eases on and off).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Pins {
+    pub left: Vec<f32>,
+    pub right: Vec<f32>,
+}
+
+/// A pin counts as holding its foot from this weight on (the figures measure those frames).
+pub const PINNED: f32 = 0.5;
+
+/// How a capture's contact is carried onto a loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Anchor {
+    /// Where it is in the clip's own space: for a cycle that stands in place (the loop's body
+    /// stands where the capture's does; closing the loop moves the body, never the feet).
+    World,
+    /// Relative to the body on the contact's middle frame (its ground position and heading),
+    /// the same phase of the cycle in the capture and in the loop: for a cycle that travels.
+    Body,
+}
+
+/// A foot lock and what it did.
+#[derive(Clone, Debug)]
+pub struct Locked {
+    pub piece: Piece,
+    pub pins: Pins,
+    /// Over the frames a foot is held ([`PINNED`]) in contacts inside the loop, the largest
+    /// distance across the ground between the held foot and where the capture has that foot
+    /// at the same phase of the cycle (carried by the anchor), percent of body height: what
+    /// `SeamFigures::foot_lock_offset` reports.
+    pub offset: f32,
+}
+
+/// The loop with its feet pinned during contacts, held where `captured` (the raw cut the loop
+/// was made from) has them, carried onto the loop by `anchor`: in a contact inside the loop
+/// the foot goes where the capture's is on each frame of the same phase (still where the
+/// capture's stood still, rolling or shifting where it did, never frozen where it moved); a
+/// contact across the seam, which the loop must close (the capture's cycle need not end where
+/// it began), holds the foot where the loop has it mid-contact. `offset` says how far a held
+/// foot stays from the capture's where the leg cannot reach it.
+pub fn lock_feet_to(rig: &Rig, piece: &Piece, captured: &Piece, anchor: Anchor) -> Result<Locked, CyclifyError> {
+    let (piece, pins, offset) = lock(rig, piece, Some((captured, anchor)))?;
+    Ok(Locked { piece, pins, offset })
+}
+
+/// A piece played three times in a row, moved rigidly as `stream` plays it: every play's
+/// joint positions and root poses from the piece's own poses.
+struct Plays {
+    n: usize,
+    poses: crate::kinematics::ModelPoses,
+    moves: [GroundTransform; 3],
+    turns: [Quat; 3],
+}
+
+impl Plays {
+    fn of(rig: &Rig, piece: &Piece) -> Plays {
+        let poses = forward_kinematics(&piece.clip);
+        let start = piece.root(rig, 0);
+        let delta =
+            GroundTransform::between(rig, (start.ground, start.yaw), (piece.next_root.ground, piece.next_root.yaw));
+        let moves = [GroundTransform::IDENTITY, delta, delta.after(rig, &delta)];
+        Plays { n: piece.clip.frame_count(), poses, moves, turns: moves.map(|t| rig.yaw_rotation(t.yaw)) }
+    }
+
+    fn at(&self, f: usize, j: JointId) -> Vec3 {
+        let (play, k) = ((f / self.n).min(2), f % self.n);
+        self.turns[play] * self.poses.position(k, j) + self.moves[play].shift
+    }
+
+    /// The root's ground position and heading yaw on frame `f` of the three plays.
+    fn root(&self, rig: &Rig, f: usize) -> (Vec3, f32) {
+        let (play, k) = ((f / self.n).min(2), f % self.n);
+        let (yaw, _) = rig.heading(self.poses.rotation(k, rig.root));
+        (rig.ground(self.at(f, rig.root)), yaw + self.moves[play].yaw)
+    }
+}
+
+/// [`lock_feet`] (`captured` none) and [`lock_feet_to`]: the locked loop, its pins, and the
+/// offset of the held feet from the capture's (0 without a capture).
+fn lock(rig: &Rig, piece: &Piece, captured: Option<(&Piece, Anchor)>) -> Result<(Piece, Pins, f32), CyclifyError> {
     let sk = piece.clip.skeleton();
     let n = piece.clip.frame_count();
+    let mut pins = Pins { left: vec![0.0; n], right: vec![0.0; n] };
     if n < 4 {
-        return Ok(piece.clone());
+        return Ok((piece.clone(), pins, 0.0));
     }
-    // The three plays are the loop moved rigidly (as `stream` plays it): the loop's own poses,
-    // turned and shifted, give every play's feet.
-    let poses = forward_kinematics(&piece.clip);
-    let start = piece.root(rig, 0);
-    let delta = GroundTransform::between(rig, (start.ground, start.yaw), (piece.next_root.ground, piece.next_root.yaw));
-    let moves = [GroundTransform::IDENTITY, delta, delta.after(rig, &delta)];
-    let turns = moves.map(|t| rig.yaw_rotation(t.yaw));
-    let at = |f: usize, j: JointId| turns[f / n] * poses.position(f % n, j) + moves[f / n].shift;
+    let plays = Plays::of(rig, piece);
+    let poses = &plays.poses;
+    let (turns, at) = (plays.turns, |f: usize, j: JointId| plays.at(f, j));
     let track = |j: JointId| -> Vec<Vec3> { (0..3 * n).map(|f| at(f, j)).collect() };
     let contacts = detect_contacts_of(3 * n, &track, &rig.body, piece.clip.frame_time_secs());
+    let captured = captured.map(|(c, anchor)| (Plays::of(rig, c), anchor));
+    // The capture's frame, in its own three plays, at the phase of frame `f` of the loop's.
+    let phase = |f: usize, m: usize| (f / n).min(2) * m + captured_frame(f % n, n, m);
     let ramp_frames = ((RAMP_SECS / piece.clip.frame_time_secs()).round() as usize).max(MIN_RAMP_FRAMES);
     let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
-    for (foot, flags) in [(rig.body.feet.left, &contacts.left), (rig.body.feet.right, &contacts.right)] {
+    let mut offset = 0f32;
+    let mut held: Vec<(usize, JointId, Vec3)> = Vec::new();
+    for (foot, flags, weights) in
+        [(rig.body.feet.left, &contacts.left, &mut pins.left), (rig.body.feet.right, &contacts.right, &mut pins.right)]
+    {
         let Some(knee) = sk.parent(foot) else {
             continue;
         };
@@ -58,21 +145,66 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
                 continue;
             }
             let mid = (start + end) / 2;
-            let target_ground = rig.ground(at(mid, foot));
+            // The capture carried onto the loop: its positions, by the anchor at `mid`.
+            let carry = captured.as_ref().map(|(c, anchor)| {
+                let m = c.n;
+                let (lg, ly) = plays.root(rig, mid);
+                let (cg, cy) = c.root(rig, phase(mid, m));
+                let turn = rig.yaw_rotation(ly - cy);
+                move |f: usize| -> Vec3 {
+                    let p = c.at(phase(f, m), foot);
+                    match anchor {
+                        Anchor::World => p,
+                        Anchor::Body => lg + turn * (p - cg),
+                    }
+                }
+            });
+            // Without a capture, the foot stays where the loop has it mid-contact. With one,
+            // a contact inside the loop is held where the capture has the foot on each frame
+            // (still where the capture's was still, rolling or shifting where it did). One
+            // that runs across the seam has no one place in the capture (its cycle need not
+            // end where it began, and the loop must close it): there the foot stays where
+            // the loop has it mid-contact.
+            let inner = start >= n && end <= 2 * n;
+            let target_at = |f: usize| match &carry {
+                Some(carry) if inner => rig.ground(carry(f)),
+                _ => rig.ground(at(mid, foot)),
+            };
             for f in start.max(n)..end.min(2 * n) {
                 let u = ((f - start + 1).min(end - f) as f32 / ramp_frames as f32).min(1.0);
                 let ramp = u * u * (3.0 - 2.0 * u);
+                weights[f - n] = weights[f - n].max(ramp);
                 // The pin in the middle play's frame, carried back onto the loop's own.
-                let pull = turns[1].inverse() * (target_ground - rig.ground(at(f, foot)));
+                let pull = turns[1].inverse() * (target_at(f) - rig.ground(at(f, foot)));
                 let target = poses.position(f - n, foot) + pull * ramp;
-                solve_two_bone(&piece.clip, &poses, f - n, hip, knee, foot, target, &mut out[f - n]);
+                solve_two_bone(&piece.clip, poses, f - n, hip, knee, foot, target, &mut out[f - n]);
+                if let Some(carry) = &carry
+                    && ramp >= PINNED
+                    && inner
+                {
+                    held.push((f - n, foot, carry(f)));
+                }
             }
         }
     }
-    Ok(Piece {
+    let locked = Piece {
         clip: Clip::from_poses(piece.clip.skeleton_arc().clone(), piece.clip.frame_time_secs(), &out)?,
         next_root: piece.next_root,
-    })
+    };
+    if !held.is_empty() {
+        // Where the held feet ended up (the leg may not reach its pin), in the middle play.
+        let after = forward_kinematics(&locked.clip);
+        for (f, foot, want) in held {
+            let have = turns[1] * after.position(f, foot) + plays.moves[1].shift;
+            offset = offset.max(rig.ground(have - want).length());
+        }
+    }
+    Ok((locked, pins, 100.0 * offset / rig.body.height))
+}
+
+/// The frame of a capture of `m` frames at the phase of frame `f` of a loop of `n`.
+fn captured_frame(f: usize, n: usize, m: usize) -> usize {
+    ((f as f64 * m as f64 / n as f64).round() as usize).min(m.saturating_sub(1))
 }
 
 /// The piece with each ankle moved by leg IK to `target(frame, foot)`'s position, the foot

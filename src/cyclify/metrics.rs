@@ -67,6 +67,11 @@ pub const FOOT_SKATE_LIMIT: f32 = 1.25;
 /// (skate 0) do not leave no allowance at all. Every shared clip skates ten times more.
 pub const FOOT_SKATE_FLOOR: f32 = 2e-5;
 
+/// The largest `foot_lock_offset` (percent of body height) of a faithful loop: a foot held
+/// farther than this from where the capture planted it has visibly moved (3.5 cm on a body of
+/// 1.75 m).
+pub const FOOT_LOCK_OFFSET_LIMIT: f32 = 2.0;
+
 /// The most foot skate a loop may have given the original's.
 pub fn foot_skate_allowed(original: f32) -> f32 {
     FOOT_SKATE_LIMIT * original.max(FOOT_SKATE_FLOOR)
@@ -128,6 +133,11 @@ pub struct SeamFigures {
     /// (mean joint distance, within 0.05% of body height), percent of body height: blind to
     /// phase and timing, high for poses the capture never held.
     pub pose_deviation: f32,
+    /// Where the foot lock holds a foot (leg IK during contacts inside the loop): the largest
+    /// distance across the ground between the held foot and where the capture has it at the
+    /// same phase of the cycle (relative to the body at the contact's middle; for a cycle that
+    /// stands in place, where it stands), percent of body height; 0 for a loop without a lock.
+    pub foot_lock_offset: f32,
 }
 
 impl SeamFigures {
@@ -143,6 +153,7 @@ impl SeamFigures {
             && self.turn_error_deg.abs() <= TURN_ERROR_LIMIT_DEG
             && self.laterality_kept()
             && self.pose_deviation <= self.class.pose_deviation_limit()
+            && self.foot_lock_offset <= FOOT_LOCK_OFFSET_LIMIT
     }
 
     /// Whether the seam is invisible and the feet do not slide more than in the original:
@@ -175,6 +186,9 @@ impl SeamFigures {
         if self.pose_deviation > self.class.pose_deviation_limit() {
             out.push(format!("pose deviation {:.1}% > {}%", self.pose_deviation, self.class.pose_deviation_limit()));
         }
+        if self.foot_lock_offset > FOOT_LOCK_OFFSET_LIMIT {
+            out.push(format!("foot lock offset {:.1}% > {FOOT_LOCK_OFFSET_LIMIT}%", self.foot_lock_offset));
+        }
         if self.step_ratio > self.class.step_limit() {
             out.push(format!("step {:.2} > {}", self.step_ratio, self.class.step_limit()));
         }
@@ -189,7 +203,7 @@ impl SeamFigures {
 
     /// The header of [`SeamFigures::table_row`].
     pub const TABLE_HEADER: &'static str = "method         step   accel  jointstep deviation skate/orig   range  delta    yaw \
-         |   pop  iaccel   turn  lateral  posedev  bar";
+         |   pop  iaccel   turn  lateral  posedev  lockoff  bar";
 
     /// One line of the `cyclify loop` and `cyclify report` tables: the seam figures, then the
     /// fidelity figures (laterality as loop/raw ratio of the busy side, `-` when no limb is
@@ -200,7 +214,7 @@ impl SeamFigures {
             _ => "-".to_string(),
         };
         format!(
-            "{name:<12} {:>7.2} {:>7.2} {:>7.2} {:>7.2}% {:>6.3}/{:<6.3} {:>5.0}% {:>6.2} {:>6.1} | {:>5.2} {:>7.2} {:>6.1} {:>8} {:>7.2}%  {}",
+            "{name:<12} {:>7.2} {:>7.2} {:>7.2} {:>7.2}% {:>6.3}/{:<6.3} {:>5.0}% {:>6.2} {:>6.1} | {:>5.2} {:>7.2} {:>6.1} {:>8} {:>7.2}% {:>7.2}%  {}",
             self.step_ratio,
             self.accel_ratio,
             self.max_joint_step_ratio,
@@ -215,12 +229,13 @@ impl SeamFigures {
             self.turn_error_deg,
             lateral,
             self.pose_deviation,
+            self.foot_lock_offset,
             if self.meets_bar() { "yes" } else { "no" }
         )
     }
 
     /// The columns of `cyclify report --csv`, in the order of [`SeamFigures::csv_values`].
-    pub const CSV_COLUMNS: [&'static str; 19] = [
+    pub const CSV_COLUMNS: [&'static str; 20] = [
         "class",
         "step_ratio",
         "accel_ratio",
@@ -238,6 +253,7 @@ impl SeamFigures {
         "laterality",
         "laterality_original",
         "pose_deviation_pct",
+        "foot_lock_offset_pct",
         "keeps_fidelity",
         "meets_bar",
     ];
@@ -245,7 +261,7 @@ impl SeamFigures {
     /// Every figure as a number, in the order of [`SeamFigures::CSV_COLUMNS`] without the class
     /// and the two verdicts (0 for a laterality that does not apply): for comparing two loops
     /// figure by figure.
-    pub fn values(&self) -> [f32; 16] {
+    pub fn values(&self) -> [f32; 17] {
         [
             self.step_ratio,
             self.accel_ratio,
@@ -263,6 +279,7 @@ impl SeamFigures {
             self.laterality.unwrap_or(0.0),
             self.laterality_original.unwrap_or(0.0),
             self.pose_deviation,
+            self.foot_lock_offset,
         ]
     }
 
@@ -275,6 +292,7 @@ impl SeamFigures {
         out.push(opt(self.laterality));
         out.push(opt(self.laterality_original));
         out.push(self.pose_deviation.to_string());
+        out.push(self.foot_lock_offset.to_string());
         out.push((self.keeps_fidelity() as u8).to_string());
         out.push((self.meets_bar() as u8).to_string());
         out
@@ -512,6 +530,7 @@ pub(crate) fn figures_but_pose_deviation(
         laterality: fidelity.laterality,
         laterality_original: fidelity.laterality_original,
         pose_deviation: 0.0,
+        foot_lock_offset: 0.0,
     };
     (figures, fa)
 }

@@ -1,7 +1,9 @@
 // Skinned meshes: linear blend skinning of each vertex by up to four joints, whose matrices
 // (model_from_joint on the frame shown times joint_from_model at the bind pose) are in a
 // storage buffer, one block of joints per avatar. The instance index picks the draw's entry
-// in a table: the avatar's first matrix for this mesh and its tint. Lit by one directional light, both faces.
+// in a table: the avatar's first matrix for this mesh, its tint, the part's material colour
+// and how much of the tint covers it. The part's base-colour texture (white without one) is
+// read at the vertex's texture coordinate. Lit by one directional light, both faces.
 
 struct Globals {
     view_proj: mat4x4<f32>,
@@ -11,23 +13,30 @@ struct Globals {
 
 struct Avatar {
     tint: vec4<f32>,
+    // The part's material colour.
+    base: vec4<f32>,
     // x: index of the avatar's first joint matrix; y, z, w: unused.
     first_joint: vec4<u32>,
+    // x: how much of the tint replaces the material colour (1: the tint alone).
+    params: vec4<f32>,
 };
 
 struct Avatars {
-    avatars: array<Avatar, 64>,
+    avatars: array<Avatar, 256>,
 };
 
 @group(0) @binding(0) var<uniform> globals: Globals;
 @group(1) @binding(0) var<storage, read> joints: array<mat4x4<f32>>;
 @group(1) @binding(1) var<uniform> draws: Avatars;
+@group(2) @binding(0) var base_texture: texture_2d<f32>;
+@group(2) @binding(1) var base_sampler: sampler;
 
 struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) joint: vec4<u32>,
     @location(3) weight: vec4<f32>,
+    @location(4) uv: vec2<f32>,
     @builtin(instance_index) avatar: u32,
 };
 
@@ -35,20 +44,26 @@ struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) normal: vec3<f32>,
     @location(1) color: vec4<f32>,
+    @location(2) base: vec4<f32>,
+    @location(3) uv: vec2<f32>,
+    @location(4) tint_share: f32,
 };
 
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
     let a = draws.avatars[v.avatar];
-    let base = a.first_joint.x;
-    let skin = joints[base + v.joint.x] * v.weight.x
-        + joints[base + v.joint.y] * v.weight.y
-        + joints[base + v.joint.z] * v.weight.z
-        + joints[base + v.joint.w] * v.weight.w;
+    let first = a.first_joint.x;
+    let skin = joints[first + v.joint.x] * v.weight.x
+        + joints[first + v.joint.y] * v.weight.y
+        + joints[first + v.joint.z] * v.weight.z
+        + joints[first + v.joint.w] * v.weight.w;
     var out: VertexOut;
     out.clip = globals.view_proj * (skin * vec4<f32>(v.position, 1.0));
     out.normal = (skin * vec4<f32>(v.normal, 0.0)).xyz;
     out.color = a.tint;
+    out.base = a.base;
+    out.uv = v.uv;
+    out.tint_share = a.params.x;
     return out;
 }
 
@@ -59,5 +74,7 @@ fn fs_main(f: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec
         n = -n;
     }
     let lambert = max(dot(n, globals.light.xyz), 0.0);
-    return vec4<f32>(f.color.rgb * (0.3 + 0.7 * lambert), f.color.a);
+    let material = f.base.rgb * textureSample(base_texture, base_sampler, f.uv).rgb;
+    let albedo = mix(material, f.color.rgb, f.tint_share);
+    return vec4<f32>(albedo * (0.3 + 0.7 * lambert), f.color.a);
 }

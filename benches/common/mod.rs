@@ -1,4 +1,4 @@
-//! What the benchmarks share: the shared clips and a one-minute take made from them.
+//! What the benchmarks share: the shared clips and one- and ten-minute takes made from them.
 #![allow(dead_code)]
 
 use cyclify::model::Clip;
@@ -23,12 +23,22 @@ pub const LARGEST: &str = "animation-toolkit/nikki/120_Nikki_SlowWalk.bvh";
 
 /// A one-minute take at 120 fps: the largest clip three times over (62 s).
 pub fn one_minute_take() -> Clip {
+    repeated_take(3)
+}
+
+/// A ten-minute take at 120 fps: the largest clip 29 times over (603 s, 72,000 frames).
+pub fn ten_minute_take() -> Clip {
+    repeated_take(29)
+}
+
+/// The largest clip `times` times over.
+fn repeated_take(times: usize) -> Clip {
     let c = clip(LARGEST);
     let mut rotations = Vec::new();
     let mut translations = Vec::new();
-    for _ in 0..3 {
+    for _ in 0..times {
         rotations.extend_from_slice(c.rotations());
         translations.extend_from_slice(c.translations());
     }
-    Clip::new(c.skeleton_arc().clone(), c.frame_time_secs(), rotations, translations).expect("tripled clip")
+    Clip::new(c.skeleton_arc().clone(), c.frame_time_secs(), rotations, translations).expect("repeated clip")
 }

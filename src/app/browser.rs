@@ -41,6 +41,7 @@ impl FileBrowser {
     }
 
     fn new(mode: Mode, dir: PathBuf, name: String, extensions: Vec<String>) -> FileBrowser {
+        let dir = absolute(dir);
         let mut b = FileBrowser {
             mode,
             dir_text: dir.display().to_string(),
@@ -82,7 +83,7 @@ impl FileBrowser {
 
     /// Goes into a folder.
     pub fn enter(&mut self, dir: PathBuf) {
-        self.dir = dir;
+        self.dir = absolute(dir);
         self.dir_text = self.dir.display().to_string();
         self.refresh();
     }
@@ -92,6 +93,14 @@ impl FileBrowser {
         let name = self.name.trim();
         (!name.is_empty()).then(|| self.dir.join(name))
     }
+}
+
+/// The folder as an absolute path (a clip opened as `clips/walk.bvh` has the folder `clips`,
+/// whose parent is the empty path): relative to the working folder, `.` and `..` resolved
+/// where the folder exists.
+fn absolute(dir: PathBuf) -> PathBuf {
+    let dir = if dir.as_os_str().is_empty() { PathBuf::from(".") } else { dir };
+    std::fs::canonicalize(&dir).or_else(|_| std::path::absolute(&dir)).unwrap_or(dir)
 }
 
 /// Shows the browser while one is open and acts on its answer.
@@ -104,8 +113,13 @@ pub fn browser_ui(app: &mut EditorApp, ctx: &egui::Context) {
     };
     egui::Window::new(title).collapsible(false).default_size([560.0, 420.0]).show(ctx, |ui| {
         ui.horizontal(|ui| {
-            if ui.button("Up").on_hover_text("The folder above").clicked()
-                && let Some(p) = b.dir.parent().map(Path::to_owned)
+            let up = b.dir.parent().map(Path::to_owned);
+            if ui
+                .add_enabled(up.is_some(), egui::Button::new("Up"))
+                .on_hover_text("The folder above")
+                .on_disabled_hover_text("the top of the file system")
+                .clicked()
+                && let Some(p) = up
             {
                 b.enter(p);
             }

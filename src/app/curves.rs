@@ -2,7 +2,7 @@
 //! degrees) over two repetitions across the seam, original (raw cut) dashed, corrected solid.
 
 use super::EditorApp;
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
+use egui_plot::{Line, LineStyle, Plot, PlotPoints, VLine};
 
 pub fn joint_curves_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     ui.heading("Joint curves");
@@ -43,12 +43,22 @@ pub fn joint_curves_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         egui::Color32::from_rgb(90, 200, 120),
         egui::Color32::from_rgb(90, 150, 240),
     ];
-    ui.small("dashed: original (raw cut), solid: corrected; x, y, z of the rotation from the loop's first frame");
-    Plot::new("joint curves")
-        .legend(Legend::default().position(egui_plot::Corner::LeftTop))
-        .x_axis_label("seconds into the loops")
-        .y_axis_label("degrees")
-        .show(ui, |plot| {
+    ui.small("x, y, z of the rotation from the loop's first frame, over two loops across the seam");
+    // The legend, a row above the plot (it never covers the curves).
+    ui.horizontal_wrapped(|ui| {
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            let (rect, _) = ui.allocate_exact_size(egui::vec2(18.0, 10.0), egui::Sense::hover());
+            let y = rect.center().y;
+            let p = ui.painter();
+            p.line_segment(
+                [egui::pos2(rect.left(), y), egui::pos2(rect.right(), y)],
+                egui::Stroke::new(2.0, colors[k]),
+            );
+            ui.small(format!("{axis} original (dashed) / corrected"));
+        }
+    });
+    let shown =
+        Plot::new("joint curves").x_axis_label("seconds into the loops").y_axis_label("degrees").show(ui, |plot| {
             for (k, axis) in ["x", "y", "z"].iter().enumerate() {
                 plot.line(
                     Line::new(format!("original {axis}"), PlotPoints::new(o[k].clone()))
@@ -59,4 +69,5 @@ pub fn joint_curves_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
             }
             plot.vline(VLine::new("seam", loop_c as f64 * dt).color(egui::Color32::GRAY));
         });
+    app.curves_rect = Some(shown.response.rect);
 }

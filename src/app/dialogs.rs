@@ -51,16 +51,25 @@ pub fn dialogs_ui(app: &mut EditorApp, ctx: &egui::Context) {
         }
     }
     if app.show_shortcuts {
-        egui::Window::new("Shortcuts").open(&mut app.show_shortcuts).show(ctx, |ui| {
-            egui::Grid::new("shortcuts").striped(true).show(ui, |ui| {
-                for (k, v) in keys::SHORTCUTS {
-                    ui.strong(*k);
-                    ui.label(*v);
-                    ui.end_row();
-                }
+        // Each description on one line: the window is as wide as its longest, and scrolls
+        // down when the window is short.
+        let max_height = (ctx.content_rect().height() - 80.0).max(200.0);
+        egui::Window::new("Shortcuts")
+            .id(egui::Id::unique("Shortcuts"))
+            .open(&mut app.show_shortcuts)
+            .resizable(false)
+            .show(ctx, |ui| {
+                egui::ScrollArea::vertical().max_height(max_height).show(ui, |ui| {
+                    egui::Grid::new("shortcuts").striped(true).show(ui, |ui| {
+                        for (k, v) in keys::SHORTCUTS {
+                            ui.add(egui::Label::new(egui::RichText::new(*k).strong()).extend());
+                            ui.add(egui::Label::new(*v).extend());
+                            ui.end_row();
+                        }
+                    });
+                });
+                ui.small("Playback keys work whatever has focus, except while typing in a field.");
             });
-            ui.small("Playback keys work whatever has focus, except while typing in a field.");
-        });
     }
     if app.show_about {
         egui::Window::new("About cyclify").open(&mut app.show_about).show(ctx, |ui| {
@@ -101,15 +110,16 @@ pub fn notices_ui(app: &mut EditorApp, ctx: &egui::Context) {
             app.toast = None;
         } else {
             let text = t.text.clone();
-            let pos = ctx.content_rect().right_bottom() + egui::vec2(-16.0, -72.0);
+            // Top right, below the menu bar: over the view, never over the plot or its axes.
+            let pos = ctx.content_rect().right_top() + egui::vec2(-16.0, 36.0);
             let mut close = false;
             egui::Area::new(egui::Id::unique("toast"))
                 .fixed_pos(pos)
-                .pivot(egui::Align2::RIGHT_BOTTOM)
+                .pivot(egui::Align2::RIGHT_TOP)
                 .order(egui::Order::Foreground)
                 .show(ctx, |ui| {
                     egui::Frame::popup(ui.style()).show(ui, |ui| {
-                        ui.set_max_width(520.0);
+                        ui.set_max_width((0.45 * ctx.content_rect().width()).clamp(260.0, 520.0));
                         ui.horizontal_wrapped(|ui| {
                             ui.label(&text);
                             close = ui.small_button("x").clicked();

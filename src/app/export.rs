@@ -97,6 +97,12 @@ pub struct ExportState {
     pub root: RootMode,
     /// Frames of the output to write, first and last (inclusive); `None`: all.
     pub range: Option<(usize, usize)>,
+    /// How many frames the output had when the range was chosen: a range chosen for other
+    /// contents (one loop, then a stream) no longer applies, and the whole output is written.
+    pub range_of: usize,
+    /// The side panel's root output when the dialog last looked: the dialog follows it,
+    /// unless changed in the dialog.
+    pub panel_root: RootMode,
     /// glTF written back: the loop replaces the animation it was made from instead of being
     /// added beside it.
     pub replace_animation: bool,
@@ -117,6 +123,8 @@ impl Default for ExportState {
             closing_frame: false,
             root: RootMode::Travel,
             range: None,
+            range_of: 0,
+            panel_root: RootMode::Travel,
             replace_animation: false,
             confirm: None,
             problem: None,
@@ -134,8 +142,14 @@ impl ExportState {
             let stem = d.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "clip".into());
             s.path = d.path.with_file_name(format!("{stem}.loop.{}", s.format.extension())).display().to_string();
             s.root = d.settings.root_mode;
+            s.panel_root = d.settings.root_mode;
         }
         s
+    }
+
+    /// The frame range that applies to an output of `frames` frames.
+    pub fn range_for(&self, frames: usize) -> Option<(usize, usize)> {
+        self.range.filter(|_| self.range_of == frames)
     }
 
     /// The path with the format's extension.
@@ -182,20 +196,11 @@ pub fn contents(doc: &Document, s: &ExportState) -> String {
     }
 }
 
-/// The clip the dialog's fields describe, from the shown result. glTF: `loops * L + 1` keys,
+/// The clip the dialog's fields describe, from the shown result, within its frame range. glTF: `loops * L + 1` keys,
 /// the last one closing the loop.
 pub fn output_clip(app: &EditorApp, s: &ExportState) -> Result<crate::model::Clip> {
-    let Some(c) = &app.computed else { bail!("nothing to export: {}", app.unavailable().unwrap_or_default()) };
-    let (rig, piece) = (&c.rig, &c.report.result);
-    let loops = if s.what == What::Stream { s.loops.max(1) } else { 1 };
-    let clip = if s.effective_format().closing_key() {
-        stream(rig, piece, loops + 1, s.root)?.slice(0, loops * piece.clip.frame_count() + 1)
-    } else if s.what == What::Loop && s.closing_frame {
-        with_closing_frame(rig, piece, s.root)?
-    } else {
-        stream(rig, piece, loops, s.root)?
-    };
-    Ok(match s.range {
+    let clip = whole_output(app, s)?;
+    Ok(match s.range_for(clip.frame_count()) {
         Some((a, b)) => {
             let n = clip.frame_count();
             let (a, b) = (a.min(n - 1), b.min(n - 1));
@@ -206,6 +211,22 @@ pub fn output_clip(app: &EditorApp, s: &ExportState) -> Result<crate::model::Cli
         }
         None => clip,
     })
+}
+
+/// The whole output the dialog's fields describe (before any frame range): one loop, or
+/// `loops` loops in a row.
+pub fn whole_output(app: &EditorApp, s: &ExportState) -> Result<crate::model::Clip> {
+    let Some(c) = &app.computed else { bail!("nothing to export: {}", app.unavailable().unwrap_or_default()) };
+    let (rig, piece) = (&c.rig, &c.report.result);
+    let loops = if s.what == What::Stream { s.loops.max(1) } else { 1 };
+    let clip = if s.effective_format().closing_key() {
+        stream(rig, piece, loops + 1, s.root)?.slice(0, loops * piece.clip.frame_count() + 1)
+    } else if s.what == What::Loop && s.closing_frame {
+        with_closing_frame(rig, piece, s.root)?
+    } else {
+        stream(rig, piece, loops, s.root)?
+    };
+    Ok(clip)
 }
 
 /// Writes what the fields describe to `path` (atomically, a `.gltf` with its `.bin`; never
@@ -223,6 +244,8 @@ pub fn export_to(app: &mut EditorApp, path: &Path, s: &ExportState) -> Result<us
         &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
         &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
     )?;
+    let full = whole_output(app, s)?.frame_count();
+    let range = s.range_for(full);
     let clip = output_clip(app, s)?;
     let options = WriteOptions {
         source: Some(&doc.file),
@@ -241,18 +264,32 @@ pub fn export_to(app: &mut EditorApp, path: &Path, s: &ExportState) -> Result<us
     } else {
         (format!("{frames} frames"), frames as f64 * clip.frame_time_secs())
     };
-    let text = format!(
-        "Wrote {} ({} {}, {count}, {secs:.2} s) to {where_}",
-        names.join(" and "),
-        format.name(),
-        match s.what {
-            What::Loop => "loop".to_string(),
-            What::Stream => format!("stream of {} loops", s.loops),
-        },
-    );
+    let what = match s.what {
+        What::Loop => "loop".to_string(),
+        What::Stream => format!("stream of {} loops", s.loops.max(1)),
+    };
+    let what = match range {
+        Some((a, b)) => format!("frames {a}..{b} of the {what}"),
+        None => what,
+    };
+    let root = match s.root {
+        RootMode::Travel => "travelling",
+        RootMode::InPlace => "in place",
+    };
+    let text =
+        format!("Wrote {} ({} {what}, {root}, {count}, {secs:.2} s) to {where_}", names.join(" and "), format.name());
     app.status = text.clone();
     app.toast = Some(Toast { text, until: None });
     Ok(frames)
+}
+
+/// Opens the Export As dialog with the side panel's root output (what the view shows).
+pub fn open_dialog(app: &mut EditorApp) {
+    if let Some(d) = &app.document {
+        app.export.root = d.settings.root_mode;
+        app.export.panel_root = d.settings.root_mode;
+    }
+    app.export.open = true;
 }
 
 /// The Export button: asks before replacing an existing file (a `.gltf` or its `.bin`).
@@ -333,13 +370,17 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
             (format!("{n} frames"), n as f64 * c.frame_time_secs())
         }
     });
-    let full = {
-        let mut s = app.export.clone();
-        s.range = None;
-        output_clip(app, &s).map(|c| c.frame_count()).unwrap_or(1)
-    };
+    let full = whole_output(app, &app.export).map(|c| c.frame_count()).unwrap_or(1);
     let doc = app.document.as_ref();
     let s = &mut app.export;
+    // The dialog follows the side panel's Output unless changed here.
+    if let Some(d) = doc
+        && d.settings.root_mode != s.panel_root
+    {
+        s.panel_root = d.settings.root_mode;
+        s.root = d.settings.root_mode;
+    }
+    let range_now = s.range_for(full);
     egui::Window::new("Export As")
         .open(&mut open)
         .collapsible(false)
@@ -410,11 +451,12 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
                 ui.end_row();
                 ui.label("Frames");
                 ui.horizontal(|ui| {
-                    let mut all = s.range.is_none();
+                    let mut all = range_now.is_none();
                     if ui.checkbox(&mut all, "All").changed() {
                         s.range = if all { None } else { Some((0, full.saturating_sub(1))) };
+                        s.range_of = full;
                     }
-                    if let Some((a, b)) = &mut s.range {
+                    if let Some((a, b)) = s.range.as_mut().filter(|_| s.range_of == full) {
                         let from = ui.label("from");
                         ui.add(egui::DragValue::new(a).range(0..=full.saturating_sub(1))).labelled_by(from.id);
                         let to = ui.label("to");
@@ -424,7 +466,10 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
                 ui.end_row();
             });
             match &preview {
-                Ok((n, secs)) => ui.small(format!("{n}, {secs:.2} s")),
+                Ok((n, secs)) => ui.small(match range_now {
+                    Some((a, b)) => format!("{n}, {secs:.2} s: frames {a}..{b} of {full}"),
+                    None => format!("{n}, {secs:.2} s"),
+                }),
                 Err(e) => ui.colored_label(egui::Color32::LIGHT_RED, format!("{e:#}")),
             };
             if let Some(p) = &s.problem {

@@ -5,7 +5,10 @@
 
 use super::EditorApp;
 use super::settings::method_description;
-use crate::cyclify::{INTERIOR_POP_LIMIT, KEPT_RATIO, RootMode, SeamFigures, TURN_ERROR_LIMIT_DEG, foot_skate_allowed};
+use crate::cyclify::{
+    FOOT_LOCK_OFFSET_LIMIT, INTERIOR_POP_LIMIT, KEPT_RATIO, Method, RootMode, SeamFigures, TURN_ERROR_LIMIT_DEG,
+    foot_skate_allowed,
+};
 use egui::Color32;
 
 /// Which way a figure is better.
@@ -155,6 +158,16 @@ pub const ROWS: &[FigureRow] = &[
         travel: false,
     },
     FigureRow {
+        name: "foot lock",
+        unit: "% ht",
+        tip: "Where the foot lock holds a planted foot (leg IK): the largest distance between the held foot and where the capture planted it at the same phase of the cycle, relative to the body, in percent of body height. '-' when no foot is held. The bar: 2% (auto never keeps a lock that moves a foot farther).",
+        value: |f| if f.foot_lock_offset > 0.0 { f.foot_lock_offset } else { f32::NAN },
+        better: Better::Lower,
+        bar: Some(|_| FOOT_LOCK_OFFSET_LIMIT),
+        decimals: 2,
+        travel: false,
+    },
+    FigureRow {
         name: "pose deviation",
         unit: "% ht",
         tip: "Mean distance of the loop's poses from the nearest pose anywhere in the original take, in percent of body height: blind to phase and timing, high for poses the capture never held. The raw cut is the take, so it has none; the bar: 3% for gait, 5% for other motion.",
@@ -171,9 +184,15 @@ pub const WORSE: Color32 = Color32::from_rgb(235, 95, 85);
 pub const SAME: Color32 = Color32::from_gray(200);
 
 /// How the loop's value compares with the raw cut's: better, worse, or about the same (within
-/// 2%, or 0.005 absolute); not compared where either does not apply (NaN).
+/// 2%, or 0.005 absolute, or the same to the decimals shown); not compared where either does
+/// not apply (NaN).
 pub fn compare(row: &FigureRow, before: f32, after: f32) -> Option<bool> {
     if before.is_nan() || after.is_nan() {
+        return None;
+    }
+    // Values that read the same in the table are the same.
+    let d = row.decimals;
+    if format!("{before:.d$}") == format!("{after:.d$}") {
         return None;
     }
     let close = (after - before).abs() <= 0.02 * before.abs().max(after.abs()) + 0.005;
@@ -218,8 +237,15 @@ pub fn figures_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
         if c.wrapped { " (the clip played as a loop)" } else { "" }
     ))
     .on_hover_text(method_description(r.method));
-    if !r.reason.is_empty() {
-        ui.small(format!("why: {}", r.reason))
+    let by_hand = app.document.as_ref().is_some_and(|d| d.settings.method != Method::Auto);
+    if by_hand {
+        ui.label(format!("why: {} chosen by hand", r.method.name()))
+            .on_hover_text("The method was picked in the Method list; choose auto there to let the rule pick");
+        if let Some((m, why)) = &c.auto_choice {
+            ui.weak(format!("auto would keep {}", m.name())).on_hover_text(format!("auto's rule on this cycle: {why}"));
+        }
+    } else if !r.reason.is_empty() {
+        ui.label(format!("why: {}", r.reason))
             .on_hover_text("why auto chose this method: which figures ruled the others out");
     }
     ui.label(format!("category: mirror {:.3}, reverse {:.3}", r.category.mirror, r.category.reverse)).on_hover_text(
@@ -291,6 +317,7 @@ pub fn figures_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
             r.after.misses().join(", ")
         ));
     }
+    let mut apply = None;
     ui.collapsing("Every method", |ui| {
         if !c.complete {
             ui.small("comparing the other methods…");
@@ -309,7 +336,12 @@ pub fn figures_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
             for m in &r.results {
                 let name =
                     if m.method == r.method { format!("> {}", m.method.name()) } else { m.method.name().to_string() };
-                ui.label(name).on_hover_text(method_description(m.method));
+                let row = ui
+                    .add_enabled(m.outcome.is_ok(), egui::Button::selectable(m.method == r.method, name))
+                    .on_hover_text(format!("{}\n\nClick to use this method.", method_description(m.method)));
+                if row.clicked() {
+                    apply = Some(m.method);
+                }
                 match &m.outcome {
                     Ok((_, f)) => {
                         ui.label(format!("{:.2}", f.step_ratio));
@@ -328,6 +360,14 @@ pub fn figures_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
             }
         });
     });
+    if let Some(m) = apply
+        && let Some(d) = app.document.as_mut()
+    {
+        d.edit_settings(|s| s.method = m);
+        app.status = format!("method: {} (from the table of every method)", m.name());
+        app.after_edit();
+        return;
+    }
     if app.show_timing {
         ui.small(format!("computed in {:.0} ms", 1000.0 * c.seconds))
             .on_hover_text("time the core took for this result, on the background thread");

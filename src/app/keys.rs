@@ -15,9 +15,13 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("Alt+Left / Alt+Right", "nudge the selected event one frame"),
     ("K or Insert", "add a key event at the playhead (the kind that fits there)"),
     ("Delete / Backspace", "delete the selected event"),
-    ("Escape", "deselect the event, close a window"),
+    ("Escape", "close an open list or menu; else deselect the event, close a window"),
     ("S", "seam mode on / off"),
     ("O", "overlaid / side by side"),
+    ("B", "A/B: one avatar, flipped between the original (A) and the corrected loop (B)"),
+    ("G", "onion skins: a few poses either side, fading (across the seam)"),
+    ("T", "foot and root trajectories on the ground"),
+    ("1 / 3 / 7", "camera: front / right side / top (Ctrl+1, Ctrl+3: back, left side)"),
     ("F", "plot: frame the chosen cycle; view (pointer over it): frame both avatars"),
     ("A", "plot: show the whole take"),
     ("J", "joint curves panel"),
@@ -33,6 +37,8 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("Plot: right-click an event", "delete it"),
     ("Plot: wheel / Shift+wheel", "zoom time around the pointer / pan time"),
     ("View: drag / Shift-drag / wheel", "orbit / pan / zoom towards the pointer"),
+    ("View: click a bone", "plot its joint's rotation in the joint curves"),
+    ("Every method: click a row", "use that method"),
 ];
 
 /// Handles the keyboard for one frame (before the panels, so that widgets never see the
@@ -67,7 +73,7 @@ pub fn handle(app: &mut EditorApp, ctx: &egui::Context) {
         app.save_sidecar();
     }
     if export {
-        app.export.open = true;
+        super::export::open_dialog(app);
     }
     if quit {
         app.request_quit(ctx);
@@ -77,6 +83,25 @@ pub fn handle(app: &mut EditorApp, ctx: &egui::Context) {
         return;
     }
     let none = Modifiers::NONE;
+    let popup_open = egui::Popup::is_any_open(ctx);
+    let presets = ctx.input_mut(|i| {
+        use super::view::Preset;
+        [
+            (Modifiers::COMMAND, Key::Num1, Preset::Back),
+            (Modifiers::COMMAND, Key::Num3, Preset::Left),
+            (none, Key::Num1, Preset::Front),
+            (none, Key::Num3, Preset::Right),
+            (none, Key::Num7, Preset::Top),
+        ]
+        .into_iter()
+        .filter(|(m, k, _)| i.consume_key(*m, *k))
+        .map(|(_, _, p)| p)
+        .last()
+    });
+    if let Some(p) = presets {
+        app.camera.preset = Some(p);
+        app.status = format!("camera: {}", p.name());
+    }
     let (nudge_back, nudge_on) = ctx.input_mut(|i| {
         (
             i.count_and_consume_key(Modifiers::ALT, Key::ArrowLeft),
@@ -95,12 +120,16 @@ pub fn handle(app: &mut EditorApp, ctx: &egui::Context) {
         tab: i.count_and_consume_key(none, Key::Tab),
         add: i.consume_key(none, Key::K) || i.consume_key(none, Key::Insert),
         delete: i.consume_key(none, Key::Delete) || i.consume_key(none, Key::Backspace),
-        escape: i.consume_key(none, Key::Escape),
+        // An open list or menu takes Escape itself (it closes).
+        escape: !popup_open && i.consume_key(none, Key::Escape),
         seam: i.consume_key(none, Key::S),
         overlay: i.consume_key(none, Key::O),
         frame: i.consume_key(none, Key::F),
         all: i.consume_key(none, Key::A),
         curves: i.consume_key(none, Key::J),
+        flip: i.consume_key(none, Key::B),
+        onion: i.consume_key(none, Key::G),
+        trails: i.consume_key(none, Key::T),
         help: i.consume_key(none, Key::F1),
     });
     if k.space % 2 == 1 && app.unavailable().is_none() {
@@ -147,7 +176,7 @@ pub fn handle(app: &mut EditorApp, ctx: &egui::Context) {
         playback::set_seam_mode(app, on);
     }
     if k.overlay {
-        app.view.layout = if app.view.layout == Layout::Overlaid { Layout::SideBySide } else { Layout::Overlaid };
+        app.view.layout = if app.view.layout == Layout::SideBySide { Layout::Overlaid } else { Layout::SideBySide };
     }
     if k.frame {
         if app.camera.hovered {
@@ -161,6 +190,15 @@ pub fn handle(app: &mut EditorApp, ctx: &egui::Context) {
     }
     if k.curves {
         app.show_curves = !app.show_curves;
+    }
+    if k.flip {
+        app.flip_ab();
+    }
+    if k.onion {
+        app.view.onion = !app.view.onion;
+    }
+    if k.trails {
+        app.view.trails = !app.view.trails;
     }
     if k.help {
         app.show_shortcuts = !app.show_shortcuts;
@@ -185,6 +223,9 @@ struct Keys {
     frame: bool,
     all: bool,
     curves: bool,
+    flip: bool,
+    onion: bool,
+    trails: bool,
     help: bool,
 }
 

@@ -75,7 +75,7 @@ fn file_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
         .add_enabled(why.is_none(), egui::Button::new("Export As…  (Ctrl+E)"))
         .on_disabled_hover_text(format!("Nothing to export: {}", why.clone().unwrap_or_default()));
     if export.clicked() {
-        app.export.open = true;
+        super::export::open_dialog(app);
         ui.close();
     }
     ui.separator();
@@ -122,11 +122,51 @@ fn edit_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
         app.after_edit();
         ui.close();
     }
+    let held = app.document.as_ref().is_some_and(|d| d.settings.cycle != super::state::CycleSetting::Auto);
+    if ui
+        .add_enabled(held, egui::Button::new("Re-pick Cycle"))
+        .on_hover_text("Let auto choose the most typical cycle again (editing a cycle's events holds it)")
+        .clicked()
+    {
+        app.repick_cycle();
+        ui.close();
+    }
 }
 
 fn view_menu(app: &mut EditorApp, ui: &mut egui::Ui) {
     ui.radio_value(&mut app.view.layout, Layout::SideBySide, "Side by side  (O)");
     ui.radio_value(&mut app.view.layout, Layout::Overlaid, "Overlaid, corrected translucent  (O)");
+    if ui
+        .radio(app.view.layout == Layout::Flip, "A/B: one avatar, flipped  (B)")
+        .on_hover_text("One avatar in one place: B flips it between the original (A) and the corrected loop (B)")
+        .clicked()
+    {
+        app.flip_ab();
+    }
+    ui.separator();
+    ui.checkbox(&mut app.view.onion, "Onion Skins  (G)")
+        .on_hover_text("A few poses either side of the one shown, fading: earlier ones bluish, later ones orange; they run across the seam");
+    ui.checkbox(&mut app.view.trails, "Trajectories  (T)")
+        .on_hover_text("The root's path (the avatar's colour) and each foot's (left blue, right orange) on the ground; a white tick where the avatar is now");
+    ui.checkbox(&mut app.view.materials, "Material Colours")
+        .on_hover_text("The file's material colours and base-colour textures; off: each avatar in its colour (green original, red corrected)");
+    ui.menu_button("Camera", |ui| {
+        use super::view::Preset;
+        for (p, key) in [
+            (Preset::Front, "1"),
+            (Preset::Right, "3"),
+            (Preset::Top, "7"),
+            (Preset::Back, "Ctrl+1"),
+            (Preset::Left, "Ctrl+3"),
+        ] {
+            let mut name = p.name().to_string();
+            name[..1].make_ascii_uppercase();
+            if ui.button(format!("{name}  ({key})")).clicked() {
+                app.camera.preset = Some(p);
+                ui.close();
+            }
+        }
+    });
     ui.separator();
     ui.checkbox(&mut app.view.mesh, "Mesh")
         .on_hover_text("The file's skinned mesh (glTF, FBX), or boxes around the bones for a file without one (BVH)");

@@ -39,6 +39,8 @@ pub enum Layout {
     SideBySide,
     /// In the same place: the original solid, the corrected one translucent over it.
     Overlaid,
+    /// One avatar, flipped between the original (A) and the corrected loop (B) with one key.
+    Flip,
 }
 
 /// What the 3-D view shows.
@@ -51,6 +53,30 @@ pub struct ViewSettings {
     pub mesh: bool,
     /// Draw the bones (on top of the mesh when both are on).
     pub bones: bool,
+    /// A/B (`Layout::Flip`): the corrected loop shown (B), else the original (A).
+    pub flip_corrected: bool,
+    /// Onion skins: a few poses either side of the one shown, fading.
+    pub onion: bool,
+    /// Foot and root trajectories on the ground.
+    pub trails: bool,
+    /// The file's material colours and base-colour textures (else each avatar in its tint).
+    pub materials: bool,
+}
+
+impl Default for ViewSettings {
+    fn default() -> Self {
+        ViewSettings {
+            layout: Layout::SideBySide,
+            contacts: true,
+            follow: true,
+            mesh: true,
+            bones: false,
+            flip_corrected: true,
+            onion: false,
+            trails: false,
+            materials: true,
+        }
+    }
 }
 
 /// What waits for the answer to "save the unsaved edits?".
@@ -99,6 +125,9 @@ pub struct EditorApp {
     pub hand_span: (f64, f64),
     /// The joint whose rotation curves are plotted, original against corrected.
     pub picked_joint: Option<usize>,
+    /// Where the 3-D view and the joint curves were last drawn (for tests that click them).
+    pub view_rect: Option<egui::Rect>,
+    pub curves_rect: Option<egui::Rect>,
     /// The wgpu view renderer (none without a wgpu device: the view is then drawn with egui's
     /// painter).
     pub renderer: Option<render::SkeletonRenderer>,
@@ -108,10 +137,9 @@ pub struct EditorApp {
     pub system_dialogs: bool,
     file_dialog: Option<(std::sync::mpsc::Receiver<Option<PathBuf>>, std::time::Instant)>,
     pub last_export: Option<PathBuf>,
-    /// The cycle shown by the last result, and the one shown before an edit of the events
-    /// began (a cycle that moves because of the edit is told).
-    shown_cycle: Option<(f64, f64)>,
-    edit_origin: Option<(f64, f64)>,
+    /// The document whose cycle `hand_span` was last set from (each clip starts with its
+    /// own chosen cycle there).
+    hand_span_of: Option<u64>,
 }
 
 impl EditorApp {
@@ -144,7 +172,7 @@ impl EditorApp {
             recent: Recent::default(),
             recent_path: None,
             playback: Playback::default(),
-            view: ViewSettings { layout: Layout::SideBySide, contacts: true, follow: true, mesh: true, bones: false },
+            view: ViewSettings::default(),
             camera: view::Camera::default(),
             show_shortcuts: false,
             show_about: false,
@@ -157,13 +185,14 @@ impl EditorApp {
             browser: None,
             hand_span: (0.0, 1.0),
             picked_joint: None,
+            view_rect: None,
+            curves_rect: None,
             renderer: None,
             worker,
             system_dialogs: false,
             file_dialog: None,
             last_export: None,
-            shown_cycle: None,
-            edit_origin: None,
+            hand_span_of: None,
         }
     }
 
@@ -192,9 +221,8 @@ impl EditorApp {
                 self.document = Some(doc);
                 self.computed = None;
                 self.compute_error = None;
-                self.shown_cycle = None;
-                self.edit_origin = None;
                 self.playback.reset();
+                self.picked_joint = None;
                 self.plot = plot::PlotState::default();
                 self.recent.add(path);
                 if let Some(p) = &self.recent_path {
@@ -238,22 +266,17 @@ impl EditorApp {
         match outcome.result {
             Ok(c) => {
                 let span = (c.report.cycle.start(), c.report.cycle.end());
-                let hand = self.document.as_ref().is_some_and(|d| !matches!(d.settings.cycle, CycleSetting::Auto));
-                if let Some((a, b)) = self.edit_origin
-                    && !hand
-                    && ((a - span.0).abs() > 1e-3 || (b - span.1).abs() > 1e-3)
-                {
-                    self.status = format!(
-                        "The edit moved the chosen cycle: {a:.2}..{b:.2} s is now {:.2}..{:.2} s",
-                        span.0, span.1
-                    );
+                if let Some(d) = self.document.as_mut() {
+                    d.shown_cycle = (!c.wrapped).then_some(span);
+                    if self.hand_span_of != Some(d.generation) {
+                        self.hand_span_of = Some(d.generation);
+                        self.hand_span = span;
+                    }
                 }
-                if c.complete && !self.document.as_ref().is_some_and(|d| d.in_gesture()) {
-                    self.edit_origin = None;
-                }
-                self.shown_cycle = Some(span);
                 self.computed = Some(c);
                 self.compute_error = None;
+                // A new loop may be shorter than the last: the playhead stays on it.
+                playback::keep_in_range(self);
             }
             Err(e) => {
                 self.compute_error = Some(e);
@@ -305,22 +328,39 @@ impl EditorApp {
         }
     }
 
-    /// After an edit of the events (a drag, an added or deleted event).
+    /// After an edit of the events (a drag, an added or deleted event): the first edit of a
+    /// cycle auto chose pins it, which the status line says.
     pub fn after_event_edit(&mut self) {
-        if self.edit_origin.is_none() {
-            self.edit_origin = self.shown_cycle;
+        if let Some(d) = self.document.as_mut()
+            && std::mem::take(&mut d.just_pinned)
+            && let CycleSetting::Pinned { start_secs, end_secs } = d.settings.cycle
+        {
+            self.status = format!(
+                "The cycle {start_secs:.2}..{end_secs:.2} s stays chosen while you edit its events (Cycle: Re-pick lets auto choose again)"
+            );
+        }
+        self.after_edit();
+    }
+
+    /// Lets auto choose the cycle again.
+    pub fn repick_cycle(&mut self) {
+        if let Some(d) = self.document.as_mut() {
+            d.repick_cycle();
+            self.status = "auto chooses the cycle again".into();
         }
         self.after_edit();
     }
 
     pub fn undo(&mut self) {
         if self.document.as_mut().is_some_and(|d| d.undo()) {
+            self.status = "undone".into();
             self.after_edit();
         }
     }
 
     pub fn redo(&mut self) {
         if self.document.as_mut().is_some_and(|d| d.redo()) {
+            self.status = "redone".into();
             self.after_edit();
         }
     }
@@ -478,10 +518,15 @@ impl EditorApp {
         }
         dialogs::notices_ui(self, &ctx);
         keys::release_focus(&ctx);
+        // Playback follows the clock: a slow frame shows a later frame of the loop (frames
+        // are dropped, time is not), and the rate actually drawn is measured.
         if self.playback.playing && self.unavailable().is_none() {
-            let dt = ctx.input(|i| i.stable_dt).min(0.1) as f64;
+            let now = ctx.input(|i| i.time);
+            let dt = self.playback.tick(now);
             playback::advance(self, dt * self.playback.speed as f64);
             ctx.request_repaint();
+        } else {
+            self.playback.stop_clock();
         }
     }
 
@@ -508,7 +553,40 @@ impl EditorApp {
             return;
         };
         let frames = playback::frames(doc, c, &self.playback);
-        view::skeleton_view_ui(ui, doc, c, &mut self.camera, &frames, &self.view, self.renderer.as_mut());
+        self.view_rect = Some(ui.available_rect_before_wrap());
+        let r = view::skeleton_view_ui(
+            ui,
+            doc,
+            c,
+            &mut self.camera,
+            &frames,
+            &self.view,
+            self.picked_joint,
+            self.renderer.as_mut(),
+        );
+        if let Some(j) = r.picked {
+            self.pick_joint(j);
+        }
+    }
+
+    /// Picks a joint for the joint curves (a click on its bone) and shows them.
+    pub fn pick_joint(&mut self, j: usize) {
+        self.picked_joint = Some(j);
+        self.show_curves = true;
+        if let Some(c) = &self.computed {
+            let name = &c.corrected_stream.skeleton().joints()[j].name;
+            self.status = format!("joint curves: {name}");
+        }
+    }
+
+    /// The A/B key: one avatar, flipped between the original and the corrected loop.
+    pub fn flip_ab(&mut self) {
+        if self.view.layout == Layout::Flip {
+            self.view.flip_corrected = !self.view.flip_corrected;
+        } else {
+            self.view.layout = Layout::Flip;
+            self.view.flip_corrected = true;
+        }
     }
 }
 

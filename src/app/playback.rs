@@ -28,19 +28,64 @@ pub struct Playback {
     /// Play and scrub only the half second either side of the first wrap.
     pub seam_mode: bool,
     pub source: Source,
+    /// The clock (egui seconds) at the last frame drawn while playing.
+    last_tick: Option<f64>,
+    /// Frames drawn per second while playing (smoothed), `None` until measured.
+    pub drawn_fps: Option<f64>,
 }
 
 impl Default for Playback {
     fn default() -> Self {
-        Playback { playing: true, speed: 1.0, t_secs: 0.0, repeats: 3, seam_mode: false, source: Source::Loops }
+        Playback {
+            playing: true,
+            speed: 1.0,
+            t_secs: 0.0,
+            repeats: 3,
+            seam_mode: false,
+            source: Source::Loops,
+            last_tick: None,
+            drawn_fps: None,
+        }
     }
 }
+
+/// A pause longer than this between two drawn frames (a window hidden, a machine suspended)
+/// is not played through.
+pub const MAX_FRAME_GAP_SECS: f64 = 2.0;
 
 impl Playback {
     /// Back to the start of the loops (a new clip).
     pub fn reset(&mut self) {
         self.t_secs = 0.0;
         self.source = Source::Loops;
+        self.stop_clock();
+    }
+
+    /// The clock reading of a frame drawn while playing; returns the seconds since the last
+    /// one (0 on the first), which playback advances by whatever the frame rate, and
+    /// measures the rate drawn.
+    pub fn tick(&mut self, now: f64) -> f64 {
+        let dt = self.last_tick.map_or(0.0, |last| (now - last).max(0.0));
+        self.last_tick = Some(now);
+        if dt <= 0.0 || dt > MAX_FRAME_GAP_SECS {
+            return 0.0;
+        }
+        let fps = 1.0 / dt;
+        // Smoothed over about ten frames.
+        self.drawn_fps = Some(self.drawn_fps.map_or(fps, |f| f + 0.15 * (fps - f)));
+        dt
+    }
+
+    /// Playback stopped: the next frame played starts the clock again.
+    pub fn stop_clock(&mut self) {
+        self.last_tick = None;
+        self.drawn_fps = None;
+    }
+
+    /// The rate drawn, when playing below `clip_fps` (frames of the clip are being dropped):
+    /// what the transport shows.
+    pub fn dropping_frames(&self, clip_fps: f64) -> Option<f64> {
+        self.drawn_fps.filter(|f| self.playing && *f < 0.9 * clip_fps)
     }
 }
 
@@ -113,9 +158,17 @@ impl Timing {
         ((self.take_time(pb) / self.dt).round() as usize).min(self.take_frames.saturating_sub(1))
     }
 
-    /// Which loop the playhead is in (0-based), when playing the loops.
+    /// The frame of the played loops at the playhead (as the view shows it), when playing
+    /// the loops.
+    pub fn loop_frame(&self, pb: &Playback) -> Option<usize> {
+        let last = (self.loop_frames * self.loops).saturating_sub(1);
+        (pb.source == Source::Loops).then(|| ((pb.t_secs / self.dt + 1e-6).floor().max(0.0) as usize).min(last))
+    }
+
+    /// Which loop the playhead is in (0-based), when playing the loops: the loop of the frame
+    /// shown, never past the last one.
     pub fn loop_index(&self, pb: &Playback) -> Option<usize> {
-        (pb.source == Source::Loops).then(|| (pb.t_secs / self.loop_secs()).floor().max(0.0) as usize)
+        self.loop_frame(pb).map(|f| f / self.loop_frames)
     }
 
     /// The phase (0..1) within the chosen cycle of take time `t`, if it lies inside it.
@@ -135,6 +188,17 @@ impl Timing {
 /// The timing of what is shown, when something is.
 pub fn timing(app: &EditorApp) -> Option<Timing> {
     Some(Timing::of(app.document.as_ref()?, app.computed.as_ref()?))
+}
+
+/// Keeps the playhead inside the range of what is shown (after a new result, whose loop may
+/// be shorter than the last one's).
+pub fn keep_in_range(app: &mut EditorApp) {
+    let Some(tm) = timing(app) else { return };
+    let pb = &mut app.playback;
+    let (lo, hi) = tm.range(pb);
+    if pb.t_secs > hi + 1e-9 || pb.t_secs < lo - 1e-9 {
+        pb.t_secs = if pb.playing { tm.wrap(pb, pb.t_secs) } else { pb.t_secs.clamp(lo, hi) };
+    }
 }
 
 /// Moves the playhead on by `dt` seconds, wrapping within the range.
@@ -242,14 +306,12 @@ pub fn frames(doc: &Document, c: &Computed, pb: &Playback) -> Frames {
         Source::Take => {
             let corrected =
                 tm.phase_of(take_secs).map(|p| ((p * tm.loop_frames as f64).floor() as usize).min(tm.loop_frames - 1));
-            let label = format!(
-                "take frame {take_frame} ({take_secs:.2} s){}",
-                if corrected.is_some() { ", inside the chosen cycle" } else { ", outside the chosen cycle" }
-            );
+            let label = format!("take frame {take_frame} ({take_secs:.2} s), {}", take_place(corrected.is_some()));
             Frames { take: true, original: take_frame.min(doc.poses.frame_count().saturating_sub(1)), corrected, label }
         }
         Source::Loops => {
-            let f = |n: usize| ((pb.t_secs / tm.dt).floor().max(0.0) as usize).min(n.saturating_sub(1));
+            let shown = tm.loop_frame(pb).unwrap_or(0);
+            let f = |n: usize| shown.min(n.saturating_sub(1));
             let fc = f(c.corrected_poses.frame_count());
             let label = format!(
                 "loop {} of {}, frame {} of {}   (take frame {take_frame}, {take_secs:.2} s)",
@@ -261,4 +323,10 @@ pub fn frames(doc: &Document, c: &Computed, pb: &Playback) -> Frames {
             Frames { take: false, original: f(c.original_poses.frame_count()), corrected: Some(fc), label }
         }
     }
+}
+
+/// Where in the take the playhead is, when it plays the take: the words the view and the
+/// transport both use.
+pub fn take_place(inside_cycle: bool) -> &'static str {
+    if inside_cycle { "inside the chosen cycle" } else { "outside the chosen cycle" }
 }

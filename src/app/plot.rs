@@ -30,8 +30,10 @@ pub struct PlotState {
     pressed_on: Option<Option<usize>>,
     /// Where the plot was last drawn (value-to-screen map), for tests that click and drag.
     pub transform: Option<egui_plot::PlotTransform>,
-    /// The value shown while an event is dragged: "left strike 3.142 s, frame 377.0".
+    /// The value shown while an event is dragged: "left strike 3.142 s, frame 377.0", and
+    /// where it was last drawn.
     pub readout: Option<String>,
+    pub readout_rect: Option<egui::Rect>,
 }
 
 pub const LEFT_STRIKE: Color32 = Color32::from_rgb(70, 150, 255);
@@ -196,15 +198,7 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let cycle = shown.map(|c| (c.report.cycle.start(), c.report.cycle.end()));
     // The corrected loop over the cycle it replaces, stretched to its span (a technique may
     // make the loop a few frames longer or shorter than the cycle), as the playhead maps it.
-    let corrected_curve: Option<(f64, f64, Vec<f32>)> = shown.map(|c| {
-        let (l, r) = (c.rig.body.feet.left, c.rig.body.feet.right);
-        let n = c.report.result.clip.frame_count();
-        let v = (0..n)
-            .map(|k| c.corrected_poses.position(k, l).distance(c.corrected_poses.position(k, r)) / c.rig.body.height)
-            .collect();
-        let step = (c.report.cycle.end() - c.report.cycle.start()) / n.max(1) as f64;
-        (c.report.cycle.start(), step, v)
-    });
+    let corrected_curve = shown.map(|c| corrected_curve(doc, c));
     let (lo, hi) = app.plot.view.unwrap_or((0.0, duration));
     let columns = ui.available_width().max(100.0) as usize;
     let (curve, mut ymin, mut ymax) = decimated(&doc.distance, 0.0, dt, lo, hi, columns);
@@ -315,6 +309,17 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     }
 }
 
+/// The corrected loop's foot distance as the plot draws it: its first time, the time between
+/// its values, and the values (body heights), low-passed as the take's curve is. The loop is
+/// stretched over the cycle it replaces (a technique may make the loop a few frames longer or
+/// shorter than the cycle), as the playhead maps it.
+pub fn corrected_curve(doc: &super::state::Document, c: &super::worker::Computed) -> (f64, f64, Vec<f32>) {
+    let h = doc.body_height;
+    let v: Vec<f32> = c.corrected_distance.iter().map(|d| d / h).collect();
+    let step = (c.report.cycle.end() - c.report.cycle.start()) / v.len().max(1) as f64;
+    (c.report.cycle.start(), step, v)
+}
+
 /// The smoothed foot distance at `t` (nearest frame).
 fn value_at(distance: &[f32], t: f64, dt: f64) -> f64 {
     let f = ((t / dt).round().max(0.0) as usize).min(distance.len().saturating_sub(1));
@@ -418,9 +423,20 @@ fn interact(
         let painter =
             ui.ctx().layer_painter(egui::LayerId::new(egui::Order::Tooltip, egui::Id::unique("plot readout")));
         let galley = painter.layout_no_wrap(text.clone(), egui::FontId::proportional(13.0), Color32::WHITE);
-        let rect = egui::Rect::from_min_size(p + egui::vec2(12.0, -26.0), galley.size()).expand(4.0);
+        let mut rect = egui::Rect::from_min_size(p + egui::vec2(12.0, -26.0), galley.size()).expand(4.0);
+        // Inside the window: to the pointer's left near the right edge, below it near the top.
+        let screen = ui.ctx().content_rect();
+        if rect.right() > screen.right() {
+            rect = rect.translate(egui::vec2(p.x - 12.0 - rect.right(), 0.0));
+        }
+        if rect.top() < screen.top() {
+            rect = rect.translate(egui::vec2(0.0, screen.top() - rect.top()));
+        }
         painter.rect_filled(rect, 3.0, Color32::from_black_alpha(210));
         painter.galley(rect.min + egui::vec2(4.0, 4.0), galley, Color32::WHITE);
+        app.plot.readout_rect = Some(rect);
+    } else {
+        app.plot.readout_rect = None;
     }
     let clicked_on = app.plot.pressed_on.flatten();
     if resp.double_clicked() {
@@ -454,16 +470,10 @@ fn interact(
 
 fn add_event(app: &mut EditorApp, t: f64) {
     let Some(doc) = app.document.as_mut() else { return };
-    let before = doc.events.len();
-    doc.add_event(t);
-    if doc.events.len() > before {
-        app.plot.selected =
-            doc.events.iter().position(|e| (e.t_secs - t.clamp(0.0, doc.clip.duration_secs())).abs() < 1e-6);
-        let e = app.plot.selected.map(|i| doc.events[i]);
-        if let Some(e) = e {
-            app.status = format!("added a {} at {:.3} s", style(&e).2, e.t_secs);
-        }
-    }
+    let i = doc.add_event(t);
+    app.plot.selected = Some(i);
+    let e = doc.events[i];
+    app.status = format!("added a {} at {:.3} s", style(&e).2, e.t_secs);
     app.after_event_edit();
 }
 

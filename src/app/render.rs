@@ -1,10 +1,12 @@
 //! The 3-D renderer (wgpu): skinned meshes (linear blend skinning in the vertex shader,
-//! `shaders/mesh.wgsl`), bones as tapered boxes drawn instanced, and grid lines, into a
-//! texture of its own with its own depth buffer and 4x MSAA, resolved and shown as an egui
-//! image. Pipelines are built once; a mesh's vertices are uploaded once per document; per
-//! frame only the uniforms, the joint matrices and the instance and line buffers are written.
+//! `shaders/mesh.wgsl`, each part with its material's base colour and base-colour texture),
+//! bones as tapered boxes drawn instanced, and lines (grid, trajectories), into a texture of
+//! its own with its own depth buffer and 4x MSAA, resolved and shown as an egui image.
+//! Pipelines are built once; a mesh's vertices and textures (with their mipmaps) are uploaded
+//! once per document; per frame only the uniforms, the joint matrices and the instance and
+//! line buffers are written (grown when a frame needs more).
 
-use crate::model::SkinnedMesh;
+use crate::model::{Image, SkinnedMesh, Wrap};
 use glam::{Mat4, Vec3};
 use std::sync::Arc;
 
@@ -66,6 +68,7 @@ struct MeshVertex {
     normal: [f32; 3],
     joints: [u16; 4],
     weights: [f32; 4],
+    uv: [f32; 2],
 }
 
 /// One avatar's draw: per mesh, the skinning matrices of every joint
@@ -74,7 +77,13 @@ struct MeshVertex {
 pub struct MeshDraw {
     pub skinning: Vec<Vec<Mat4>>,
     pub tint: [f32; 4],
+    /// Draw the meshes' material colours and textures (with a wash of the tint, so that the
+    /// avatars stay told apart); false: the tint alone.
+    pub materials: bool,
 }
+
+/// How much of the avatar's tint is laid over its materials.
+pub const MATERIAL_TINT: f32 = 0.18;
 
 /// What a frame draws.
 pub struct Frame<'a> {
@@ -93,18 +102,32 @@ pub struct Frame<'a> {
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct AvatarUniform {
     tint: [f32; 4],
+    /// The part's material colour (in the display's gamma, as the tint).
+    base: [f32; 4],
     first_joint: [u32; 4],
+    /// x: how much of the tint replaces the material colour (1: the tint alone).
+    params: [f32; 4],
 }
 
 /// At most this many avatars are drawn in one frame.
 const MAX_AVATARS: usize = 4;
-/// At most this many (mesh, avatar) draws in one frame: the size of the shader's table.
-const MAX_DRAWS: usize = 64;
+/// At most this many (part, avatar) draws in one frame: the size of the shader's table.
+const MAX_DRAWS: usize = 256;
+
+/// One run of a mesh's triangles and what it is drawn with.
+struct GpuPart {
+    first_index: u32,
+    index_count: u32,
+    base: [f32; 4],
+    /// Whether the part has a material of the file's (else it is drawn in the tint alone).
+    has_material: bool,
+    material: wgpu::BindGroup,
+}
 
 struct GpuMesh {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
-    index_count: u32,
+    parts: Vec<GpuPart>,
     joints: usize,
 }
 
@@ -129,6 +152,9 @@ pub struct SkeletonRenderer {
     mesh_opaque: wgpu::RenderPipeline,
     mesh_translucent: wgpu::RenderPipeline,
     mesh_layout: wgpu::BindGroupLayout,
+    material_layout: wgpu::BindGroupLayout,
+    /// The texture of parts without one (white).
+    white: wgpu::TextureView,
     mesh_bind_group: Option<wgpu::BindGroup>,
     joint_buffer: Option<wgpu::Buffer>,
     avatar_buffer: wgpu::Buffer,
@@ -238,9 +264,30 @@ impl SkeletonRenderer {
                 },
             ],
         });
+        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("cyclify material"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
         let skinned_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("cyclify skinned"),
-            bind_group_layouts: &[Some(&bind_layout), Some(&mesh_layout)],
+            bind_group_layouts: &[Some(&bind_layout), Some(&mesh_layout), Some(&material_layout)],
             immediate_size: 0,
         });
         let pipeline = |label: &str,
@@ -305,7 +352,7 @@ impl SkeletonRenderer {
         let mesh_vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<MeshVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint16x4, 3 => Float32x4],
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint16x4, 3 => Float32x4, 4 => Float32x2],
         };
         use wgpu::CompareFunction::{Always, Less, LessEqual};
         let tri = wgpu::PrimitiveTopology::TriangleList;
@@ -356,7 +403,10 @@ impl SkeletonRenderer {
         let (instance_capacity, line_capacity) = (512, 4096);
         let instances = buffer("cyclify bones", (instance_capacity * std::mem::size_of::<BoneInstance>()) as u64);
         let line_buffer = buffer("cyclify lines", (line_capacity * std::mem::size_of::<LineVertex>()) as u64);
+        let white = upload_texture(&device, &queue, &Image::solid([255; 4]), "cyclify white");
         SkeletonRenderer {
+            material_layout,
+            white,
             queue,
             egui_renderer: None,
             bones,
@@ -425,42 +475,112 @@ impl SkeletonRenderer {
         self.target.as_ref().expect("target just made")
     }
 
-    /// Uploads the meshes drawn from now on; `key` names the set, so that the same set is
-    /// uploaded once.
+    /// Uploads the meshes drawn from now on, with their materials' textures; `key` names the
+    /// set, so that the same set is uploaded once.
     pub fn set_meshes(&mut self, key: u64, meshes: &[SkinnedMesh]) {
         use wgpu::util::DeviceExt;
         if self.mesh_key == Some(key) {
             return;
         }
         self.mesh_key = Some(key);
-        self.meshes = meshes
-            .iter()
-            .filter(|m| m.triangle_count() > 0)
-            .map(|m| {
-                let vertices: Vec<MeshVertex> = (0..m.positions().len())
-                    .map(|v| MeshVertex {
-                        position: m.positions()[v].to_array(),
-                        normal: m.normals()[v].to_array(),
-                        joints: m.joints()[v],
-                        weights: m.weights()[v],
-                    })
-                    .collect();
-                GpuMesh {
-                    vertices: self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some(&m.name),
-                        contents: bytemuck::cast_slice(&vertices),
-                        usage: wgpu::BufferUsages::VERTEX,
-                    }),
-                    indices: self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some(&m.name),
-                        contents: bytemuck::cast_slice(m.indices()),
-                        usage: wgpu::BufferUsages::INDEX,
-                    }),
-                    index_count: m.indices().len() as u32,
-                    joints: m.inverse_bind().len(),
-                }
-            })
-            .collect();
+        // Textures shared by several parts are uploaded once.
+        let mut textures: Vec<(*const Image, wgpu::TextureView)> = Vec::new();
+        let mut meshes_out = Vec::new();
+        for m in meshes.iter().filter(|m| m.triangle_count() > 0) {
+            let uvs = m.uvs();
+            let vertices: Vec<MeshVertex> = (0..m.positions().len())
+                .map(|v| MeshVertex {
+                    position: m.positions()[v].to_array(),
+                    normal: m.normals()[v].to_array(),
+                    joints: m.joints()[v],
+                    weights: m.weights()[v],
+                    uv: uvs.get(v).map_or([0.0; 2], |uv| uv.to_array()),
+                })
+                .collect();
+            let parts = m
+                .parts()
+                .iter()
+                .map(|part| {
+                    let material = m.material_of(part);
+                    let texture = material.and_then(|mt| mt.base_color_texture.as_ref());
+                    let view = texture.map(|t| {
+                        let ptr = std::sync::Arc::as_ptr(&t.image);
+                        if let Some((_, v)) = textures.iter().find(|(p, _)| *p == ptr) {
+                            v.clone()
+                        } else {
+                            let v = upload_texture(&self.device, &self.queue, &t.image, &t.name);
+                            textures.push((ptr, v.clone()));
+                            v
+                        }
+                    });
+                    let wrap = texture.map_or([Wrap::Repeat; 2], |t| t.wrap);
+                    let base = material.map_or([1.0; 4], |mt| {
+                        let c = mt.base_color;
+                        // Linear factors in the display's gamma, as the tints and texels are.
+                        [
+                            c[0].max(0.0).powf(1.0 / 2.2),
+                            c[1].max(0.0).powf(1.0 / 2.2),
+                            c[2].max(0.0).powf(1.0 / 2.2),
+                            c[3],
+                        ]
+                    });
+                    GpuPart {
+                        first_index: part.first_index,
+                        index_count: part.index_count,
+                        base,
+                        has_material: material.is_some(),
+                        material: self.material_group(view.as_ref().unwrap_or(&self.white), wrap),
+                    }
+                })
+                .collect();
+            meshes_out.push(GpuMesh {
+                vertices: self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&m.name),
+                    contents: bytemuck::cast_slice(&vertices),
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+                indices: self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&m.name),
+                    contents: bytemuck::cast_slice(m.indices()),
+                    usage: wgpu::BufferUsages::INDEX,
+                }),
+                parts,
+                joints: m.inverse_bind().len(),
+            });
+        }
+        self.meshes = meshes_out;
+    }
+
+    /// A texture and its sampler, bound for a part.
+    fn material_group(&self, view: &wgpu::TextureView, wrap: [Wrap; 2]) -> wgpu::BindGroup {
+        let mode = |w: Wrap| match w {
+            Wrap::Repeat => wgpu::AddressMode::Repeat,
+            Wrap::Clamp => wgpu::AddressMode::ClampToEdge,
+            Wrap::Mirror => wgpu::AddressMode::MirrorRepeat,
+        };
+        let sampler = self.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("cyclify material"),
+            address_mode_u: mode(wrap[0]),
+            address_mode_v: mode(wrap[1]),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cyclify material"),
+            layout: &self.material_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(view) },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
+            ],
+        })
+    }
+
+    /// How many parts (runs of triangles with one material) the meshes uploaded hold, and how
+    /// many of them are textured.
+    pub fn part_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.parts.len()).sum()
     }
 
     /// How many meshes are uploaded.
@@ -520,6 +640,7 @@ impl SkeletonRenderer {
 
     /// Draws a frame into the view texture and submits the work.
     pub fn draw(&mut self, frame: &Frame) {
+        self.reserve(frame.bones.len(), frame.lines.len());
         let bones = &frame.bones[..frame.bones.len().min(self.instance_capacity)];
         let lines = &frame.lines[..frame.lines.len().min(self.line_capacity)];
         let draws = &frame.meshes[..frame.meshes.len().min(MAX_AVATARS)];
@@ -533,14 +654,23 @@ impl SkeletonRenderer {
         // One entry of the avatar table per mesh and avatar: its tint and first matrix; the
         // instance index of a draw picks the entry.
         let firsts = if draws.is_empty() || self.meshes.is_empty() { Vec::new() } else { self.write_skinning(draws) };
-        let mut table = vec![AvatarUniform { tint: [0.0; 4], first_joint: [0; 4] }; MAX_DRAWS];
+        let zero = AvatarUniform { tint: [0.0; 4], base: [0.0; 4], first_joint: [0; 4], params: [0.0; 4] };
+        let mut table = vec![zero; MAX_DRAWS];
         let mut entries = Vec::new();
-        for k in 0..self.meshes.len() {
-            for (a, d) in draws.iter().enumerate() {
-                let slot = entries.len();
-                if slot < MAX_DRAWS && !firsts.is_empty() {
-                    table[slot] = AvatarUniform { tint: d.tint, first_joint: [firsts[a][k], 0, 0, 0] };
-                    entries.push((k, slot as u32, d.tint[3] < 0.999));
+        for (k, mesh) in self.meshes.iter().enumerate() {
+            for (p, part) in mesh.parts.iter().enumerate() {
+                for (a, d) in draws.iter().enumerate() {
+                    let slot = entries.len();
+                    if slot < MAX_DRAWS && !firsts.is_empty() {
+                        let mix = if d.materials && part.has_material { MATERIAL_TINT } else { 1.0 };
+                        table[slot] = AvatarUniform {
+                            tint: d.tint,
+                            base: part.base,
+                            first_joint: [firsts[a][k], 0, 0, 0],
+                            params: [mix, 0.0, 0.0, 0.0],
+                        };
+                        entries.push((k, p, slot as u32, d.tint[3] < 0.999));
+                    }
                 }
             }
         }
@@ -585,14 +715,17 @@ impl SkeletonRenderer {
                 // Opaque avatars first, translucent ones over them.
                 for translucent in [false, true] {
                     pass.set_pipeline(if translucent { &self.mesh_translucent } else { &self.mesh_opaque });
-                    for &(k, slot, is_translucent) in &entries {
+                    for &(k, p, slot, is_translucent) in &entries {
                         if is_translucent != translucent {
                             continue;
                         }
                         let mesh = &self.meshes[k];
+                        let part = &mesh.parts[p];
+                        pass.set_bind_group(2, &part.material, &[]);
                         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
                         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                        pass.draw_indexed(0..mesh.index_count, 0, slot..slot + 1);
+                        let range = part.first_index..part.first_index + part.index_count;
+                        pass.draw_indexed(range, 0, slot..slot + 1);
                     }
                 }
             }
@@ -606,6 +739,29 @@ impl SkeletonRenderer {
         self.queue.submit([encoder.finish()]);
     }
 
+    /// Room in the instance and line buffers for a frame of `bones` bones and `lines` line
+    /// vertices (grown to the next power of two).
+    fn reserve(&mut self, bones: usize, lines: usize) {
+        let make = |device: &wgpu::Device, label: &str, size: u64| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        if bones > self.instance_capacity {
+            self.instance_capacity = bones.next_power_of_two();
+            let size = (self.instance_capacity * std::mem::size_of::<BoneInstance>()) as u64;
+            self.instances = make(&self.device, "cyclify bones", size);
+        }
+        if lines > self.line_capacity {
+            self.line_capacity = lines.next_power_of_two();
+            let size = (self.line_capacity * std::mem::size_of::<LineVertex>()) as u64;
+            self.line_buffer = make(&self.device, "cyclify lines", size);
+        }
+    }
+
     /// Samples per pixel of the view texture.
     pub fn samples(&self) -> u32 {
         self.samples
@@ -615,4 +771,38 @@ impl SkeletonRenderer {
     pub fn wait(&self) {
         let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
     }
+}
+
+/// Uploads an image with its mipmaps (each level half the last, averaged on the CPU), as
+/// `Rgba8Unorm`: texels are shaded in the display's gamma, as the tints are.
+fn upload_texture(device: &wgpu::Device, queue: &wgpu::Queue, image: &Image, label: &str) -> wgpu::TextureView {
+    let levels = 32 - image.width().max(image.height()).leading_zeros();
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width: image.width(), height: image.height(), depth_or_array_layers: 1 },
+        mip_level_count: levels,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let mut level = std::borrow::Cow::Borrowed(image);
+    for mip in 0..levels {
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: mip,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            level.pixels(),
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(4 * level.width()), rows_per_image: None },
+            wgpu::Extent3d { width: level.width(), height: level.height(), depth_or_array_layers: 1 },
+        );
+        if mip + 1 < levels {
+            level = std::borrow::Cow::Owned(level.halved());
+        }
+    }
+    texture.create_view(&Default::default())
 }

@@ -3,9 +3,9 @@
 
 use crate::cyclify::{CycleChoice, CyclifyOptions, FootLock, Method, RootBlend, RootMode, WeightCurve};
 use crate::events::Contacts;
-use crate::events::{EventKind, EventOptions, EventsDocument, KeyEvent, Side, analyse};
+use crate::events::{EventAnalysis, EventKind, EventOptions, EventsDocument, KeyEvent, Side, analyse};
 use crate::io::{LoadedClip, read_clip, write_atomic};
-use crate::kinematics::{ModelPoses, bone_mesh, forward_kinematics};
+use crate::kinematics::{FootChoice, ModelPoses, bone_mesh, forward_kinematics};
 use crate::model::{Clip, SkinnedMesh};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
@@ -23,6 +23,30 @@ pub struct Settings {
     pub foot_lock: FootLock,
     /// `None`: automatic; `Some(i)`: candidate `i`; a span by hand otherwise.
     pub cycle: CycleSetting,
+    /// The joints whose distance drives the key events (the feet, or the hands for a wave),
+    /// as the command line's `--left-foot` / `--right-foot`.
+    #[serde(default)]
+    pub event_joints: EventJoints,
+}
+
+/// Which pair of joints drives the key events.
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EventJoints {
+    /// The feet, found by name across the common conventions, else by topology.
+    #[default]
+    Feet,
+    /// Two joints by name (the hands, for a wave).
+    Named { left: String, right: String },
+}
+
+impl EventJoints {
+    pub fn choice(&self) -> FootChoice {
+        match self {
+            EventJoints::Feet => FootChoice::Auto,
+            EventJoints::Named { left, right } => FootChoice::Named { left: left.clone(), right: right.clone() },
+        }
+    }
 }
 
 /// The cycle choice in a form that can be saved.
@@ -33,6 +57,13 @@ pub enum CycleSetting {
     Auto,
     Candidate(usize),
     Span {
+        start_secs: f64,
+        end_secs: f64,
+    },
+    /// The cycle that was shown when its events were first edited, held while they are
+    /// edited (its ends follow the events dragged at them); auto picks again only when asked
+    /// (Re-pick cycle).
+    Pinned {
         start_secs: f64,
         end_secs: f64,
     },
@@ -48,6 +79,7 @@ impl Default for Settings {
             root_follows: false,
             foot_lock: FootLock::Auto,
             cycle: CycleSetting::Auto,
+            event_joints: EventJoints::Feet,
         }
     }
 }
@@ -59,7 +91,7 @@ impl Settings {
             cycle: match &self.cycle {
                 CycleSetting::Auto => CycleChoice::Auto,
                 CycleSetting::Candidate(i) => CycleChoice::Candidate(*i),
-                CycleSetting::Span { start_secs, end_secs } => {
+                CycleSetting::Span { start_secs, end_secs } | CycleSetting::Pinned { start_secs, end_secs } => {
                     CycleChoice::Span { start_secs: *start_secs, end_secs: *end_secs }
                 }
             },
@@ -67,8 +99,19 @@ impl Settings {
             neighbour_fraction: self.neighbour_fraction,
             reverse_root: if self.root_follows { RootBlend::FollowFirst } else { RootBlend::Blend },
             foot_lock: self.foot_lock,
-            events: EventOptions::default(),
+            events: EventOptions { feet: self.event_joints.choice(), ..EventOptions::default() },
         }
+    }
+
+    /// Whether the blend length changes the loop of `method` (the guided technique's
+    /// neighbour data and the crossfade use it; `auto` may pick either).
+    pub fn blend_length_applies(method: Method) -> bool {
+        matches!(method, Method::Auto | Method::Guided | Method::Crossfade)
+    }
+
+    /// Whether the blend curve changes the loop of `method`.
+    pub fn blend_curve_applies(method: Method) -> bool {
+        matches!(method, Method::Auto | Method::Guided | Method::Mirror | Method::Reverse)
     }
 }
 
@@ -115,6 +158,10 @@ pub struct Document {
     pub meshes: Vec<SkinnedMesh>,
     /// Whether `meshes` are the file's own (else the box body).
     pub meshes_from_file: bool,
+    /// Half the avatar's width at its bind pose (the largest horizontal distance of a mesh
+    /// vertex from the meshes' middle), in the clip's units: how far apart the avatars stand
+    /// side by side.
+    pub half_width: f32,
     /// Different for every document opened (the renderer uploads a document's meshes once).
     pub generation: u64,
     pub undo: Vec<Snapshot>,
@@ -130,6 +177,84 @@ pub struct Document {
     pub warnings: Vec<String>,
     /// The state before a drag began: a whole drag is one undo step.
     gesture: Option<Snapshot>,
+    /// The event joints `distance`, `detected` and `contacts` were found with.
+    analysed_joints: EventJoints,
+    /// The feet and the hands found in the skeleton (joint names, left and right), for the
+    /// event-joint picker.
+    pub feet: (String, String),
+    pub hands: Option<(String, String)>,
+    /// The cycle the result shown loops (take seconds), which an edit of the events pins;
+    /// `None` while there is none, and for a clip taken as a loop.
+    pub shown_cycle: Option<(f64, f64)>,
+    /// Set when an edit pinned the cycle shown (the editor says so once).
+    pub just_pinned: bool,
+}
+
+type JointPair = (usize, usize);
+
+/// The largest horizontal distance (across `up`) of a vertex of `meshes` from their bounding
+/// box's middle.
+fn half_width(meshes: &[SkinnedMesh], up: glam::Vec3) -> f32 {
+    let flat = |p: glam::Vec3| p - up * p.dot(up);
+    let (mut lo, mut hi) = (glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY));
+    for p in meshes.iter().flat_map(|m| m.positions()) {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    if !lo.is_finite() {
+        return 0.0;
+    }
+    let mid = flat(0.5 * (lo + hi));
+    meshes.iter().flat_map(|m| m.positions()).map(|p| flat(*p).distance(mid)).fold(0.0, f32::max)
+}
+
+/// The event that fits at `t` between the events around it (sorted `events`; `value` the
+/// foot distance at a time). Gait: among left and right strikes and mid-swings, the one that
+/// keeps the left/right order (strikes alternate feet; a mid-swing is the foot that strikes
+/// next, the other than the one that struck last), then the maximum/minimum alternation with
+/// its neighbours, then the curve (a maximum where the curve stands above its neighbours'
+/// mean). Other motion: a maximum or minimum by the same alternation and curve.
+pub fn event_kind_at(events: &[KeyEvent], t: f64, value: impl Fn(f64) -> f32) -> KeyEvent {
+    let at = events.partition_point(|e| e.t_secs < t);
+    let (prev, next) = (at.checked_sub(1).map(|i| events[i]), events.get(at).copied());
+    let gait = events.iter().any(|e| e.kind == EventKind::Strike);
+    let strike_before = events[..at].iter().rev().find(|e| e.kind == EventKind::Strike).and_then(|e| e.side);
+    let strike_after = events[at..].iter().find(|e| e.kind == EventKind::Strike).and_then(|e| e.side);
+    let around: Vec<f32> = [prev, next].iter().flatten().map(|e| value(e.t_secs)).collect();
+    let above = if around.is_empty() { true } else { value(t) >= around.iter().sum::<f32>() / around.len() as f32 };
+    let cost = |e: &KeyEvent| -> f32 {
+        let mut c = 0.0;
+        for n in [prev, next].iter().flatten() {
+            if n.is_max == e.is_max {
+                c += 1.0;
+            }
+        }
+        if e.is_max != above {
+            c += 0.5;
+        }
+        match (e.kind, e.side) {
+            (EventKind::Strike, Some(s)) => {
+                c += 2.0 * (strike_before == Some(s)) as u8 as f32 + 2.0 * (strike_after == Some(s)) as u8 as f32;
+            }
+            (EventKind::MidSwing, Some(s)) => {
+                c += 2.0 * (strike_after.is_some_and(|n| n != s)) as u8 as f32
+                    + 2.0 * (strike_before == Some(s)) as u8 as f32;
+            }
+            _ => {}
+        }
+        c
+    };
+    let options: Vec<KeyEvent> = if gait {
+        [(EventKind::Strike, true), (EventKind::MidSwing, false)]
+            .into_iter()
+            .flat_map(|(kind, is_max)| {
+                [Side::Left, Side::Right].map(|s| KeyEvent { kind, side: Some(s), t_secs: t, is_max })
+            })
+            .collect()
+    } else {
+        [true, false].map(|is_max| KeyEvent { kind: EventKind::Extremum, side: None, t_secs: t, is_max }).to_vec()
+    };
+    options.into_iter().min_by(|a, b| cost(a).total_cmp(&cost(b))).expect("options are never empty")
 }
 
 static NEXT_GENERATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -159,11 +284,22 @@ impl Document {
         let analysis = analyse(&clip, &poses, &EventOptions::default()).with_context(|| path.display().to_string())?;
         let h = analysis.body.height;
         let distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
+        let names = |a: JointPair| {
+            let sk = clip.skeleton();
+            (sk.joints()[a.0].name.clone(), sk.joints()[a.1].name.clone())
+        };
+        let feet = names((analysis.body.feet.left.0, analysis.body.feet.right.0));
+        let hands = crate::cyclify::Rig::with_poses(&clip, &poses, &FootChoice::Auto)
+            .ok()
+            .and_then(|r| r.hands)
+            .map(|(l, r)| names((l.0, r.0)));
         // The file's skinned meshes (glTF, FBX), else the box body bound on the first frame.
         let meshes_from_file = !file.meshes.is_empty();
         let meshes =
             if meshes_from_file { file.meshes.clone() } else { bone_mesh(&clip, 0, h).ok().into_iter().collect() };
+        let half_width = half_width(&meshes, analysis.body.up);
         let mut doc = Document {
+            half_width,
             path: path.to_owned(),
             detected: analysis.events.clone(),
             events: analysis.events.clone(),
@@ -182,6 +318,11 @@ impl Document {
             revision: 0,
             warnings: file.warnings.clone(),
             gesture: None,
+            analysed_joints: EventJoints::Feet,
+            feet,
+            hands,
+            shown_cycle: None,
+            just_pinned: false,
             clip,
             file,
         };
@@ -196,6 +337,11 @@ impl Document {
         if side.exists() {
             doc.saved = read(&side, &doc)?;
             doc.restore_snapshot(doc.saved.clone());
+            // The saved events are the edits; what was detected with the saved event joints is
+            // what "edited" compares them with.
+            let saved_events = doc.saved.events.clone();
+            doc.reanalyse().with_context(|| side.display().to_string())?;
+            doc.events = saved_events;
             doc.restored = Some(format!(
                 "Restored the events and settings saved in {} (Edit > Reset events to detected, Reset settings).",
                 side.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()
@@ -204,7 +350,10 @@ impl Document {
         let recovery = recovery_path(path);
         if recovery.exists() {
             let s = read(&recovery, &doc)?;
+            let events = s.events.clone();
             doc.restore_snapshot(s);
+            doc.reanalyse().with_context(|| recovery.display().to_string())?;
+            doc.events = events;
             doc.warnings.push(format!("restored unsaved edits from {}", recovery.display()));
             doc.restored = Some(format!(
                 "Restored unsaved edits from {} (the last session ended without saving them).",
@@ -217,6 +366,71 @@ impl Document {
     fn restore_snapshot(&mut self, s: Snapshot) {
         self.events = s.events;
         self.settings = s.settings;
+    }
+
+    /// The key-event analysis with the settings' event joints, when they are not the ones
+    /// the curve, the detected events and the contacts were found with: those are found again
+    /// (the events themselves are left as they are).
+    fn reanalyse(&mut self) -> Result<()> {
+        if self.analysed_joints == self.settings.event_joints {
+            return Ok(());
+        }
+        let options = EventOptions { feet: self.settings.event_joints.choice(), ..EventOptions::default() };
+        let analysis = analyse(&self.clip, &self.poses, &options)?;
+        self.apply_analysis(analysis);
+        self.analysed_joints = self.settings.event_joints.clone();
+        Ok(())
+    }
+
+    fn apply_analysis(&mut self, analysis: EventAnalysis) {
+        let h = analysis.body.height;
+        self.distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
+        self.detected = analysis.events;
+        self.contacts = analysis.contacts;
+        self.body_height = h;
+    }
+
+    /// Uses another pair of joints for the key events: the curve and the detected events are
+    /// found again with them and replace the events, as one undo step. Fails (changing
+    /// nothing) when the joints cannot drive events (no such joint, the same joint twice).
+    pub fn set_event_joints(&mut self, joints: EventJoints) -> Result<()> {
+        if joints == self.settings.event_joints {
+            return Ok(());
+        }
+        let options = EventOptions { feet: joints.choice(), ..EventOptions::default() };
+        let analysis = analyse(&self.clip, &self.poses, &options)?;
+        let before = self.snapshot();
+        self.apply_analysis(analysis);
+        self.analysed_joints = joints.clone();
+        self.settings.event_joints = joints;
+        self.settings.cycle = CycleSetting::Auto;
+        self.events = self.detected.clone();
+        self.changed(before);
+        Ok(())
+    }
+
+    /// The joints that drive the key events now, by name (left, right).
+    pub fn event_joint_names(&self) -> (String, String) {
+        match &self.settings.event_joints {
+            EventJoints::Feet => self.feet.clone(),
+            EventJoints::Named { left, right } => (left.clone(), right.clone()),
+        }
+    }
+
+    /// Before an edit of the events: the cycle shown is held (pinned) unless one was already
+    /// chosen by hand, so that auto does not pick another cycle because of the edit.
+    fn pin_shown_cycle(&mut self) {
+        if let (CycleSetting::Auto | CycleSetting::Candidate(_), Some((a, b))) =
+            (&self.settings.cycle, self.shown_cycle)
+        {
+            self.settings.cycle = CycleSetting::Pinned { start_secs: a, end_secs: b };
+            self.just_pinned = true;
+        }
+    }
+
+    /// Lets auto choose the cycle again (after edits pinned it), as one undo step.
+    pub fn repick_cycle(&mut self) {
+        self.edit_settings(|s| s.cycle = CycleSetting::Auto);
     }
 
     /// Edits not yet saved to the sidecar: the events or settings differ from the saved ones.
@@ -295,26 +509,37 @@ impl Document {
             return;
         }
         let before = self.snapshot();
+        let old = e.t_secs;
+        self.pin_shown_cycle();
+        // A pinned cycle's end dragged with its event.
+        if let CycleSetting::Pinned { start_secs, end_secs } = &mut self.settings.cycle {
+            if (*start_secs - old).abs() < 1e-6 {
+                *start_secs = t;
+            }
+            if (*end_secs - old).abs() < 1e-6 {
+                *end_secs = t;
+            }
+        }
         self.events[i].t_secs = t;
         self.changed(before);
     }
 
-    /// Adds an event at `t_secs`: the kind the alternation there asks for.
-    pub fn add_event(&mut self, t_secs: f64) {
+    /// Adds an event at `t_secs`: the kind that keeps the alternation there (see
+    /// [`event_kind_at`]); returns its index.
+    pub fn add_event(&mut self, t_secs: f64) -> usize {
         let t = t_secs.clamp(0.0, self.clip.duration_secs() - self.clip.frame_time_secs());
         let before = self.snapshot();
         let at = self.events.partition_point(|e| e.t_secs < t);
-        let prev = at.checked_sub(1).map(|i| self.events[i]);
-        let is_max = prev.is_none_or(|p| !p.is_max);
-        let gait = self.events.iter().any(|e| e.kind == EventKind::Strike);
-        let (kind, side) = if gait {
-            let side = prev.and_then(|p| p.side).map_or(Side::Left, |s| if is_max { s.other() } else { s });
-            (if is_max { EventKind::Strike } else { EventKind::MidSwing }, Some(side))
-        } else {
-            (EventKind::Extremum, None)
+        let dt = self.clip.frame_time_secs();
+        let value = |t: f64| {
+            let f = ((t / dt).round().max(0.0) as usize).min(self.distance.len().saturating_sub(1));
+            self.distance.get(f).copied().unwrap_or(0.0)
         };
-        self.events.insert(at, KeyEvent { kind, side, t_secs: t, is_max });
+        let e = event_kind_at(&self.events, t, value);
+        self.pin_shown_cycle();
+        self.events.insert(at, e);
         self.changed(before);
+        at
     }
 
     pub fn delete_event(&mut self, i: usize) {
@@ -322,6 +547,7 @@ impl Document {
             return;
         }
         let before = self.snapshot();
+        self.pin_shown_cycle();
         self.events.remove(i);
         self.changed(before);
     }
@@ -348,7 +574,13 @@ impl Document {
     }
 
     fn restore(&mut self, s: Snapshot) {
+        let events = s.events.clone();
         self.restore_snapshot(s);
+        // Joints that analysed once analyse again.
+        if self.reanalyse().is_err() {
+            self.settings.event_joints = self.analysed_joints.clone();
+        }
+        self.events = events;
         self.revision += 1;
         self.write_recovery();
     }
@@ -383,7 +615,13 @@ impl Document {
     /// Forgets unsaved edits: back to the saved state (the recovery file goes; the sidecar
     /// stays as it was).
     pub fn discard_edits(&mut self) {
-        self.restore_snapshot(self.saved.clone());
+        let saved = self.saved.clone();
+        let events = saved.events.clone();
+        self.restore_snapshot(saved);
+        if self.reanalyse().is_err() {
+            self.settings.event_joints = self.analysed_joints.clone();
+        }
+        self.events = events;
         self.revision += 1;
         let _ = std::fs::remove_file(recovery_path(&self.path));
     }

@@ -29,7 +29,9 @@ pub fn timeline_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
 }
 
 fn transport_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
-    let play = if app.playback.playing { "Pause" } else { "Play" };
+    // Nothing to play: the button offers to play, as it will once a loop is shown.
+    let playing = app.playback.playing && app.unavailable().is_none();
+    let play = if playing { "Pause" } else { "Play" };
     if ui.button(play).on_hover_text("Play / pause (Space)").clicked() {
         app.playback.playing = !app.playback.playing;
     }
@@ -82,13 +84,23 @@ fn transport_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     }
     ui.label(format!("{:.3} s", tm.take_time(&app.playback)));
     match tm.loop_index(&app.playback) {
-        Some(k) => ui.label(format!("loop {} of {}", k + 1, tm.loops)),
-        None => ui.label("take (outside the loops)"),
-    }
-    .on_hover_text("Which repetition of the loop is playing");
+        Some(k) => {
+            ui.label(format!("loop {} of {}", k + 1, tm.loops)).on_hover_text("Which repetition of the loop is playing")
+        }
+        None => {
+            let inside = tm.phase_of(tm.take_time(&app.playback)).is_some();
+            ui.label(format!("take, {}", playback::take_place(inside)))
+                .on_hover_text("The take itself is shown (scrubbed in the plot); the corrected loop plays beside it inside the chosen cycle")
+        }
+    };
     if app.playback.seam_mode {
         let from_seam = app.playback.t_secs - tm.loop_secs();
         ui.label(format!("{:+.3} s from the seam", from_seam));
+    }
+    let clip_fps = 1.0 / tm.dt;
+    if let Some(fps) = app.playback.dropping_frames(clip_fps) {
+        ui.colored_label(Color32::from_rgb(230, 170, 90), format!("drawing {fps:.0} of {clip_fps:.0} fps"))
+            .on_hover_text("Drawing is slower than the clip: playback keeps real time and skips frames between the ones drawn (step with Left/Right to see every frame)");
     }
 }
 

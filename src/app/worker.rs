@@ -8,7 +8,7 @@
 //! clip's rig and detected events are kept between requests for the same clip.
 
 use crate::cyclify::{Cyclifier, CyclifyOptions, CyclifyReport, Method, Rig, RootMode, stream};
-use crate::events::{Contacts, EventOptions, KeyEvent, detect_contacts};
+use crate::events::{Contacts, EventOptions, KeyEvent, detect_contacts, foot_distance};
 use crate::kinematics::{ModelPoses, forward_kinematics};
 use crate::model::Clip;
 use std::sync::Arc;
@@ -52,6 +52,12 @@ pub struct Computed {
     pub complete: bool,
     /// The root mode the streams were made with.
     pub root_mode: RootMode,
+    /// Auto's choice and its reason, once every method has run (with a method chosen by hand
+    /// the report's reason says so, and this says what auto would keep).
+    pub auto_choice: Option<(Method, String)>,
+    /// The corrected loop's foot distance per frame (the clip's units), low-passed as the
+    /// take's curve is (the loop played cyclically), so that the plot compares like with like.
+    pub corrected_distance: Vec<f32>,
     pub seconds: f64,
 }
 
@@ -116,6 +122,8 @@ impl Worker {
 #[derive(Default)]
 pub struct Cache {
     clip: Option<Arc<Clip>>,
+    /// The event joints the detected events were found with.
+    feet: crate::kinematics::FootChoice,
     detected: Option<Cyclifier>,
     detected_events: Vec<KeyEvent>,
     detected_gait: bool,
@@ -127,8 +135,14 @@ pub struct Cache {
 impl Cache {
     /// The cyclifier for the job's clip and events.
     fn cyclifier(&mut self, job: &Job) -> Result<&Cyclifier, String> {
-        if !self.clip.as_ref().is_some_and(|c| Arc::ptr_eq(c, &job.clip)) || self.detected.is_none() {
-            let c = Cyclifier::new(&job.clip, &EventOptions::default(), None).map_err(|e| e.to_string())?;
+        let options = &job.options.events;
+        if !self.clip.as_ref().is_some_and(|c| Arc::ptr_eq(c, &job.clip))
+            || self.detected.is_none()
+            || self.feet != options.feet
+        {
+            self.detected = None;
+            let c = Cyclifier::new(&job.clip, options, None).map_err(|e| e.to_string())?;
+            self.feet = options.feet.clone();
             self.detected_events = c.events.clone();
             self.detected_gait = c.is_gait;
             self.detected = Some(c);
@@ -142,8 +156,7 @@ impl Cache {
             }
             Some(events) if c.wrapped => {
                 // Edited events of a clip taken as a loop: they refer to the clip itself.
-                let fresh = Cyclifier::new(&job.clip, &EventOptions::default(), Some(events.clone()))
-                    .map_err(|e| e.to_string())?;
+                let fresh = Cyclifier::new(&job.clip, options, Some(events.clone())).map_err(|e| e.to_string())?;
                 return Ok(self.edited.insert(fresh));
             }
             Some(events) => {
@@ -185,6 +198,10 @@ fn finish(cache: &mut Cache, job: &Job, options: &CyclifyOptions, all: bool) -> 
     let start = std::time::Instant::now();
     let c = cache.cyclifier(job)?;
     let mut report = c.run(options).map_err(|e| e.to_string())?;
+    let auto_choice = all.then(|| (report.method, report.reason.clone()));
+    if job.options.method != Method::Auto {
+        report.reason = format!("{} chosen by hand", job.options.method.name());
+    }
     if all && job.options.method != Method::Auto {
         // Every method ran for the table; the result stays the one the user chose.
         let chosen = report.results.iter().find(|r| r.method == job.options.method);
@@ -205,7 +222,11 @@ fn finish(cache: &mut Cache, job: &Job, options: &CyclifyOptions, all: bool) -> 
     let dt = original_stream.frame_time_secs();
     let original_contacts = detect_contacts(&original_poses, &c.rig.body, dt);
     let corrected_contacts = detect_contacts(&corrected_poses, &c.rig.body, dt);
+    let corrected_distance =
+        cyclic_foot_distance(&corrected_poses, report.result.clip.frame_count(), &c.rig.body, &job.options.events, dt);
     Ok(Computed {
+        auto_choice,
+        corrected_distance,
         original_contacts,
         corrected_contacts,
         report,
@@ -219,6 +240,23 @@ fn finish(cache: &mut Cache, job: &Job, options: &CyclifyOptions, all: bool) -> 
         root_mode: job.root_mode,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The foot distance of the first `frames` frames of `poses` (one loop), low-passed as key
+/// events low-pass the take's, the loop played three times so that the filter runs across the
+/// seam as it does when the loop plays.
+pub fn cyclic_foot_distance(
+    poses: &ModelPoses,
+    frames: usize,
+    body: &crate::kinematics::Body,
+    options: &EventOptions,
+    dt: f64,
+) -> Vec<f32> {
+    let all = foot_distance(poses, body, options.distance);
+    let one = &all[..frames.min(all.len())];
+    let three: Vec<f32> = one.iter().chain(one).chain(one).copied().collect();
+    let smooth = crate::math::gaussian_smooth(&three, (options.smoothing_secs as f64 / dt) as f32);
+    smooth[one.len()..2 * one.len()].to_vec()
 }
 
 /// Both steps at once, in place (what the UI tests and benchmarks use).

@@ -213,6 +213,18 @@ fn tube_mesh(clip: &Clip, triangles: usize) -> SkinnedMesh {
         .unwrap()
 }
 
+/// The 3-D view's size (pixels) in a window of `window` points (the bundled walk open, pixels
+/// per point 1).
+fn view_size_in_window(window: [f32; 2]) -> [u32; 2] {
+    let mut app = EditorApp::headless(None);
+    app.playback.playing = false;
+    app.open(std::path::Path::new(cyclify::app::BUNDLED_CLIP));
+    let mut h = Harness::builder().with_size(window).build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
+    h.run();
+    let r = h.state().view_rect.expect("the view was drawn");
+    [r.width().round() as u32, r.height().round() as u32]
+}
+
 fn mesh_drawing(c: &mut Criterion) {
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
     let Ok(adapter) = pollster_block(instance.request_adapter(&wgpu::RequestAdapterOptions::default())) else {
@@ -232,7 +244,9 @@ fn mesh_drawing(c: &mut Criterion) {
     r.set_meshes(1, std::slice::from_ref(&mesh));
     let body = cyclify::kinematics::Body::measure(&clip, &poses, &Default::default()).unwrap();
     let h = body.height;
-    let size = [1400u32, 900];
+    // The 3-D view's size in a 1400x900 window (the panels around it take the rest).
+    let size = view_size_in_window([1400.0, 900.0]);
+    eprintln!("the view in a 1400x900 window: {}x{}", size[0], size[1]);
     let aspect = size[0] as f32 / size[1] as f32;
     // The camera the view starts with: the avatars filling about half the view's height.
     let camera_at = |f: usize| {
@@ -274,11 +288,11 @@ fn mesh_drawing(c: &mut Criterion) {
     };
     let green = (-0.45 * h, [0.3, 0.8, 0.4, 1.0]);
     let red = (0.45 * h, [0.9, 0.3, 0.3, 1.0]);
-    g.bench_function("one_avatar_1400x900", |b| b.iter(|| draw_avatars(&mut r, &[green])));
-    g.bench_function("two_avatars_1400x900", |b| b.iter(|| draw_avatars(&mut r, &[green, red])));
+    g.bench_function("one_avatar_view_of_1400x900_window", |b| b.iter(|| draw_avatars(&mut r, &[green])));
+    g.bench_function("two_avatars_view_of_1400x900_window", |b| b.iter(|| draw_avatars(&mut r, &[green, red])));
     // The same frame without the meshes: what the view costs with nothing on it (clearing
     // and resolving the target), so the meshes' own share shows.
-    g.bench_function("empty_frame_1400x900", |b| {
+    g.bench_function("empty_view_of_1400x900_window", |b| {
         b.iter(|| {
             r.draw(&Frame {
                 size,

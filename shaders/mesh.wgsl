@@ -1,6 +1,7 @@
 // Skinned meshes: linear blend skinning of each vertex by up to four joints, whose matrices
-// (model_from_joint on the frame shown times joint_from_model at the bind pose) are in a
-// storage buffer, one block of joints per avatar. The instance index picks the draw's entry
+// (model_from_joint on the frame shown times joint_from_model at the bind pose, affine: the
+// three rows of each) are in a storage buffer, one block of joints per avatar; influences of
+// zero weight are skipped. The instance index picks the draw's entry
 // in a table: the avatar's first matrix for this mesh, its tint, the part's material colour
 // and how much of the tint covers it. The part's base-colour texture (white without one) is
 // read at the vertex's texture coordinate. Lit by one directional light, both faces.
@@ -26,7 +27,11 @@ struct Avatars {
 };
 
 @group(0) @binding(0) var<uniform> globals: Globals;
-@group(1) @binding(0) var<storage, read> joints: array<mat4x4<f32>>;
+struct Joint {
+    rows: array<vec4<f32>, 3>,
+};
+
+@group(1) @binding(0) var<storage, read> joints: array<Joint>;
 @group(1) @binding(1) var<uniform> draws: Avatars;
 @group(2) @binding(0) var base_texture: texture_2d<f32>;
 @group(2) @binding(1) var base_sampler: sampler;
@@ -53,13 +58,33 @@ struct VertexOut {
 fn vs_main(v: VertexIn) -> VertexOut {
     let a = draws.avatars[v.avatar];
     let first = a.first_joint.x;
-    let skin = joints[first + v.joint.x] * v.weight.x
-        + joints[first + v.joint.y] * v.weight.y
-        + joints[first + v.joint.z] * v.weight.z
-        + joints[first + v.joint.w] * v.weight.w;
+    // The weighted sum of the joints' rows.
+    var r0 = joints[first + v.joint.x].rows[0] * v.weight.x;
+    var r1 = joints[first + v.joint.x].rows[1] * v.weight.x;
+    var r2 = joints[first + v.joint.x].rows[2] * v.weight.x;
+    if (v.weight.y > 0.0) {
+        let j = joints[first + v.joint.y];
+        r0 += j.rows[0] * v.weight.y;
+        r1 += j.rows[1] * v.weight.y;
+        r2 += j.rows[2] * v.weight.y;
+    }
+    if (v.weight.z > 0.0) {
+        let j = joints[first + v.joint.z];
+        r0 += j.rows[0] * v.weight.z;
+        r1 += j.rows[1] * v.weight.z;
+        r2 += j.rows[2] * v.weight.z;
+    }
+    if (v.weight.w > 0.0) {
+        let j = joints[first + v.joint.w];
+        r0 += j.rows[0] * v.weight.w;
+        r1 += j.rows[1] * v.weight.w;
+        r2 += j.rows[2] * v.weight.w;
+    }
+    let p = vec4<f32>(v.position, 1.0);
+    let n = vec4<f32>(v.normal, 0.0);
     var out: VertexOut;
-    out.clip = globals.view_proj * (skin * vec4<f32>(v.position, 1.0));
-    out.normal = (skin * vec4<f32>(v.normal, 0.0)).xyz;
+    out.clip = globals.view_proj * vec4<f32>(dot(r0, p), dot(r1, p), dot(r2, p), 1.0);
+    out.normal = vec3<f32>(dot(r0, n), dot(r1, n), dot(r2, n));
     out.color = a.tint;
     out.base = a.base;
     out.uv = v.uv;

@@ -1509,3 +1509,35 @@ fn the_foot_lock_never_moves_a_planted_foot_from_the_capture() {
     assert!(f.foot_lock_offset > 0.0, "the forced lock holds no foot");
     assert_eq!(f.meets_bar(), f.misses().is_empty());
 }
+
+/// Playing moves the playhead only: the plot's curves (a long take's whole curve, at most two
+/// points a pixel column) are made once for what is in view and reused frame after frame.
+#[test]
+fn playing_redraws_the_playhead_not_the_whole_curve() {
+    let mut h = harness(&bundled_copy("plot-cache"));
+    let made = h.state().plot.curves_made;
+    h.get_by_label("Play").click();
+    for _ in 0..6 {
+        h.step();
+    }
+    assert!(h.state().playback.t_secs > 0.5, "playback did not move");
+    assert_eq!(h.state().plot.curves_made, made, "the curves were made again while playing");
+    // Zooming makes them again, once.
+    h.key_press(Key::F);
+    h.step();
+    h.step();
+    assert_eq!(h.state().plot.curves_made, made + 1);
+}
+
+/// Enter in the Export As window exports.
+#[test]
+fn enter_exports() {
+    let path = bundled_copy("enter");
+    let mut h = harness(&path);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::E);
+    h.run();
+    h.key_press(Key::Enter);
+    h.run();
+    assert!(path.with_file_name("walk.loop.bvh").is_file());
+    assert!(!h.state().export.open);
+}

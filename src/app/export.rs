@@ -372,6 +372,7 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
     });
     let full = whole_output(app, &app.export).map(|c| c.frame_count()).unwrap_or(1);
     let doc = app.document.as_ref();
+    let browsing = app.browser.is_some();
     let s = &mut app.export;
     // The dialog follows the side panel's Output unless changed here.
     if let Some(d) = doc
@@ -476,7 +477,10 @@ pub fn export_ui(app: &mut EditorApp, ctx: &egui::Context) {
                 ui.colored_label(egui::Color32::LIGHT_RED, p);
             }
             ui.horizontal(|ui| {
-                go = ui.add_enabled(preview.is_ok(), egui::Button::new("Export")).clicked();
+                // Enter exports (the path field gives up its focus on Enter).
+                let enter = !browsing && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                go = ui.add_enabled(preview.is_ok(), egui::Button::new("Export")).on_hover_text("Export (Enter)").clicked()
+                    || enter && preview.is_ok();
                 if ui.button("Cancel").clicked() {
                     s.open = false;
                 }

@@ -101,6 +101,8 @@ pub struct EditorApp {
     pub compute_error: Option<String>,
     /// The revision the UI last asked for.
     requested: Option<u64>,
+    /// Bumped on every result accepted (what the plot's drawn curves were made from).
+    pub result_version: u64,
     pub error: Option<String>,
     pub status: String,
     pub toast: Option<Toast>,
@@ -166,6 +168,7 @@ impl EditorApp {
             computed: None,
             compute_error: None,
             requested: None,
+            result_version: 0,
             error: None,
             status: String::new(),
             toast: None,
@@ -275,12 +278,14 @@ impl EditorApp {
                 }
                 self.computed = Some(c);
                 self.compute_error = None;
+                self.result_version += 1;
                 // A new loop may be shorter than the last: the playhead stays on it.
                 playback::keep_in_range(self);
             }
             Err(e) => {
                 self.compute_error = Some(e);
                 self.computed = None;
+                self.result_version += 1;
             }
         }
     }

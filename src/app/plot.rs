@@ -34,6 +34,30 @@ pub struct PlotState {
     /// where it was last drawn.
     pub readout: Option<String>,
     pub readout_rect: Option<egui::Rect>,
+    /// The curves as last drawn, and how many times they were made (the tests and the
+    /// benchmark see that playing reuses them).
+    curves: Option<Curves>,
+    pub curves_made: u64,
+}
+
+/// What the drawn curves were made from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct CurveKey {
+    document: u64,
+    curve: u64,
+    result: u64,
+    span: (u64, u64),
+    columns: usize,
+}
+
+/// The take's curve and the corrected loop's as drawn, and the values they span.
+#[derive(Clone, Debug)]
+struct Curves {
+    key: CurveKey,
+    curve: Vec<[f64; 2]>,
+    corrected: Option<Vec<[f64; 2]>>,
+    ymin: f32,
+    ymax: f32,
 }
 
 pub const LEFT_STRIKE: Color32 = Color32::from_rgb(70, 150, 255);
@@ -198,18 +222,32 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let cycle = shown.map(|c| (c.report.cycle.start(), c.report.cycle.end()));
     // The corrected loop over the cycle it replaces, stretched to its span (a technique may
     // make the loop a few frames longer or shorter than the cycle), as the playhead maps it.
-    let corrected_curve = shown.map(|c| corrected_curve(doc, c));
     let (lo, hi) = app.plot.view.unwrap_or((0.0, duration));
     let columns = ui.available_width().max(100.0) as usize;
-    let (curve, mut ymin, mut ymax) = decimated(&doc.distance, 0.0, dt, lo, hi, columns);
-    let corrected = corrected_curve.map(|(start, step, v)| {
-        let (pts, a, b) = decimated(&v, start, step, lo, hi, columns);
-        if a.is_finite() && !pts.is_empty() {
-            ymin = ymin.min(a);
-            ymax = ymax.max(b);
-        }
-        pts
-    });
+    // The curves as drawn (at most two points a pixel column) are made once for what is in
+    // view; playing moves only the playhead, so a frame reuses them.
+    let key = CurveKey {
+        document: doc.generation,
+        curve: doc.distance_version,
+        result: app.result_version,
+        span: (lo.to_bits(), hi.to_bits()),
+        columns,
+    };
+    if app.plot.curves.as_ref().is_none_or(|c| c.key != key) {
+        let (curve, mut ymin, mut ymax) = decimated(&doc.distance, 0.0, dt, lo, hi, columns);
+        let corrected = shown.map(|c| corrected_curve(doc, c)).map(|(start, step, v)| {
+            let (pts, a, b) = decimated(&v, start, step, lo, hi, columns);
+            if a.is_finite() && !pts.is_empty() {
+                ymin = ymin.min(a);
+                ymax = ymax.max(b);
+            }
+            pts
+        });
+        app.plot.curves = Some(Curves { key, curve, corrected, ymin, ymax });
+        app.plot.curves_made += 1;
+    }
+    let Some(Curves { curve, corrected, ymin, ymax, .. }) = &app.plot.curves else { return };
+    let (curve, corrected, ymin, ymax) = (curve.as_slice(), corrected.as_deref(), *ymin, *ymax);
     let pad = (0.08 * (ymax - ymin)).max(0.01);
     let (y0, y1) = ((ymin - pad) as f64, (ymax + pad) as f64);
     let points_of = |filter: &dyn Fn(&KeyEvent) -> bool| -> Vec<[f64; 2]> {
@@ -244,9 +282,9 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
                     plot.vline(VLine::new("seam", *x).color(CYCLE).width(1.5).style(LineStyle::dashed_dense()));
                 }
             }
-            plot.line(Line::new("foot distance", PlotPoints::new(curve)).color(CURVE).width(1.5));
+            plot.line(Line::new("foot distance", PlotPoints::new(curve.to_vec())).color(CURVE).width(1.5));
             if let Some(c) = corrected {
-                plot.line(Line::new("corrected", PlotPoints::new(c)).color(CORRECTED).width(1.5));
+                plot.line(Line::new("corrected", PlotPoints::new(c.to_vec())).color(CORRECTED).width(1.5));
             }
             // Strike lines only where they do not crowd the curve (a few pixels apart).
             let px = plot.transform().dpos_dvalue_x();

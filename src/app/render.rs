@@ -564,7 +564,7 @@ impl SkeletonRenderer {
             address_mode_v: mode(wrap[1]),
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Nearest,
             ..Default::default()
         });
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -591,7 +591,10 @@ impl SkeletonRenderer {
     /// Writes the joint matrices of every avatar and mesh; returns, per avatar and mesh, the
     /// index of its first matrix.
     fn write_skinning(&mut self, draws: &[MeshDraw]) -> Vec<Vec<u32>> {
-        let mut all: Vec<[[f32; 4]; 4]> = Vec::new();
+        // Each matrix as the three rows of its affine part (the shader reads three vectors a
+        // joint, not four: on a CPU adapter the vertex stage is most of a frame).
+        let rows = |m: Mat4| -> [[f32; 4]; 3] { [m.row(0).to_array(), m.row(1).to_array(), m.row(2).to_array()] };
+        let mut all: Vec<[[f32; 4]; 3]> = Vec::new();
         let mut firsts = Vec::new();
         for d in draws {
             let mut per_mesh = Vec::new();
@@ -600,15 +603,15 @@ impl SkeletonRenderer {
                 let m = d.skinning.get(k);
                 for j in 0..mesh.joints {
                     let matrix = m.and_then(|m| m.get(j)).copied().unwrap_or(Mat4::IDENTITY);
-                    all.push(matrix.to_cols_array_2d());
+                    all.push(rows(matrix));
                 }
             }
             firsts.push(per_mesh);
         }
         if all.is_empty() {
-            all.push(Mat4::IDENTITY.to_cols_array_2d());
+            all.push(rows(Mat4::IDENTITY));
         }
-        let bytes = (all.len() * 64) as u64;
+        let bytes = (all.len() * 48) as u64;
         if self.joint_buffer.as_ref().is_none_or(|b| b.size() < bytes) {
             let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("cyclify joints"),

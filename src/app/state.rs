@@ -188,6 +188,8 @@ pub struct Document {
     pub shown_cycle: Option<(f64, f64)>,
     /// Set when an edit pinned the cycle shown (the editor says so once).
     pub just_pinned: bool,
+    /// Bumped whenever `distance` is found again (other event joints).
+    pub distance_version: u64,
 }
 
 type JointPair = (usize, usize);
@@ -323,6 +325,7 @@ impl Document {
             hands,
             shown_cycle: None,
             just_pinned: false,
+            distance_version: 0,
             clip,
             file,
         };
@@ -385,6 +388,7 @@ impl Document {
     fn apply_analysis(&mut self, analysis: EventAnalysis) {
         let h = analysis.body.height;
         self.distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
+        self.distance_version += 1;
         self.detected = analysis.events;
         self.contacts = analysis.contacts;
         self.body_height = h;

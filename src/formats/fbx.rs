@@ -90,7 +90,8 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
         space_conversion: ufbx::SpaceConversion::AdjustTransforms,
         inherit_mode_handling: ufbx::InheritModeHandling::Compensate,
         load_external_files: false,
-        ignore_embedded: true,
+        // Embedded textures are read (material colours and base-colour textures).
+        ignore_embedded: false,
         generate_missing_normals: true,
         ..Default::default()
     };

@@ -159,17 +159,26 @@ pub(crate) fn fbx_material(
         [1.0; 4]
     };
     // A layered texture holds its file textures; the first is the base.
-    let texture = [pbr.base_color.texture.as_ref(), m.fbx.diffuse_color.texture.as_ref()]
-        .into_iter()
-        .flatten()
-        .next()
-        .map(|t| if t.content.is_empty() { t.file_textures.first().map(|f| &**f).unwrap_or(&**t) } else { &**t });
+    let texture =
+        [pbr.base_color.texture.as_ref(), m.fbx.diffuse_color.texture.as_ref()].into_iter().flatten().next().map(|t| {
+            if t.type_ == ufbx::TextureType::Layered {
+                t.file_textures.first().map(|f| &**f).unwrap_or(&**t)
+            } else {
+                &**t
+            }
+        });
     let base_color_texture = texture.and_then(|t| {
         textures
             .entry(t.element.element_id)
             .or_insert_with(|| {
                 let label = if t.filename.is_empty() { t.element.name.to_string() } else { t.filename.to_string() };
-                if t.content.is_empty() {
+                // Embedded: the texture's own content, or its video's.
+                let content: &[u8] = if t.content.is_empty() {
+                    t.video.as_ref().map_or(&[][..], |v| &v.content[..])
+                } else {
+                    &t.content[..]
+                };
+                if content.is_empty() {
                     warnings.push(format!(
                         "material '{name}': its texture '{label}' is not embedded in the file; drawn with its colour"
                     ));
@@ -177,7 +186,7 @@ pub(crate) fn fbx_material(
                 }
                 let wrap =
                     [t.wrap_u, t.wrap_v].map(|w| if w == ufbx::WrapMode::Clamp { Wrap::Clamp } else { Wrap::Repeat });
-                match decode_texture(&label, &t.content, wrap) {
+                match decode_texture(&label, content, wrap) {
                     Ok(t) => Some(Arc::new(t)),
                     Err(e) => {
                         warnings.push(format!("material '{name}': its texture '{label}': {e}; drawn with its colour"));

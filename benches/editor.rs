@@ -25,6 +25,12 @@ use glam::{Mat4, Quat, Vec2, Vec3};
 use std::path::PathBuf;
 use std::sync::Arc;
 
+/// Removes a take file and what the editor wrote beside it.
+fn remove_take(path: &std::path::Path) {
+    let _ = std::fs::remove_file(path);
+    let _ = std::fs::remove_file(cyclify::app::state::recovery_path(path));
+}
+
 /// Writes a take as a BVH file and returns its path.
 fn take_file(take: &Clip, name: &str) -> PathBuf {
     let path = std::env::temp_dir().join(format!("cyclify-bench-{name}-{}.bvh", std::process::id()));
@@ -104,7 +110,7 @@ fn rerun_after_changes(c: &mut Criterion) {
         })
     });
     g.finish();
-    let _ = std::fs::remove_file(&path);
+    remove_take(&path);
 }
 
 fn long_take(c: &mut Criterion) {
@@ -133,7 +139,7 @@ fn long_take(c: &mut Criterion) {
     cyclify::app::plot::frame_cycle(h.state_mut());
     g.bench_function("ui_frame_playing_cycle_in_plot", |b| b.iter(|| h.step()));
     g.finish();
-    let _ = std::fs::remove_file(&path);
+    remove_take(&path);
 }
 
 /// A mesh of about `triangles` triangles over the clip's skeleton: a tube around every bone

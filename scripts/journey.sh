@@ -55,8 +55,8 @@ key Tab
 key alt+Right alt+Right alt+Right
 key k
 shot events 4
-# Method: the list opened, then closed with Escape; the offset method from the table of every
-# method is left to the UI tests; here the list itself.
+# Method: the list opened, then closed with Escape (the side panel's rows keep their places at
+# every window size).
 click 60 90
 shot method-list 1
 key Escape
@@ -75,11 +75,12 @@ shot top 2
 key 3
 key o
 shot side-overlaid 2
-# Export: the dialog, then Enter on its path field writes nothing; the Export button.
+# Export: the dialog (it starts from the side panel's output), Enter writes the loop.
 key ctrl+e
 shot export 2
+key Return
+shot exported 2
 # Quit: Ctrl+Q asks about the unsaved edits.
-key Escape
 key ctrl+q
 shot quit-asks 2
 echo "screenshots in $out"

@@ -95,7 +95,12 @@ fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool) {
         }
     }
     kinds.sort_by_key(|k| k.2);
+    // Each marker with its words, as one item of the wrapping row.
     let swatch = |ui: &mut egui::Ui, color: Color32, shape: Option<MarkerShape>, text: &str| {
+        ui.horizontal(|ui| swatch_item(ui, color, shape, text));
+    };
+    fn swatch_item(ui: &mut egui::Ui, color: Color32, shape: Option<MarkerShape>, text: &str) {
+        ui.spacing_mut().item_spacing.x = 2.0;
         let (rect, _) = ui.allocate_exact_size(egui::vec2(14.0, 12.0), egui::Sense::hover());
         let p = ui.painter();
         let c = rect.center();
@@ -135,7 +140,7 @@ fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool) {
             }
         }
         ui.small(text);
-    };
+    }
     swatch(ui, CURVE, None, "foot distance");
     if corrected {
         swatch(ui, CORRECTED, None, "corrected");
@@ -197,8 +202,14 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let has_cycle = app.computed.as_ref().is_some_and(|c| !c.wrapped);
     let has_corrected = has_cycle;
     let events_for_legend = app.document.as_ref().map(|d| d.events.clone()).unwrap_or_default();
-    ui.horizontal_wrapped(|ui| {
-        legend_ui(ui, &events_for_legend, has_corrected);
+    // The legend wraps in the room the two buttons on the right leave it.
+    ui.horizontal(|ui| {
+        let room = (ui.available_width() - 180.0).max(100.0);
+        ui.allocate_ui_with_layout(
+            egui::vec2(room, 0.0),
+            egui::Layout::left_to_right(egui::Align::Center).with_main_wrap(true),
+            |ui| legend_ui(ui, &events_for_legend, has_corrected),
+        );
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
             if ui.small_button("Whole take").on_hover_text("Show the whole take (A)").clicked() {
                 app.plot.view = None;

@@ -82,8 +82,10 @@ pub struct MeshDraw {
     pub materials: bool,
 }
 
-/// How much of the avatar's tint is laid over its materials.
+/// How much of the avatar's tint is laid over its materials: a little over a texture, more
+/// over a plain material colour (a file's default grey would leave the two avatars alike).
 pub const MATERIAL_TINT: f32 = 0.18;
+pub const PLAIN_MATERIAL_TINT: f32 = 0.4;
 
 /// What a frame draws.
 pub struct Frame<'a> {
@@ -119,8 +121,10 @@ struct GpuPart {
     first_index: u32,
     index_count: u32,
     base: [f32; 4],
-    /// Whether the part has a material of the file's (else it is drawn in the tint alone).
+    /// Whether the part has a material of the file's (else it is drawn in the tint alone),
+    /// and a texture.
     has_material: bool,
+    textured: bool,
     material: wgpu::BindGroup,
 }
 
@@ -529,6 +533,7 @@ impl SkeletonRenderer {
                         index_count: part.index_count,
                         base,
                         has_material: material.is_some(),
+                        textured: texture.is_some(),
                         material: self.material_group(view.as_ref().unwrap_or(&self.white), wrap),
                     }
                 })
@@ -665,7 +670,11 @@ impl SkeletonRenderer {
                 for (a, d) in draws.iter().enumerate() {
                     let slot = entries.len();
                     if slot < MAX_DRAWS && !firsts.is_empty() {
-                        let mix = if d.materials && part.has_material { MATERIAL_TINT } else { 1.0 };
+                        let mix = match (d.materials && part.has_material, part.textured) {
+                            (true, true) => MATERIAL_TINT,
+                            (true, false) => PLAIN_MATERIAL_TINT,
+                            (false, _) => 1.0,
+                        };
                         table[slot] = AvatarUniform {
                             tint: d.tint,
                             base: part.base,

@@ -151,53 +151,56 @@ fn a_repeated_closing_frame_is_not_looped_twice() {
     }
 }
 
-/// A figure standing still whose left foot, planted from 0.4 s to 3.6 s (lifted before and
-/// after), slides 6 cm sideways while planted (the thigh turning about the forward axis), as a
-/// capture's foot shifts under a slow weight change: the foot lock holds it where the capture
-/// has it on every frame (its offset from the capture's, the `foot_lock_offset` figure, near
-/// zero), where a lock that freezes it at its mid-contact position leaves it up to half the
-/// slide away at the contact's ends.
+/// A figure standing still, its left foot planted from 0.4 s to 3.6 s (lifted before and
+/// after); the loop made from it has that foot sliding 6 cm sideways while planted (as a blend
+/// can leave it: the thigh turning about the forward axis). The foot lock holds the foot where
+/// the capture planted it (its `foot_lock_offset` near zero), where a lock that holds it where
+/// the loop has it mid-contact leaves it 3 cm from the capture's plant.
 #[test]
-fn the_foot_lock_holds_a_shifting_planted_foot_where_the_capture_has_it() {
+fn the_foot_lock_holds_a_planted_foot_where_the_capture_planted_it() {
     use cyclify::cyclify::{Anchor, Piece, lock_feet, lock_feet_to};
     use cyclify::kinematics::forward_kinematics;
     use glam::{Quat, Vec3};
     let w = Walker { frames: 120, ..Walker::default() };
-    let skeleton = w.skeleton();
     let dt = 1.0 / w.fps;
-    let (mut rotations, mut translations) = (Vec::new(), Vec::new());
     let smooth = |x: f64| {
         let x = x.clamp(0.0, 1.0);
         x * x * (3.0 - 2.0 * x)
     };
-    for f in 0..w.frames {
-        let t = f as f64 * dt;
-        // Lifted (thigh forward, knee bent) in the first and last 0.4 s.
-        let lift = (1.0 - smooth(t / 0.4)).max(smooth((t - 3.6) / 0.35)) as f32;
-        let slide = (0.067 * smooth((t - 0.4) / 3.2)) as f32;
-        let thigh = Quat::from_rotation_z(slide) * Quat::from_rotation_x(-0.5 * lift);
-        rotations.extend_from_slice(&[Quat::IDENTITY, thigh, Quat::from_rotation_x(1.0 * lift), Quat::IDENTITY]);
-        rotations.extend_from_slice(&[Quat::IDENTITY; 5]);
-        translations.push(Vec3::new(0.0, 0.95, 0.0));
-    }
-    let clip = cyclify::model::Clip::new(skeleton, dt, rotations, translations).unwrap();
-    let poses = forward_kinematics(&clip);
-    let rig = Rig::with_poses(&clip, &poses, &FootChoice::Auto).unwrap();
-    let capture = Piece::cut(&rig, &clip, 0.0, clip.duration_secs()).unwrap();
+    let standing = |slide_rad: f64| {
+        let (mut rotations, mut translations) = (Vec::new(), Vec::new());
+        for f in 0..w.frames {
+            let t = f as f64 * dt;
+            // Lifted (thigh forward, knee bent) in the first and last 0.4 s.
+            let lift = (1.0 - smooth(t / 0.4)).max(smooth((t - 3.6) / 0.35)) as f32;
+            let slide = (slide_rad * smooth((t - 0.4) / 3.2)) as f32;
+            let thigh = Quat::from_rotation_z(slide) * Quat::from_rotation_x(-0.5 * lift);
+            rotations.extend_from_slice(&[Quat::IDENTITY, thigh, Quat::from_rotation_x(lift), Quat::IDENTITY]);
+            rotations.extend_from_slice(&[Quat::IDENTITY; 5]);
+            translations.push(Vec3::new(0.0, 0.95, 0.0));
+        }
+        cyclify::model::Clip::new(w.skeleton(), dt, rotations, translations).unwrap()
+    };
+    let (capture_clip, loop_clip) = (standing(0.0), standing(0.067));
+    let rig = Rig::with_poses(&capture_clip, &forward_kinematics(&capture_clip), &FootChoice::Auto).unwrap();
+    let end = capture_clip.duration_secs();
+    let capture = Piece::cut(&rig, &capture_clip, 0.0, end).unwrap();
+    let looped = Piece::cut(&rig, &loop_clip, 0.0, end).unwrap();
     let foot = rig.body.feet.left;
-    let captured = forward_kinematics(&capture.clip);
-    // The largest ground distance of the left foot from the capture's over its planted frames
-    // (0.6..3.4 s, clear of the eases on and off).
+    let planted = forward_kinematics(&capture.clip).position(60, foot);
+    // The largest ground distance of the left foot from the capture's plant over the frames it
+    // is planted (0.6..3.4 s, clear of the eases on and off).
     let off = |p: &Piece| {
         let q = forward_kinematics(&p.clip);
         ((0.6 / dt) as usize..(3.4 / dt) as usize)
-            .map(|f| rig.ground(q.position(f, foot) - captured.position(f, foot)).length())
+            .map(|f| rig.ground(q.position(f, foot) - planted).length())
             .fold(0f32, f32::max)
     };
-    let held = lock_feet_to(&rig, &capture, &capture, Anchor::World).unwrap();
+    assert!(off(&looped) > 0.05, "the loop's foot slides only {:.3} m", off(&looped));
+    let held = lock_feet_to(&rig, &looped, &capture, Anchor::World).unwrap();
     assert!(held.pins.left.iter().filter(|w| **w >= 0.5).count() > 60, "the planted foot is not held");
-    assert!(off(&held.piece) < 0.003, "held {:.3} m from the capture's foot", off(&held.piece));
-    assert!(held.offset < 0.3, "foot_lock_offset {:.2}% for a foot held on the capture's", held.offset);
-    let frozen = lock_feet(&rig, &capture).unwrap();
-    assert!(off(&frozen) > 0.02, "a foot frozen mid-contact is only {:.3} m from the capture's", off(&frozen));
+    assert!(off(&held.piece) < 0.003, "held {:.3} m from the capture's plant", off(&held.piece));
+    assert!(held.offset < 0.3, "foot_lock_offset {:.2}% for a foot held on the capture's plant", held.offset);
+    let at_loops_own = lock_feet(&rig, &looped).unwrap();
+    assert!(off(&at_loops_own) > 0.02, "held where the loop has it, it is only {:.3} m off", off(&at_loops_own));
 }

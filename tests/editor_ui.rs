@@ -1499,14 +1499,24 @@ fn the_foot_lock_never_moves_a_planted_foot_from_the_capture() {
         }
     }
     h.get_by_label("foot lock");
-    // Forced on, the figure says how far the lock holds the feet from the capture's, and the
-    // bar judges it.
+    // Forced on, every technique's held feet stay within the bar of the capture's plants, and
+    // the table judges the figure against it.
     h.get_by_label("Foot lock").click();
     h.run();
     h.get_by_label("on").click();
     h.run();
-    let f = &h.state().computed.as_ref().unwrap().report.after;
-    assert!(f.foot_lock_offset > 0.0, "the forced lock holds no foot");
+    let c = h.state().computed.as_ref().unwrap();
+    for r in &c.report.results {
+        if let Some(f) = r.figures() {
+            assert!(
+                f.foot_lock_offset <= cyclify::cyclify::FOOT_LOCK_OFFSET_LIMIT,
+                "{}: {:.2}%",
+                r.method.name(),
+                f.foot_lock_offset
+            );
+        }
+    }
+    let f = &c.report.after;
     assert_eq!(f.meets_bar(), f.misses().is_empty());
 }
 

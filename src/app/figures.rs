@@ -160,7 +160,7 @@ pub const ROWS: &[FigureRow] = &[
     FigureRow {
         name: "foot lock",
         unit: "% ht",
-        tip: "Where the foot lock holds a planted foot (leg IK): the largest distance between the held foot and where the capture planted it at the same phase of the cycle, relative to the body, in percent of body height. '-' when no foot is held. The bar: 2% (auto never keeps a lock that moves a foot farther).",
+        tip: "Where the foot lock holds a planted foot (leg IK): the largest distance between the held foot and where the capture planted it (mid-contact, the same phase of the cycle, relative to the body), in percent of body height. '-' when no foot is held. The bar: 2% (auto never keeps a lock that holds a foot farther away).",
         value: |f| if f.foot_lock_offset > 0.0 { f.foot_lock_offset } else { f32::NAN },
         better: Better::Lower,
         bar: Some(|_| FOOT_LOCK_OFFSET_LIMIT),

@@ -1,6 +1,6 @@
 //! Contact-preserving correction: planted feet are pinned by two-bone leg IK where the
 //! capture planted them, so that blending does not make them slide, and how far a held foot
-//! stays from the capture's (`foot_lock_offset`).
+//! stays from the capture's plant (`foot_lock_offset`).
 
 use super::ops::Piece;
 use super::root::GroundTransform;
@@ -31,8 +31,11 @@ pub struct Pins {
     pub right: Vec<f32>,
 }
 
-/// A pin counts as holding its foot from this weight on (the figures measure those frames).
+/// A pin counts as holding its foot from this weight on.
 pub const PINNED: f32 = 0.5;
+
+/// A pin's weight once it has eased on: the frames `foot_lock_offset` measures.
+const FULLY_HELD: f32 = 0.999;
 
 /// How a capture's contact is carried onto a loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -50,20 +53,19 @@ pub enum Anchor {
 pub struct Locked {
     pub piece: Piece,
     pub pins: Pins,
-    /// Over the frames a foot is held ([`PINNED`]) in contacts inside the loop, the largest
-    /// distance across the ground between the held foot and where the capture has that foot
-    /// at the same phase of the cycle (carried by the anchor), percent of body height: what
-    /// `SeamFigures::foot_lock_offset` reports.
+    /// Over the frames a foot is fully held in contacts inside the loop, the largest distance
+    /// across the ground between the held foot and where the capture planted it (carried by
+    /// the anchor), percent of body height: what `SeamFigures::foot_lock_offset` reports (a pin
+    /// the leg cannot reach shows there).
     pub offset: f32,
 }
 
 /// The loop with its feet pinned during contacts, held where `captured` (the raw cut the loop
-/// was made from) has them, carried onto the loop by `anchor`: in a contact inside the loop
-/// the foot goes where the capture's is on each frame of the same phase (still where the
-/// capture's stood still, rolling or shifting where it did, never frozen where it moved); a
-/// contact across the seam, which the loop must close (the capture's cycle need not end where
-/// it began), holds the foot where the loop has it mid-contact. `offset` says how far a held
-/// foot stays from the capture's where the leg cannot reach it.
+/// was made from) planted them, carried onto the loop by `anchor`: in a contact inside the
+/// loop the foot is held where the capture has it on the contact's middle frame (the same
+/// phase of the cycle), not where blending moved it; a contact across the seam, which the loop
+/// must close (the capture's cycle need not end where it began), holds the foot where the loop
+/// has it mid-contact. `offset` says how far a held foot stays from the capture's plant.
 pub fn lock_feet_to(rig: &Rig, piece: &Piece, captured: &Piece, anchor: Anchor) -> Result<Locked, CyclifyError> {
     let (piece, pins, offset) = lock(rig, piece, Some((captured, anchor)))?;
     Ok(Locked { piece, pins, offset })
@@ -160,29 +162,25 @@ fn lock(rig: &Rig, piece: &Piece, captured: Option<(&Piece, Anchor)>) -> Result<
                 }
             });
             // Without a capture, the foot stays where the loop has it mid-contact. With one,
-            // a contact inside the loop is held where the capture has the foot on each frame
-            // (still where the capture's was still, rolling or shifting where it did). One
-            // that runs across the seam has no one place in the capture (its cycle need not
-            // end where it began, and the loop must close it): there the foot stays where
-            // the loop has it mid-contact.
+            // a contact inside the loop holds the foot where the capture planted it (its
+            // position on the contact's middle frame). One that runs across the seam has no
+            // one place in the capture (its cycle need not end where it began, and the loop
+            // must close it): there the foot stays where the loop has it mid-contact.
             let inner = start >= n && end <= 2 * n;
-            let target_at = |f: usize| match &carry {
-                Some(carry) if inner => rig.ground(carry(f)),
-                _ => rig.ground(at(mid, foot)),
-            };
+            let planted = carry.as_ref().filter(|_| inner).map(|carry| carry(mid));
+            let target_ground = rig.ground(planted.unwrap_or_else(|| at(mid, foot)));
             for f in start.max(n)..end.min(2 * n) {
                 let u = ((f - start + 1).min(end - f) as f32 / ramp_frames as f32).min(1.0);
                 let ramp = u * u * (3.0 - 2.0 * u);
                 weights[f - n] = weights[f - n].max(ramp);
                 // The pin in the middle play's frame, carried back onto the loop's own.
-                let pull = turns[1].inverse() * (target_at(f) - rig.ground(at(f, foot)));
+                let pull = turns[1].inverse() * (target_ground - rig.ground(at(f, foot)));
                 let target = poses.position(f - n, foot) + pull * ramp;
                 solve_two_bone(&piece.clip, poses, f - n, hip, knee, foot, target, &mut out[f - n]);
-                if let Some(carry) = &carry
-                    && ramp >= PINNED
-                    && inner
+                if let Some(planted) = planted
+                    && ramp >= FULLY_HELD
                 {
-                    held.push((f - n, foot, carry(f)));
+                    held.push((f - n, foot, planted));
                 }
             }
         }

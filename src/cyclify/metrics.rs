@@ -134,9 +134,10 @@ pub struct SeamFigures {
     /// phase and timing, high for poses the capture never held.
     pub pose_deviation: f32,
     /// Where the foot lock holds a foot (leg IK during contacts inside the loop): the largest
-    /// distance across the ground between the held foot and where the capture has it at the
-    /// same phase of the cycle (relative to the body at the contact's middle; for a cycle that
-    /// stands in place, where it stands), percent of body height; 0 for a loop without a lock.
+    /// distance across the ground between the held foot and where the capture planted it (its
+    /// position mid-contact, the same phase of the cycle, relative to the body there; for a
+    /// cycle that stands in place, where it stands), percent of body height; 0 for a loop
+    /// without a lock.
     pub foot_lock_offset: f32,
 }
 

@@ -30,8 +30,34 @@ pub struct PlotState {
     pressed_on: Option<Option<usize>>,
     /// Where the plot was last drawn (value-to-screen map), for tests that click and drag.
     pub transform: Option<egui_plot::PlotTransform>,
-    /// The value shown while an event is dragged: "left strike 3.142 s, frame 377.0".
+    /// The value shown while an event is dragged: "left strike 3.142 s, frame 377.0", and
+    /// where it was last drawn.
     pub readout: Option<String>,
+    pub readout_rect: Option<egui::Rect>,
+    /// The curves as last drawn, and how many times they were made (the tests and the
+    /// benchmark see that playing reuses them).
+    curves: Option<Curves>,
+    pub curves_made: u64,
+}
+
+/// What the drawn curves were made from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct CurveKey {
+    document: u64,
+    curve: u64,
+    result: u64,
+    span: (u64, u64),
+    columns: usize,
+}
+
+/// The take's curve and the corrected loop's as drawn, and the values they span.
+#[derive(Clone, Debug)]
+struct Curves {
+    key: CurveKey,
+    curve: Vec<[f64; 2]>,
+    corrected: Option<Vec<[f64; 2]>>,
+    ymin: f32,
+    ymax: f32,
 }
 
 pub const LEFT_STRIKE: Color32 = Color32::from_rgb(70, 150, 255);
@@ -69,7 +95,12 @@ fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool) {
         }
     }
     kinds.sort_by_key(|k| k.2);
+    // Each marker with its words, as one item of the wrapping row.
     let swatch = |ui: &mut egui::Ui, color: Color32, shape: Option<MarkerShape>, text: &str| {
+        ui.horizontal(|ui| swatch_item(ui, color, shape, text));
+    };
+    fn swatch_item(ui: &mut egui::Ui, color: Color32, shape: Option<MarkerShape>, text: &str) {
+        ui.spacing_mut().item_spacing.x = 2.0;
         let (rect, _) = ui.allocate_exact_size(egui::vec2(14.0, 12.0), egui::Sense::hover());
         let p = ui.painter();
         let c = rect.center();
@@ -109,7 +140,7 @@ fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool) {
             }
         }
         ui.small(text);
-    };
+    }
     swatch(ui, CURVE, None, "foot distance");
     if corrected {
         swatch(ui, CORRECTED, None, "corrected");
@@ -171,8 +202,14 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let has_cycle = app.computed.as_ref().is_some_and(|c| !c.wrapped);
     let has_corrected = has_cycle;
     let events_for_legend = app.document.as_ref().map(|d| d.events.clone()).unwrap_or_default();
-    ui.horizontal_wrapped(|ui| {
-        legend_ui(ui, &events_for_legend, has_corrected);
+    // The legend wraps in the room the two buttons on the right leave it.
+    ui.horizontal(|ui| {
+        let room = (ui.available_width() - 180.0).max(100.0);
+        ui.allocate_ui_with_layout(
+            egui::vec2(room, 0.0),
+            egui::Layout::left_to_right(egui::Align::Center).with_main_wrap(true),
+            |ui| legend_ui(ui, &events_for_legend, has_corrected),
+        );
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
             if ui.small_button("Whole take").on_hover_text("Show the whole take (A)").clicked() {
                 app.plot.view = None;
@@ -196,26 +233,32 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let cycle = shown.map(|c| (c.report.cycle.start(), c.report.cycle.end()));
     // The corrected loop over the cycle it replaces, stretched to its span (a technique may
     // make the loop a few frames longer or shorter than the cycle), as the playhead maps it.
-    let corrected_curve: Option<(f64, f64, Vec<f32>)> = shown.map(|c| {
-        let (l, r) = (c.rig.body.feet.left, c.rig.body.feet.right);
-        let n = c.report.result.clip.frame_count();
-        let v = (0..n)
-            .map(|k| c.corrected_poses.position(k, l).distance(c.corrected_poses.position(k, r)) / c.rig.body.height)
-            .collect();
-        let step = (c.report.cycle.end() - c.report.cycle.start()) / n.max(1) as f64;
-        (c.report.cycle.start(), step, v)
-    });
     let (lo, hi) = app.plot.view.unwrap_or((0.0, duration));
     let columns = ui.available_width().max(100.0) as usize;
-    let (curve, mut ymin, mut ymax) = decimated(&doc.distance, 0.0, dt, lo, hi, columns);
-    let corrected = corrected_curve.map(|(start, step, v)| {
-        let (pts, a, b) = decimated(&v, start, step, lo, hi, columns);
-        if a.is_finite() && !pts.is_empty() {
-            ymin = ymin.min(a);
-            ymax = ymax.max(b);
-        }
-        pts
-    });
+    // The curves as drawn (at most two points a pixel column) are made once for what is in
+    // view; playing moves only the playhead, so a frame reuses them.
+    let key = CurveKey {
+        document: doc.generation,
+        curve: doc.distance_version,
+        result: app.result_version,
+        span: (lo.to_bits(), hi.to_bits()),
+        columns,
+    };
+    if app.plot.curves.as_ref().is_none_or(|c| c.key != key) {
+        let (curve, mut ymin, mut ymax) = decimated(&doc.distance, 0.0, dt, lo, hi, columns);
+        let corrected = shown.map(|c| corrected_curve(doc, c)).map(|(start, step, v)| {
+            let (pts, a, b) = decimated(&v, start, step, lo, hi, columns);
+            if a.is_finite() && !pts.is_empty() {
+                ymin = ymin.min(a);
+                ymax = ymax.max(b);
+            }
+            pts
+        });
+        app.plot.curves = Some(Curves { key, curve, corrected, ymin, ymax });
+        app.plot.curves_made += 1;
+    }
+    let Some(Curves { curve, corrected, ymin, ymax, .. }) = &app.plot.curves else { return };
+    let (curve, corrected, ymin, ymax) = (curve.as_slice(), corrected.as_deref(), *ymin, *ymax);
     let pad = (0.08 * (ymax - ymin)).max(0.01);
     let (y0, y1) = ((ymin - pad) as f64, (ymax + pad) as f64);
     let points_of = |filter: &dyn Fn(&KeyEvent) -> bool| -> Vec<[f64; 2]> {
@@ -250,9 +293,9 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
                     plot.vline(VLine::new("seam", *x).color(CYCLE).width(1.5).style(LineStyle::dashed_dense()));
                 }
             }
-            plot.line(Line::new("foot distance", PlotPoints::new(curve)).color(CURVE).width(1.5));
+            plot.line(Line::new("foot distance", PlotPoints::new(curve.to_vec())).color(CURVE).width(1.5));
             if let Some(c) = corrected {
-                plot.line(Line::new("corrected", PlotPoints::new(c)).color(CORRECTED).width(1.5));
+                plot.line(Line::new("corrected", PlotPoints::new(c.to_vec())).color(CORRECTED).width(1.5));
             }
             // Strike lines only where they do not crowd the curve (a few pixels apart).
             let px = plot.transform().dpos_dvalue_x();
@@ -313,6 +356,17 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     if (app.document.as_ref().map(|d| d.revision), app.playback.t_secs, app.plot.selected, app.plot.view) != before {
         ui.ctx().request_repaint();
     }
+}
+
+/// The corrected loop's foot distance as the plot draws it: its first time, the time between
+/// its values, and the values (body heights), low-passed as the take's curve is. The loop is
+/// stretched over the cycle it replaces (a technique may make the loop a few frames longer or
+/// shorter than the cycle), as the playhead maps it.
+pub fn corrected_curve(doc: &super::state::Document, c: &super::worker::Computed) -> (f64, f64, Vec<f32>) {
+    let h = doc.body_height;
+    let v: Vec<f32> = c.corrected_distance.iter().map(|d| d / h).collect();
+    let step = (c.report.cycle.end() - c.report.cycle.start()) / v.len().max(1) as f64;
+    (c.report.cycle.start(), step, v)
 }
 
 /// The smoothed foot distance at `t` (nearest frame).
@@ -418,9 +472,20 @@ fn interact(
         let painter =
             ui.ctx().layer_painter(egui::LayerId::new(egui::Order::Tooltip, egui::Id::unique("plot readout")));
         let galley = painter.layout_no_wrap(text.clone(), egui::FontId::proportional(13.0), Color32::WHITE);
-        let rect = egui::Rect::from_min_size(p + egui::vec2(12.0, -26.0), galley.size()).expand(4.0);
+        let mut rect = egui::Rect::from_min_size(p + egui::vec2(12.0, -26.0), galley.size()).expand(4.0);
+        // Inside the window: to the pointer's left near the right edge, below it near the top.
+        let screen = ui.ctx().content_rect();
+        if rect.right() > screen.right() {
+            rect = rect.translate(egui::vec2(p.x - 12.0 - rect.right(), 0.0));
+        }
+        if rect.top() < screen.top() {
+            rect = rect.translate(egui::vec2(0.0, screen.top() - rect.top()));
+        }
         painter.rect_filled(rect, 3.0, Color32::from_black_alpha(210));
         painter.galley(rect.min + egui::vec2(4.0, 4.0), galley, Color32::WHITE);
+        app.plot.readout_rect = Some(rect);
+    } else {
+        app.plot.readout_rect = None;
     }
     let clicked_on = app.plot.pressed_on.flatten();
     if resp.double_clicked() {
@@ -454,16 +519,10 @@ fn interact(
 
 fn add_event(app: &mut EditorApp, t: f64) {
     let Some(doc) = app.document.as_mut() else { return };
-    let before = doc.events.len();
-    doc.add_event(t);
-    if doc.events.len() > before {
-        app.plot.selected =
-            doc.events.iter().position(|e| (e.t_secs - t.clamp(0.0, doc.clip.duration_secs())).abs() < 1e-6);
-        let e = app.plot.selected.map(|i| doc.events[i]);
-        if let Some(e) = e {
-            app.status = format!("added a {} at {:.3} s", style(&e).2, e.t_secs);
-        }
-    }
+    let i = doc.add_event(t);
+    app.plot.selected = Some(i);
+    let e = doc.events[i];
+    app.status = format!("added a {} at {:.3} s", style(&e).2, e.t_secs);
     app.after_event_edit();
 }
 

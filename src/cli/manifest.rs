@@ -169,6 +169,9 @@ pub struct Figures {
     pub laterality: Option<f32>,
     pub laterality_original: Option<f32>,
     pub pose_deviation: f32,
+    /// How far a held foot stays from the capture's plant (percent of body height).
+    #[serde(default)]
+    pub foot_lock_offset: f32,
 }
 
 impl From<&SeamFigures> for Figures {
@@ -191,6 +194,7 @@ impl From<&SeamFigures> for Figures {
             laterality: f.laterality,
             laterality_original: f.laterality_original,
             pose_deviation: f.pose_deviation,
+            foot_lock_offset: f.foot_lock_offset,
         }
     }
 }
@@ -216,6 +220,7 @@ impl Figures {
             laterality: self.laterality,
             laterality_original: self.laterality_original,
             pose_deviation: self.pose_deviation,
+            foot_lock_offset: self.foot_lock_offset,
         }
     }
 }

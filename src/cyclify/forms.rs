@@ -13,8 +13,8 @@
 //! travelling loop, seams included: nothing is removed as a straight line while the heading
 //! is removed as a turn.
 
-use crate::model::Frames as _;
 use super::{CyclifyError, GroundTransform, Piece, Rig, RootMode, RootPose};
+use crate::model::Frames as _;
 use glam::{Quat, Vec3};
 
 /// An axis of the model (the clip's own coordinates: glTF's +Y up, +Z forward; BVH's as the

@@ -17,8 +17,7 @@ fn load(rel: &str) -> cyclify::model::Clip {
 /// `common::GAIT_CLIPS` and those of `bandai-namco/sample/` by the motion kind in their name
 /// (`dataset-N_KIND_STYLE_TAKE.bvh`).
 fn is_gait_clip(rel: &str) -> bool {
-    let kind = rel.strip_prefix("bandai-namco/sample/").and_then(|name| name.split('_').nth(1));
-    common::GAIT_CLIPS.contains(&rel) || kind.is_some_and(|k| ["walk", "run", "dash"].iter().any(|g| k.starts_with(g)))
+    common::is_gait_clip(rel)
 }
 
 /// What a stream of three loops shows when read as plain joint positions: the largest

@@ -6,8 +6,8 @@ mod common;
 
 use common::Walker;
 use cyclify::cyclify::{
-    CycleChoice, Cyclifier, CyclifyError, CyclifyOptions, Method, MotionClass, Piece, Reference, Rig, Take, features,
-    mirror, raw_cut, seam_figures, seam_figures_against,
+    CycleChoice, Cyclifier, CyclifyError, CyclifyOptions, Method, MotionClass, Piece, Reach, Reference, Rig, Take,
+    features, mirror, raw_cut, seam_figures, seam_figures_against,
 };
 use cyclify::events::{EventKind, EventOptions, KeyEvent, Side};
 use cyclify::kinematics::{BodyError, FootChoice};
@@ -237,7 +237,8 @@ fn pose_deviation_is_blind_to_phase_and_sees_poses_the_take_never_held() {
     let (a, b) = (w.strikes()[0].0, w.strikes()[2].0);
     let raw = raw_cut(&rig, &clip, a, b).unwrap();
     let take = Arc::new(Take::new(&features(&rig, &clip)));
-    let reference = Reference::with_take(&rig, &raw, take.clone(), 0, MotionClass::Gait);
+    let reach = Reach::of_features(&rig, &features(&rig, &raw.clip));
+    let reference = Reference::with_take(&rig, &raw, take.clone(), 0, MotionClass::Gait, reach);
     // Loop frames fall between the take's frames: the nearest pose is at most half a frame's
     // change away (mean joint distance is at most the root mean square).
     let between = 100.0 * 0.5 * take.step_p99;
@@ -273,7 +274,7 @@ fn a_clip_that_already_loops_comes_back_unchanged() {
     let r = c.run(&CyclifyOptions::default()).unwrap();
     println!("{}: {}", r.method.name(), r.reason);
     assert_eq!(r.method, Method::Raw, "{}", r.reason);
-    assert!(r.reason.contains("already a clean loop"));
+    assert!(r.reason.contains("the clip is already a loop"), "{}", r.reason);
     assert_eq!(r.result.clip.frame_count(), clip.frame_count());
     for f in 0..clip.frame_count() {
         for j in 0..sk.len() {

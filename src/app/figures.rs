@@ -6,8 +6,8 @@
 use super::EditorApp;
 use super::settings::method_description;
 use crate::cyclify::{
-    FOOT_LOCK_OFFSET_LIMIT, INTERIOR_POP_LIMIT, KEPT_RATIO, Method, RootMode, SeamFigures, TURN_ERROR_LIMIT_DEG,
-    foot_skate_allowed,
+    COVERAGE_LIMIT, FOOT_LOCK_OFFSET_LIMIT, INTERIOR_POP_LIMIT, KEPT_RATIO, Method, PERIOD_LIMIT, RootMode,
+    SeamFigures, TURN_ERROR_LIMIT_DEG, foot_skate_allowed,
 };
 use egui::Color32;
 
@@ -164,6 +164,26 @@ pub const ROWS: &[FigureRow] = &[
         value: |f| if f.foot_lock_offset > 0.0 { f.foot_lock_offset } else { f32::NAN },
         better: Better::Lower,
         bar: Some(|_| FOOT_LOCK_OFFSET_LIMIT),
+        decimals: 2,
+        travel: false,
+    },
+    FigureRow {
+        name: "coverage",
+        unit: "",
+        tip: "How much of the capture's reach the loop covers: for each hand and foot, the part of its fore-aft and sideways range (relative to the root, over the raw cut and half a cycle either side) that the loop's own range overlaps, averaged. 1 = the loop reaches everywhere the capture did; half a stride covers about half. The bar: 0.9.",
+        value: |f| f.coverage,
+        better: Better::Higher,
+        bar: Some(|_| COVERAGE_LIMIT),
+        decimals: 2,
+        travel: false,
+    },
+    FigureRow {
+        name: "period",
+        unit: "×",
+        tip: "The loop's length over the motion's fundamental period (the lag at which its root-relative poses first come back, not mirrored: a step is not a stride). The bar: 0.9. '-' when the motion has no clear period around the cycle.",
+        value: |f| f.period_ratio.unwrap_or(f32::NAN),
+        better: Better::Higher,
+        bar: Some(|_| PERIOD_LIMIT),
         decimals: 2,
         travel: false,
     },

@@ -172,6 +172,15 @@ pub struct Figures {
     /// How far a held foot stays from the capture's plant (percent of body height).
     #[serde(default)]
     pub foot_lock_offset: f32,
+    /// The part of the capture's reach the loop covers, and its length over the motion's period.
+    #[serde(default = "one")]
+    pub coverage: f32,
+    #[serde(default)]
+    pub period_ratio: Option<f32>,
+}
+
+fn one() -> f32 {
+    1.0
 }
 
 impl From<&SeamFigures> for Figures {
@@ -195,6 +204,8 @@ impl From<&SeamFigures> for Figures {
             laterality_original: f.laterality_original,
             pose_deviation: f.pose_deviation,
             foot_lock_offset: f.foot_lock_offset,
+            coverage: f.coverage,
+            period_ratio: f.period_ratio,
         }
     }
 }
@@ -221,6 +232,8 @@ impl Figures {
             laterality_original: self.laterality_original,
             pose_deviation: self.pose_deviation,
             foot_lock_offset: self.foot_lock_offset,
+            coverage: self.coverage,
+            period_ratio: self.period_ratio,
         }
     }
 }

@@ -4,7 +4,7 @@ use super::extract::{Candidate, candidate_cycles, choose_cycle};
 use super::fidelity::Take;
 use super::fidelity::{KEPT_RATIO, Limbs, one_sided};
 use super::metrics::{
-    FOOT_LOCK_OFFSET_LIMIT, FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reference, SeamFigures,
+    FOOT_LOCK_OFFSET_LIMIT, FOOT_SKATE_LIMIT, INTERIOR_POP_LIMIT, MotionClass, Reach, Reference, SeamFigures,
     TURN_ERROR_LIMIT_DEG, figures_but_pose_deviation, foot_skate_allowed, seam_figures_against,
 };
 use super::ops::{Piece, RootBlend, WeightCurve, mirror_frames, sample_clip};
@@ -333,6 +333,9 @@ pub struct Cyclifier {
     /// method: the frames `take_frames` of the clip.
     pub take: Arc<Take>,
     pub take_frames: std::ops::Range<usize>,
+    /// The take's hands and feet (`Reach::limb_ends` of each frame's pose features, frame
+    /// after frame): where `coverage` and `period` look around a cycle.
+    pub limb_track: Arc<Vec<glam::Vec3>>,
 }
 
 impl Cyclifier {
@@ -352,7 +355,7 @@ impl Cyclifier {
         // The usable span and the take are measured while the key events are found: neither
         // needs the other.
         let mut c = Cyclifier::unmeasured(clip.clone(), rig, Vec::new(), false);
-        let (found, (data, (take, take_frames))) = rayon::join(
+        let (found, (data, (take, take_frames, limb_track))) = rayon::join(
             || -> Result<(Vec<KeyEvent>, bool), CyclifyError> {
                 Ok(match events {
                     Some(e) => {
@@ -372,7 +375,7 @@ impl Cyclifier {
         );
         c.data = data;
         (c.events, c.is_gait) = found?;
-        (c.take, c.take_frames) = (take, take_frames);
+        (c.take, c.take_frames, c.limb_track) = (take, take_frames, limb_track);
         let is_gait = c.is_gait;
         if !given && is_gait && candidate_cycles(&c.events).is_empty() {
             let (a, b, _) = c.whole_clip_span_with(&poses);
@@ -432,20 +435,41 @@ impl Cyclifier {
             junction: None,
             take: Arc::new(Take::new(&[])),
             take_frames: 0..0,
+            limb_track: Arc::new(Vec::new()),
         }
     }
 
     fn measure_take(&mut self, poses: &ModelPoses) {
-        (self.take, self.take_frames) = self.take_of(self.data, poses);
+        (self.take, self.take_frames, self.limb_track) = self.take_of(self.data, poses);
     }
 
     /// The pose features of the usable span `data` (seconds), measured, and its frames.
-    fn take_of(&self, data: (f64, f64), poses: &ModelPoses) -> (Arc<Take>, std::ops::Range<usize>) {
+    #[allow(clippy::type_complexity)]
+    fn take_of(
+        &self,
+        data: (f64, f64),
+        poses: &ModelPoses,
+    ) -> (Arc<Take>, std::ops::Range<usize>, Arc<Vec<glam::Vec3>>) {
         let dt = self.clip.frame_time_secs();
         let last = self.clip.frame_count() - 1;
         let first = ((data.0 / dt - 1e-6).ceil().max(0.0) as usize).min(last);
         let end = ((data.1 / dt + 1e-6).floor() as usize).clamp(first, last);
-        (Arc::new(Take::of_poses(&self.rig, &self.clip, poses, first..end + 1)), first..end + 1)
+        let (take, track) = rayon::join(
+            || Arc::new(Take::of_poses(&self.rig, &self.clip, poses, first..end + 1)),
+            || {
+                let ends = Reach::limb_ends(&self.rig);
+                let mut features: Vec<glam::Vec3A> = Vec::new();
+                let mut track = Vec::with_capacity((end + 1 - first) * ends.len());
+                for f in first..=end {
+                    features.clear();
+                    let (r, t) = (self.clip.rotation(f, self.rig.root), self.clip.translation(f, self.rig.root));
+                    self.rig.features_into(poses.frame_positions(f), r, t, &mut features);
+                    track.extend(ends.iter().map(|&j| glam::Vec3::from(features[j])));
+                }
+                Arc::new(track)
+            },
+        );
+        (take, first..end + 1, track)
     }
 
     fn usable_span_with(&self, poses: &crate::kinematics::ModelPoses) -> (f64, f64) {
@@ -643,7 +667,24 @@ impl Cyclifier {
 
     /// Whether a cycle runs between foot strikes (gait) rather than other key events.
     pub fn cycle_is_gait(&self, cycle: &CycleEvents) -> bool {
+        // A gait clip's own wrap is gait too, wherever the clip starts.
         self.events.iter().any(|e| e.kind == EventKind::Strike && (e.t_secs - cycle.start()).abs() < 1e-6)
+            || (self.is_gait && {
+                let own = self.own_wrap_span();
+                (cycle.start() - own.0).abs() < 1e-6 && (cycle.end() - own.1).abs() < 1e-6
+            })
+    }
+
+    /// The span of the clip's own wrap (seconds): the whole clip (a closing frame that repeats
+    /// the first pose dropped), or for a clip taken as a loop its first play.
+    fn own_wrap_span(&self) -> (f64, f64) {
+        match self.junction {
+            Some(j) => (0.0, j),
+            None => {
+                let (a, b, _) = self.whole_clip_span();
+                (a, b)
+            }
+        }
     }
 
     /// The category scores of a cycle.
@@ -755,14 +796,7 @@ impl Cyclifier {
     /// on it when it meets the whole bar, `None` otherwise. An authored loop comes back whole
     /// and unchanged. Not tried for a clip longer than [`MAX_WHOLE_CLIP_SECS`].
     fn own_wrap(&self, options: &CyclifyOptions) -> Option<CyclifyReport> {
-        let (a, b) = match self.junction {
-            // A clip taken as a loop: its first play.
-            Some(j) => (0.0, j),
-            None => {
-                let (a, b, _) = self.whole_clip_span();
-                (a, b)
-            }
-        };
+        let (a, b) = self.own_wrap_span();
         if b - a > MAX_WHOLE_CLIP_SECS + 1e-9 || self.long_enough(a, b).is_err() {
             return None;
         }
@@ -793,7 +827,9 @@ impl Cyclifier {
         let class = if self.cycle_is_gait(cycle) { MotionClass::Gait } else { MotionClass::Other };
         let take_start =
             ((cycle.start() / self.clip.frame_time_secs()).round() as usize).saturating_sub(self.take_frames.start);
-        Reference::with_take(&self.rig, raw, self.take.clone(), take_start, class)
+        let reach =
+            Reach::around(&self.rig, &self.limb_track, take_start, raw.clip.frame_count(), self.clip.frame_time_secs());
+        Reference::with_take(&self.rig, raw, self.take.clone(), take_start, class, reach)
     }
 
     /// [`Cyclifier::run`] on one cycle.

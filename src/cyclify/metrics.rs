@@ -72,6 +72,16 @@ pub const FOOT_SKATE_FLOOR: f32 = 2e-5;
 /// 1.75 m).
 pub const FOOT_LOCK_OFFSET_LIMIT: f32 = 2.0;
 
+/// The least `coverage` of a faithful loop (spec section 8): a loop whose hands and feet reach
+/// less than this of where the capture's reach around the cycle leaves part of the motion out
+/// (half a stride covers about half of a foot's fore-aft range).
+pub const COVERAGE_LIMIT: f32 = 0.9;
+/// The least length of a faithful loop as a fraction of the motion's fundamental period.
+pub const PERIOD_LIMIT: f32 = 0.9;
+/// A limb end's range on an axis smaller than this (body heights) around the cycle is not
+/// counted in `coverage`: a hand that hangs still has no reach a loop could miss.
+pub const COVERAGE_FLOOR: f32 = 0.05;
+
 /// The most foot skate a loop may have given the original's.
 pub fn foot_skate_allowed(original: f32) -> f32 {
     FOOT_SKATE_LIMIT * original.max(FOOT_SKATE_FLOOR)
@@ -139,9 +149,36 @@ pub struct SeamFigures {
     /// cycle that stands in place, where it stands), percent of body height; 0 for a loop
     /// without a lock.
     pub foot_lock_offset: f32,
+    /// How much of the capture's reach around the cycle the loop covers (spec section 8): for
+    /// each hand and foot, its position in the root's heading frame has a range on each
+    /// horizontal axis around the cycle (what one period of the capture reaches over the raw
+    /// cut and half a cycle either side, [`Reach::around`]); the part of those ranges the
+    /// loop's own ranges overlap, each range weighing by its length (ranges under
+    /// [`COVERAGE_FLOOR`] not counted; 1 when none is counted). 1 = the loop reaches everywhere
+    /// the capture did.
+    pub coverage: f32,
+    /// The loop's length over the motion's fundamental period (the lag of the first strong
+    /// dip of the distance between root-relative poses around the cycle, not mirrored: a
+    /// step is not a stride); `None` when the motion has no such period there.
+    pub period_ratio: Option<f32>,
 }
 
 impl SeamFigures {
+    /// Whether `coverage` is held to its limit: for gait, and for any motion with a period
+    /// around the cycle. A gesture with no period (from rest to rest, a single kick) is one
+    /// whole motion whatever it reaches, and loops that spread its seam shrink its reach a
+    /// little at the ends: its coverage is shown, not held to the bar.
+    pub fn coverage_counts(&self) -> bool {
+        self.class == MotionClass::Gait || self.period_ratio.is_some()
+    }
+
+    /// Whether the loop holds a whole period of the motion (spec section 8): `period_ratio`
+    /// and, where it counts, `coverage` at their limits.
+    pub fn whole_period(&self) -> bool {
+        (!self.coverage_counts() || self.coverage >= COVERAGE_LIMIT)
+            && self.period_ratio.is_none_or(|r| r >= PERIOD_LIMIT)
+    }
+
     /// Whether the side that leads a one-sided motion still leads it (true when there is none).
     pub fn laterality_kept(&self) -> bool {
         self.laterality.is_none_or(|r| r >= KEPT_RATIO)
@@ -155,6 +192,7 @@ impl SeamFigures {
             && self.laterality_kept()
             && self.pose_deviation <= self.class.pose_deviation_limit()
             && self.foot_lock_offset <= FOOT_LOCK_OFFSET_LIMIT
+            && self.whole_period()
     }
 
     /// Whether the seam is invisible and the feet do not slide more than in the original:
@@ -190,6 +228,12 @@ impl SeamFigures {
         if self.foot_lock_offset > FOOT_LOCK_OFFSET_LIMIT {
             out.push(format!("foot lock offset {:.1}% > {FOOT_LOCK_OFFSET_LIMIT}%", self.foot_lock_offset));
         }
+        if self.coverage_counts() && self.coverage < COVERAGE_LIMIT {
+            out.push(format!("coverage {:.2} < {COVERAGE_LIMIT}", self.coverage));
+        }
+        if let Some(r) = self.period_ratio.filter(|r| *r < PERIOD_LIMIT) {
+            out.push(format!("period {r:.2} < {PERIOD_LIMIT} (part of a cycle)"));
+        }
         if self.step_ratio > self.class.step_limit() {
             out.push(format!("step {:.2} > {}", self.step_ratio, self.class.step_limit()));
         }
@@ -204,7 +248,7 @@ impl SeamFigures {
 
     /// The header of [`SeamFigures::table_row`].
     pub const TABLE_HEADER: &'static str = "method         step   accel  jointstep deviation skate/orig   range  delta    yaw \
-         |   pop  iaccel   turn  lateral  posedev  lockoff  bar";
+         |   pop  iaccel   turn  lateral  posedev  lockoff  cover period  bar";
 
     /// One line of the `cyclify loop` and `cyclify report` tables: the seam figures, then the
     /// fidelity figures (laterality as loop/raw ratio of the busy side, `-` when no limb is
@@ -215,7 +259,7 @@ impl SeamFigures {
             _ => "-".to_string(),
         };
         format!(
-            "{name:<12} {:>7.2} {:>7.2} {:>7.2} {:>7.2}% {:>6.3}/{:<6.3} {:>5.0}% {:>6.2} {:>6.1} | {:>5.2} {:>7.2} {:>6.1} {:>8} {:>7.2}% {:>7.2}%  {}",
+            "{name:<12} {:>7.2} {:>7.2} {:>7.2} {:>7.2}% {:>6.3}/{:<6.3} {:>5.0}% {:>6.2} {:>6.1} | {:>5.2} {:>7.2} {:>6.1} {:>8} {:>7.2}% {:>7.2}% {:>6.2} {:>6}  {}",
             self.step_ratio,
             self.accel_ratio,
             self.max_joint_step_ratio,
@@ -231,12 +275,14 @@ impl SeamFigures {
             lateral,
             self.pose_deviation,
             self.foot_lock_offset,
+            self.coverage,
+            self.period_ratio.map_or("-".to_string(), |r| format!("{r:.2}")),
             if self.meets_bar() { "yes" } else { "no" }
         )
     }
 
     /// The columns of `cyclify report --csv`, in the order of [`SeamFigures::csv_values`].
-    pub const CSV_COLUMNS: [&'static str; 20] = [
+    pub const CSV_COLUMNS: [&'static str; 22] = [
         "class",
         "step_ratio",
         "accel_ratio",
@@ -255,6 +301,8 @@ impl SeamFigures {
         "laterality_original",
         "pose_deviation_pct",
         "foot_lock_offset_pct",
+        "coverage",
+        "period_ratio",
         "keeps_fidelity",
         "meets_bar",
     ];
@@ -262,7 +310,7 @@ impl SeamFigures {
     /// Every figure as a number, in the order of [`SeamFigures::CSV_COLUMNS`] without the class
     /// and the two verdicts (0 for a laterality that does not apply): for comparing two loops
     /// figure by figure.
-    pub fn values(&self) -> [f32; 17] {
+    pub fn values(&self) -> [f32; 19] {
         [
             self.step_ratio,
             self.accel_ratio,
@@ -281,6 +329,8 @@ impl SeamFigures {
             self.laterality_original.unwrap_or(0.0),
             self.pose_deviation,
             self.foot_lock_offset,
+            self.coverage,
+            self.period_ratio.unwrap_or(0.0),
         ]
     }
 
@@ -294,6 +344,8 @@ impl SeamFigures {
         out.push(opt(self.laterality_original));
         out.push(self.pose_deviation.to_string());
         out.push(self.foot_lock_offset.to_string());
+        out.push(self.coverage.to_string());
+        out.push(opt(self.period_ratio));
         out.push((self.keeps_fidelity() as u8).to_string());
         out.push((self.meets_bar() as u8).to_string());
         out
@@ -334,6 +386,8 @@ pub struct Reference {
     one_sided: Vec<(usize, bool, f32)>,
     /// The take frame where the raw cut starts (where the nearest-pose search starts).
     take_start: usize,
+    /// The capture's reach around the cycle and the motion's period there.
+    reach: Reach,
 }
 
 impl Reference {
@@ -341,11 +395,20 @@ impl Reference {
     pub fn new(rig: &Rig, original: &Piece) -> Reference {
         let features = features(rig, &original.clip);
         let take = Arc::new(Take::new(&features));
-        Reference::with_take(rig, original, take, 0, MotionClass::Other)
+        let reach = Reach::of_features(rig, &features);
+        Reference::with_take(rig, original, take, 0, MotionClass::Other, reach)
     }
 
     /// The raw cut `original`, cut from `take` at frame `take_start`, held to `class`'s bar.
-    pub fn with_take(rig: &Rig, original: &Piece, take: Arc<Take>, take_start: usize, class: MotionClass) -> Reference {
+    /// `reach` is the capture's reach around the cycle ([`Reach::around`]).
+    pub fn with_take(
+        rig: &Rig,
+        original: &Piece,
+        take: Arc<Take>,
+        take_start: usize,
+        class: MotionClass,
+        reach: Reach,
+    ) -> Reference {
         let features = features(rig, &original.clip);
         let limbs = Limbs::of(rig);
         let one_sided = one_sided(&limbs.speeds(&features, original.clip.frame_time_secs()));
@@ -362,6 +425,7 @@ impl Reference {
             limbs,
             one_sided,
             take_start,
+            reach,
         }
     }
 
@@ -532,6 +596,8 @@ pub(crate) fn figures_but_pose_deviation(
         laterality_original: fidelity.laterality_original,
         pose_deviation: 0.0,
         foot_lock_offset: 0.0,
+        coverage: reference.reach.coverage(&fa),
+        period_ratio: reference.reach.period_secs.map(|p| (n as f64 * looped.clip.frame_time_secs()) as f32 / p),
     };
     (figures, fa)
 }
@@ -627,4 +693,185 @@ fn joint_range(looped: &Clip, original: &JointRanges) -> (f32, f32) {
         }
     }
     (ok as f32 / total.max(1) as f32, worst)
+}
+
+/// Where the hands and feet reach around a cycle, and the motion's fundamental period there:
+/// what `coverage` and `period_ratio` measure a loop against (spec section 8).
+///
+/// # Invariants
+/// `ranges` holds one entry per limb end of [`Limbs::of`] (hands, then feet; left, then
+/// right), each the `(lowest, highest)` coordinate on the two horizontal axes of the heading
+/// frame ([`Reach::axes`]), in body heights.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Reach {
+    limb_ends: Vec<usize>,
+    axes: [Vec3; 2],
+    ranges: Vec<[(f32, f32); 2]>,
+    /// The motion's fundamental period (seconds) around the cycle, when it has one.
+    pub period_secs: Option<f32>,
+}
+
+impl Reach {
+    /// The horizontal axes of the heading frame: the rig's forward and its lateral.
+    pub fn axes(rig: &Rig) -> [Vec3; 2] {
+        let forward = (rig.reference_forward - rig.up * rig.reference_forward.dot(rig.up)).normalize_or(Vec3::X);
+        [forward, rig.up.cross(forward).normalize_or(Vec3::Z)]
+    }
+
+    /// The limb ends' indices among the rig's body joints (as pose features hold them).
+    pub fn limb_ends(rig: &Rig) -> Vec<usize> {
+        Limbs::of(rig).pairs.iter().flat_map(|&(_, l, r)| [l, r]).collect()
+    }
+
+    /// The reach of the frames `features` themselves (a raw cut as its own take), with no
+    /// period.
+    pub fn of_features(rig: &Rig, features: &[Vec<Vec3>]) -> Reach {
+        let limb_ends = Reach::limb_ends(rig);
+        let axes = Reach::axes(rig);
+        let track: Vec<Vec3> = features.iter().flat_map(|f| limb_ends.iter().map(move |&j| f[j])).collect();
+        let ranges = ranges_of(&track, limb_ends.len(), &axes);
+        Reach { limb_ends, axes, ranges, period_secs: None }
+    }
+
+    /// The reach around the cycle of `cycle` frames that starts at frame `start` of `track`
+    /// (the take's limb ends, [`Reach::limb_ends`] of every pose feature frame, `ends` a
+    /// frame). The motion's period is found first, over a window of two and a half cycles (and
+    /// at least 1.5 s) either side of the cycle's middle. The reach is what one period of the
+    /// capture covers there: over the raw cut and half a cycle either side, the ranges of
+    /// every stretch as long as the cycle or the period (the longer), their median (so motion
+    /// that changes around a cycle extracted from a long take does not count as reach the
+    /// cycle misses).
+    pub fn around(rig: &Rig, track: &[Vec3], start: usize, cycle: usize, frame_time_secs: f64) -> Reach {
+        let limb_ends = Reach::limb_ends(rig);
+        let axes = Reach::axes(rig);
+        let k = limb_ends.len().max(1);
+        let frames = track.len() / k;
+        if frames == 0 || limb_ends.is_empty() || cycle == 0 {
+            return Reach { limb_ends, axes, ranges: Vec::new(), period_secs: None };
+        }
+        let middle = start + cycle / 2;
+        let half = ((2.5 * cycle as f64).max(1.5 / frame_time_secs)).round() as usize;
+        // A window the take cuts at one end reaches as far again at the other.
+        let wa = middle.saturating_sub(half + (middle + half).saturating_sub(frames)).min(frames - 1);
+        let wb = (wa + 2 * half).min(frames);
+        let period = fundamental_period(&track[wa * k..wb.max(wa + 1) * k], k);
+        // The stretches: as long as a period (or the cycle, when longer), starting anywhere
+        // from half a cycle before the cut to where they end half a cycle after it.
+        let length = cycle.max(period.unwrap_or(0)).min(frames);
+        let first = start.saturating_sub(cycle / 2);
+        let last_start = (start + cycle + cycle / 2).saturating_sub(length).max(first).min(frames - length);
+        let first = first.min(last_start);
+        let count = (last_start - first + 1).min(33);
+        let mut per_stretch: Vec<Vec<[(f32, f32); 2]>> = Vec::with_capacity(count);
+        for i in 0..count {
+            let a = first + if count > 1 { i * (last_start - first) / (count - 1) } else { 0 };
+            per_stretch.push(ranges_of(&track[a * k..(a + length) * k], k, &axes));
+        }
+        let median = |mut v: Vec<f32>| -> f32 {
+            v.sort_by(f32::total_cmp);
+            v[v.len() / 2]
+        };
+        let ranges = (0..k)
+            .map(|e| {
+                let axis = |x: usize| {
+                    let lo = median(per_stretch.iter().map(|r| r[e][x].0).collect());
+                    let hi = median(per_stretch.iter().map(|r| r[e][x].1).collect());
+                    (lo, hi.max(lo))
+                };
+                [axis(0), axis(1)]
+            })
+            .collect();
+        let period_secs = period.map(|lag| (lag as f64 * frame_time_secs) as f32);
+        Reach { limb_ends, axes, ranges, period_secs }
+    }
+
+    /// The part of these ranges a loop with pose features `features` covers (see
+    /// [`SeamFigures::coverage`]).
+    pub fn coverage(&self, features: &[Vec<Vec3>]) -> f32 {
+        let track: Vec<Vec3> = features.iter().flat_map(|f| self.limb_ends.iter().map(move |&j| f[j])).collect();
+        let own = ranges_of(&track, self.limb_ends.len(), &self.axes);
+        // Each range weighs by its length: the part of the whole reach the loop covers.
+        let (mut covered, mut total) = (0f32, 0f32);
+        for (o, l) in self.ranges.iter().zip(&own) {
+            for axis in 0..2 {
+                let ((lo, hi), (a, b)) = (o[axis], l[axis]);
+                if hi - lo < COVERAGE_FLOOR {
+                    continue;
+                }
+                covered += (hi.min(b) - lo.max(a)).clamp(0.0, hi - lo);
+                total += hi - lo;
+            }
+        }
+        if total <= 0.0 { 1.0 } else { covered / total }
+    }
+}
+
+/// Per limb end (`k` a frame in `track`), the range of its coordinate on each axis.
+fn ranges_of(track: &[Vec3], k: usize, axes: &[Vec3; 2]) -> Vec<[(f32, f32); 2]> {
+    let mut out = vec![[(f32::INFINITY, f32::NEG_INFINITY); 2]; k];
+    for frame in track.chunks_exact(k.max(1)) {
+        for (r, p) in out.iter_mut().zip(frame) {
+            for axis in 0..2 {
+                let v = p.dot(axes[axis]);
+                r[axis] = (r[axis].0.min(v), r[axis].1.max(v));
+            }
+        }
+    }
+    for r in &mut out {
+        for axis in r.iter_mut() {
+            if axis.0 > axis.1 {
+                *axis = (0.0, 0.0);
+            }
+        }
+    }
+    out
+}
+
+/// The least distance (body heights) a pose must move, at some lag, for the motion to have a
+/// period: stiller motion has none.
+const PERIOD_MOTION_FLOOR: f32 = 0.02;
+/// Frames sampled per lag of the self-similarity: enough for a stable mean.
+const PERIOD_SAMPLES: usize = 256;
+
+/// The fundamental period of `track` (frames of `k` limb ends), in frames: the lag of the
+/// first strong dip of the mean distance between poses that far apart (the mean over a third
+/// of the window or more), a dip at least half way down from the highest distance before it;
+/// `None` when there is none (too still, too short, or no repetition).
+fn fundamental_period(track: &[Vec3], k: usize) -> Option<usize> {
+    let frames = track.len() / k.max(1);
+    if k == 0 || frames < 8 {
+        return None;
+    }
+    let pose = |f: usize| &track[f * k..(f + 1) * k];
+    let distance = |lag: usize| -> f32 {
+        let pairs = frames - lag;
+        let every = pairs.div_ceil(PERIOD_SAMPLES).max(1);
+        let (mut sum, mut n) = (0f32, 0usize);
+        for t in (0..pairs).step_by(every) {
+            sum += pose(t).iter().zip(pose(t + lag)).map(|(a, b)| a.distance(*b)).sum::<f32>() / k as f32;
+            n += 1;
+        }
+        sum / n.max(1) as f32
+    };
+    let last = frames - frames / 3;
+    let d: Vec<f32> = (0..=last).map(distance).collect();
+    let mut highest = 0f32;
+    let mut lag = 1;
+    while lag < d.len() {
+        highest = highest.max(d[lag]);
+        if highest >= PERIOD_MOTION_FLOOR && d[lag] <= 0.5 * highest {
+            // The bottom of this dip: the least distance before it climbs back above half.
+            let mut best = lag;
+            while lag + 1 < d.len() && d[lag + 1] <= 0.5 * highest {
+                lag += 1;
+                if d[lag] < d[best] {
+                    best = lag;
+                }
+            }
+            // A dip cut by the window's end is not known to be a dip.
+            return (lag + 1 < d.len()).then_some(best);
+        }
+        lag += 1;
+    }
+    None
 }

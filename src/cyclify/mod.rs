@@ -27,9 +27,9 @@ pub use fidelity::{KEPT_RATIO, Limbs, NEAREST_TOLERANCE, POSE_SAMPLES, Take};
 pub use footlock::{Anchor, Locked, PINNED, Pins, lock_feet, lock_feet_to};
 pub use forms::{Facing, RootForm, RootSplit, figures_in_form};
 pub use metrics::{
-    Changes, FOOT_LOCK_OFFSET_LIMIT, FOOT_SKATE_FLOOR, FOOT_SKATE_LIMIT, Fidelity, INTERIOR_POP_LIMIT, MotionClass,
-    Reference, SeamFigures, TURN_ERROR_LIMIT_DEG, features, features_with, foot_skate, foot_skate_allowed,
-    seam_figures, seam_figures_against,
+    COVERAGE_FLOOR, COVERAGE_LIMIT, Changes, FOOT_LOCK_OFFSET_LIMIT, FOOT_SKATE_FLOOR, FOOT_SKATE_LIMIT, Fidelity,
+    INTERIOR_POP_LIMIT, MotionClass, PERIOD_LIMIT, Reach, Reference, SeamFigures, TURN_ERROR_LIMIT_DEG, features,
+    features_with, foot_skate, foot_skate_allowed, seam_figures, seam_figures_against,
 };
 pub use ops::{
     Piece, RootBlend, Segment, TimeWarp, WeightCurve, append, mirror, mirror_events, mirror_frames, resample,

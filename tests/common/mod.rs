@@ -40,6 +40,14 @@ pub fn all_shared_clips() -> Vec<PathBuf> {
 
 /// The walks, runs, dashes and walk-backs among the shared clips (by their SOURCES.md
 /// descriptions), relative to the clip folder.
+/// Whether a shared clip (path relative to the shared folder) is a gait clip: one of
+/// [`GAIT_CLIPS`], or a `bandai-namco/sample/` clip whose motion kind (`dataset-N_KIND_...`) is
+/// a walk, run or dash.
+pub fn is_gait_clip(rel: &str) -> bool {
+    let kind = rel.strip_prefix("bandai-namco/sample/").and_then(|name| name.split('_').nth(1));
+    GAIT_CLIPS.contains(&rel) || kind.is_some_and(|k| ["walk", "run", "dash"].iter().any(|g| k.starts_with(g)))
+}
+
 pub const GAIT_CLIPS: &[&str] = &[
     "animation-toolkit/cmu-style-loops/142_08_EDIT_LOOP.bvh",
     "animation-toolkit/cmu-style-loops/AverageWalk_LOOP.bvh",

@@ -962,6 +962,8 @@ pub fn batch(
         );
     }
     std::fs::create_dir_all(outdir).map_err(|cause| FileError::Io { path: outdir.to_owned(), cause })?;
+    // Every output is renamed into place whole; the disk is synced once, at the end.
+    let syncs = crate::io::DeferredSyncs::start();
     let page_dir = detail_dir(&outdir.join(PAGE_NAME));
     let interrupted = outdir.join(super::manifest::JOURNAL_NAME).exists();
     let mut manifest = Manifest::load(outdir)?;
@@ -1141,8 +1143,10 @@ pub fn batch(
         // What was finished is in the journal; the next run resumes from it.
         return Err(e);
     }
-    manifest.save(outdir)?;
     super::page::write_batch_page(outdir, &manifest)?;
+    syncs.finish(outdir)?;
+    // The manifest last, synced itself: it describes only outputs already on disk.
+    manifest.save(outdir)?;
     Ok((manifest, counts, problems))
 }
 

@@ -463,16 +463,24 @@ impl AtomicFile {
     }
 
     /// Flushes, syncs and renames the temporary file over the target (and syncs the folder,
-    /// so that the rename itself is on disk before anything written after it).
+    /// so that the rename itself is on disk before anything written after it). While a
+    /// [`DeferredSyncs`] is held, the syncs wait for it: the rename is as atomic (a reader or
+    /// an interrupted process sees the old file or the new one), only the trip to the disk is
+    /// made once for many files.
     pub fn commit(mut self) -> Result<(), FileError> {
         let Some(writer) = self.file.take() else { return Ok(()) };
         let file = writer.into_inner().map_err(|e| self.io_err(e.into_error()))?;
-        file.sync_all().map_err(|e| self.io_err(e))?;
+        let sync = DEFERRED_SYNCS.load(Ordering::Relaxed) == 0;
+        if sync {
+            file.sync_all().map_err(|e| self.io_err(e))?;
+        }
         drop(file);
         std::fs::rename(&self.temp, &self.target).map_err(|e| self.io_err(e))?;
         self.committed = true;
         deregister(&self.temp);
-        sync_folder(parent_dir(&self.target));
+        if sync {
+            sync_folder(parent_dir(&self.target));
+        }
         Ok(())
     }
 
@@ -481,6 +489,48 @@ impl AtomicFile {
         self.target = output_target(path)?;
         self.path = path.to_owned();
         self.commit()
+    }
+}
+
+/// How many [`DeferredSyncs`] are held.
+static DEFERRED_SYNCS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// While held, [`AtomicFile::commit`] renames without syncing; [`DeferredSyncs::finish`] then
+/// syncs the file system of a folder once, for every file written in the meantime (what a
+/// batch of thousands of small outputs wants: one trip to the disk instead of two a file).
+/// Dropped without `finish` (an error), the syncs are simply no longer deferred.
+pub struct DeferredSyncs {
+    done: bool,
+}
+
+impl DeferredSyncs {
+    pub fn start() -> DeferredSyncs {
+        DEFERRED_SYNCS.fetch_add(1, Ordering::Relaxed);
+        DeferredSyncs { done: false }
+    }
+
+    /// Syncs the file system that holds `dir` (every file written there, renames included).
+    pub fn finish(mut self, dir: &Path) -> Result<(), FileError> {
+        self.release();
+        let d = File::open(dir).map_err(|cause| FileError::Io { path: dir.to_owned(), cause })?;
+        #[cfg(target_os = "linux")]
+        rustix::fs::syncfs(&d).map_err(|e| FileError::Io { path: dir.to_owned(), cause: e.into() })?;
+        #[cfg(not(target_os = "linux"))]
+        d.sync_all().map_err(|cause| FileError::Io { path: dir.to_owned(), cause })?;
+        Ok(())
+    }
+
+    fn release(&mut self) {
+        if !self.done {
+            self.done = true;
+            DEFERRED_SYNCS.fetch_sub(1, Ordering::Relaxed);
+        }
+    }
+}
+
+impl Drop for DeferredSyncs {
+    fn drop(&mut self) {
+        self.release();
     }
 }
 

@@ -212,6 +212,7 @@ fn tube_mesh(clip: &Clip, triangles: usize) -> SkinnedMesh {
         name: "skin".into(),
         base_color: [0.9, 0.85, 0.8, 1.0],
         base_color_texture: Some(Arc::new(texture)),
+        ..Material::default()
     };
     SkinnedMesh::new("tubes".into(), sk, positions, normals, joints, weights, indices, inverse_bind)
         .unwrap()

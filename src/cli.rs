@@ -661,8 +661,12 @@ fn run_info(input: &std::path::Path, read: &ReadArgs) -> Result<()> {
             );
         }
     }
-    for (name, vertices, triangles) in &file.meshes {
-        println!("mesh '{}': {vertices} vertices, {triangles} triangles", escaped(name));
+    for m in &file.meshes {
+        let kind = match &m.rigid_under {
+            Some(joint) => format!("rigid under '{}'", escaped(joint)),
+            None => "skinned".to_string(),
+        };
+        println!("mesh '{}': {kind}, {} vertices, {} triangles", escaped(&m.name), m.vertices, m.triangles);
     }
     Ok(())
 }

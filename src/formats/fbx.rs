@@ -8,7 +8,10 @@
 //! is the bind pose (skin clusters, else the file's bind pose, else the nodes' static
 //! transforms), and the clip is in the BVH convention (see `scene.rs`).
 
-use super::gltf::{AnimationChoice, AnimationInfo, MAX_JOINT_SAMPLES, SceneReadOptions, SceneSummary, smooth_normals};
+use super::gltf::{
+    AnimationChoice, AnimationInfo, MAX_JOINT_SAMPLES, MeshSummary, SceneReadOptions, SceneSummary, smooth_normals,
+};
+pub use super::material::FbxResolver;
 use super::scene::{Forest, NodeSkeleton, joint_name, key_interval, leaf_tips};
 use crate::model::{Clip, INFLUENCES, MeshError, ModelError, SkinnedMesh};
 use crate::text::escaped;
@@ -107,9 +110,16 @@ fn transform(t: &ufbx::Transform) -> DMat4 {
     )
 }
 
-/// Reads an FBX file from its bytes.
+/// Reads an FBX file from its bytes; textures not embedded in it are left out (see
+/// [`read_fbx_with`]).
 pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, FbxError> {
-    match read(bytes, options, false)? {
+    read_fbx_with(bytes, options, &mut |_| Err("the file was read without its folder".into()))
+}
+
+/// Reads an FBX file from its bytes; `resolve` reads a texture's file that is not embedded
+/// (called with the names the texture gives, see `material::fbx_texture_names`).
+pub fn read_fbx_with(bytes: &[u8], options: &SceneReadOptions, resolve: &mut FbxResolver) -> Result<FbxFile, FbxError> {
+    match read(bytes, options, false, resolve)? {
         Read::File(f) => Ok(*f),
         Read::Summary(_) => unreachable!("a file is read whole unless its summary is asked for"),
     }
@@ -118,7 +128,7 @@ pub fn read_fbx(bytes: &[u8], options: &SceneReadOptions) -> Result<FbxFile, Fbx
 /// [`read_fbx`]'s checks and what `cyclify info` says (see [`SceneSummary`]), without sampling
 /// the take or reading the meshes' vertices (their control points are counted).
 pub fn read_fbx_summary(bytes: &[u8], options: &SceneReadOptions) -> Result<SceneSummary, FbxError> {
-    match read(bytes, options, true)? {
+    match read(bytes, options, true, &mut |_| Err("not read for a summary".into()))? {
         Read::Summary(s) => Ok(s),
         Read::File(f) => Ok(SceneSummary {
             frames: f.clip.frame_count(),
@@ -126,7 +136,7 @@ pub fn read_fbx_summary(bytes: &[u8], options: &SceneReadOptions) -> Result<Scen
             joints: f.clip.skeleton().len(),
             animations: f.animations,
             animation: f.animation,
-            meshes: f.meshes.iter().map(|m| (m.name.clone(), m.positions().len(), m.triangle_count())).collect(),
+            meshes: f.meshes.iter().map(|m| MeshSummary::of(m, f.clip.skeleton())).collect(),
             warnings: f.warnings,
         }),
     }
@@ -137,7 +147,7 @@ enum Read {
     Summary(SceneSummary),
 }
 
-fn read(bytes: &[u8], options: &SceneReadOptions, summary: bool) -> Result<Read, FbxError> {
+fn read(bytes: &[u8], options: &SceneReadOptions, summary: bool, resolve: &mut FbxResolver) -> Result<Read, FbxError> {
     if bytes.is_empty() {
         return Err(FbxError::Parse("the file is empty".into()));
     }
@@ -218,6 +228,26 @@ fn read(bytes: &[u8], options: &SceneReadOptions, summary: bool) -> Result<Read,
     let parent: Vec<Option<usize>> = (0..node_count)
         .map(|i| scene.nodes[i].parent.as_ref().map(|p| index_of(p)).filter(|p| *p < node_count))
         .collect();
+    // A mesh without a skin deformer below a bone (a rigid part, a prop in a hand) moves with
+    // its parent, which joins the skeleton.
+    let unskinned_mesh = |n: &ufbx::Node| n.mesh.as_ref().is_some_and(|m| m.skin_deformers.is_empty());
+    let mut rigid_parents = Vec::new();
+    for node in scene.nodes.iter().filter(|n| unskinned_mesh(n)) {
+        let Some(p) = parent[index_of(node)] else { continue };
+        let mut at = Some(p);
+        let mut steps = 0;
+        while let Some(a) = at
+            && steps <= node_count
+        {
+            if bones.contains(&a) {
+                rigid_parents.push(p);
+                break;
+            }
+            at = parent[a];
+            steps += 1;
+        }
+    }
+    bones.extend(rigid_parents);
     let children: Vec<Vec<usize>> = (0..node_count)
         .map(|i| scene.nodes[i].children.iter().map(|c| index_of(c)).filter(|c| *c < node_count).collect())
         .collect();
@@ -335,6 +365,21 @@ fn read(bytes: &[u8], options: &SceneReadOptions, summary: bool) -> Result<Read,
         .map(|(r, &n)| r.unwrap_or_else(|| matrix(&scene.nodes[n].node_to_world)))
         .collect();
 
+    // The joint a mesh node without a skin moves with: its nearest ancestor that is a joint.
+    let rigid_joint_of = |node: &ufbx::Node| -> Option<usize> {
+        let mut at = parent[index_of(node)];
+        let mut steps = 0;
+        while let Some(a) = at
+            && steps <= node_count
+        {
+            if let Some(&j) = joint_of.get(&a) {
+                return Some(j);
+            }
+            at = parent[a];
+            steps += 1;
+        }
+        None
+    };
     let mut taken = HashSet::new();
     let names: Vec<String> = skeleton_nodes
         .iter()
@@ -356,12 +401,26 @@ fn read(bytes: &[u8], options: &SceneReadOptions, summary: bool) -> Result<Read,
                 skin.clusters.iter().all(|c| c.bone_node.as_ref().is_some_and(|b| joint_of.contains_key(&index_of(b))))
             })
         };
-        let meshes = scene
+        let mut meshes: Vec<MeshSummary> = scene
             .meshes
             .iter()
             .filter(|m| skinned_here(m))
-            .map(|m| (m.element.name.to_string(), m.num_vertices, m.num_triangles))
+            .map(|m| MeshSummary {
+                name: m.element.name.to_string(),
+                vertices: m.num_vertices,
+                triangles: m.num_triangles,
+                rigid_under: None,
+            })
             .collect();
+        for node in scene.nodes.iter().filter(|n| unskinned_mesh(n)) {
+            let (Some(mesh), Some(j)) = (node.mesh.as_ref(), rigid_joint_of(node)) else { continue };
+            meshes.push(MeshSummary {
+                name: node.element.name.to_string(),
+                vertices: mesh.num_vertices,
+                triangles: mesh.num_triangles,
+                rigid_under: Some(names[j].clone()),
+            });
+        }
         return Ok(Read::Summary(SceneSummary {
             frames,
             frame_time_secs: dt,
@@ -378,11 +437,29 @@ fn read(bytes: &[u8], options: &SceneReadOptions, summary: bool) -> Result<Read,
     let mut textures = HashMap::new();
     for mesh in scene.meshes.iter() {
         let Some(skin) = mesh.skin_deformers.first() else { continue };
-        match read_mesh(mesh, skin, &joint_of, index_of, &rest, &mut textures, &mut warnings) {
+        let bind = Bind::Skin { skin, joint_of: &joint_of };
+        match read_mesh(mesh, bind, index_of, &rest, &mut textures, resolve, &mut warnings) {
             Ok(Some(m)) => raw.push(m),
             Ok(None) => warnings
                 .push(format!("mesh '{}' is skinned to bones outside the skeleton; left out", mesh.element.name)),
             Err(e) => warnings.push(format!("mesh '{}': {e}; left out", mesh.element.name)),
+        }
+    }
+    // Rigid parts: bound to their joint with weight 1, at their place relative to it in the
+    // file's static transforms, moved to the joint's rest.
+    for node in scene.nodes.iter().filter(|n| unskinned_mesh(n)) {
+        let (Some(mesh), Some(joint)) = (node.mesh.as_ref(), rigid_joint_of(node)) else { continue };
+        let bone_from_geometry =
+            matrix(&scene.nodes[skeleton_nodes[joint]].node_to_world).inverse() * matrix(&node.geometry_to_world);
+        let bind = Bind::Rigid { joint, world_from_geometry: rest[joint] * bone_from_geometry };
+        match read_mesh(mesh, bind, index_of, &rest, &mut textures, resolve, &mut warnings) {
+            Ok(Some(mut m)) => {
+                m.name = node.element.name.to_string();
+                m.rigid_under = Some(joint);
+                raw.push(m);
+            }
+            Ok(None) => {}
+            Err(e) => warnings.push(format!("mesh '{}': {e}; left out", node.element.name)),
         }
     }
     let mut per_joint: Vec<Vec<DVec3>> = vec![Vec::new(); skeleton_nodes.len()];
@@ -401,19 +478,21 @@ fn read(bytes: &[u8], options: &SceneReadOptions, summary: bool) -> Result<Read,
         let inverse_bind: Vec<Mat4> = (0..skeleton_nodes.len())
             .map(|j| (rebase.file_joint_to_clip_joint(j).as_dmat4() * m.world_to_bone[j]).as_mat4())
             .collect();
-        meshes.push(
-            SkinnedMesh::new(
-                m.name,
-                clip.skeleton(),
-                m.positions,
-                m.normals,
-                m.joints,
-                m.weights,
-                m.indices,
-                inverse_bind,
-            )?
-            .with_materials(m.uvs, &m.triangle_materials, m.materials)?,
-        );
+        let mesh = SkinnedMesh::new(
+            m.name,
+            clip.skeleton(),
+            m.positions,
+            m.normals,
+            m.joints,
+            m.weights,
+            m.indices,
+            inverse_bind,
+        )?
+        .with_materials(m.uvs, &m.triangle_materials, m.materials)?;
+        meshes.push(match m.rigid_under {
+            Some(j) => mesh.rigid_under(crate::model::JointId(j)),
+            None => mesh,
+        });
     }
     Ok(Read::File(Box::new(FbxFile { clip, meshes, animations: infos, animation: chosen, warnings })))
 }
@@ -472,32 +551,51 @@ struct RawMesh {
     uvs: Vec<Vec2>,
     triangle_materials: Vec<usize>,
     materials: Vec<crate::model::Material>,
+    /// The joint a mesh without a skin is rigid on.
+    rigid_under: Option<usize>,
 }
 
-/// One vertex per face corner (FBX attributes live on corners), triangulated, with the four
-/// largest skin weights of its control point.
+/// How a mesh is bound to the skeleton.
+#[derive(Clone, Copy)]
+enum Bind<'a> {
+    /// By its skin deformer's clusters.
+    Skin { skin: &'a ufbx::SkinDeformer, joint_of: &'a HashMap<usize, usize> },
+    /// Rigidly, every vertex weight 1 on `joint`; `world_from_geometry` puts its vertices at
+    /// the joint's rest.
+    Rigid { joint: usize, world_from_geometry: DMat4 },
+}
+
+/// Triangulated, with the four largest skin weights of each control point; corners that
+/// share position, normal, texture coordinate, joints and weights are one vertex (FBX
+/// attributes live on face corners).
 fn read_mesh(
     mesh: &ufbx::Mesh,
-    skin: &ufbx::SkinDeformer,
-    joint_of: &HashMap<usize, usize>,
+    bind: Bind,
     index_of: impl Fn(&ufbx::Node) -> usize,
     rest: &[DMat4],
     textures: &mut HashMap<u32, Option<std::sync::Arc<crate::model::Texture>>>,
+    resolve: &mut FbxResolver,
     warnings: &mut Vec<String>,
 ) -> Result<Option<RawMesh>, String> {
-    let mut cluster_joint = Vec::with_capacity(skin.clusters.len());
     let mut world_to_bone: Vec<DMat4> = rest.iter().map(|m| m.inverse()).collect();
-    // FBX skinning: a vertex follows `world_from_bone(t) * bone_from_geometry`; the mesh's
-    // own placement gives its world position at bind.
-    let g2w = mesh.element.instances.first().map_or(DMat4::IDENTITY, |n| matrix(&n.geometry_to_world));
-    let w2g = g2w.inverse();
-    for cluster in skin.clusters.iter() {
-        let Some(&j) = cluster.bone_node.as_ref().and_then(|b| joint_of.get(&index_of(b))) else {
-            return Ok(None);
-        };
-        cluster_joint.push(j);
-        world_to_bone[j] = matrix(&cluster.geometry_to_bone) * w2g;
-    }
+    let (skin, g2w, cluster_joint) = match bind {
+        Bind::Skin { skin, joint_of } => {
+            let mut cluster_joint = Vec::with_capacity(skin.clusters.len());
+            // FBX skinning: a vertex follows `world_from_bone(t) * bone_from_geometry`; the
+            // mesh's own placement gives its world position at bind.
+            let g2w = mesh.element.instances.first().map_or(DMat4::IDENTITY, |n| matrix(&n.geometry_to_world));
+            let w2g = g2w.inverse();
+            for cluster in skin.clusters.iter() {
+                let Some(&j) = cluster.bone_node.as_ref().and_then(|b| joint_of.get(&index_of(b))) else {
+                    return Ok(None);
+                };
+                cluster_joint.push(j);
+                world_to_bone[j] = matrix(&cluster.geometry_to_bone) * w2g;
+            }
+            (Some(skin), g2w, cluster_joint)
+        }
+        Bind::Rigid { joint, world_from_geometry } => (None, world_from_geometry, vec![joint]),
+    };
     let normal_m = g2w.inverse().transpose();
     let mut out = RawMesh {
         name: mesh.element.name.to_string(),
@@ -509,8 +607,15 @@ fn read_mesh(
         world_to_bone,
         uvs: Vec::new(),
         triangle_materials: Vec::new(),
-        materials: mesh.materials.iter().map(|m| super::material::fbx_material(m, textures, warnings)).collect(),
+        materials: mesh
+            .materials
+            .iter()
+            .map(|m| super::material::fbx_material(m, textures, resolve, warnings))
+            .collect(),
+        rigid_under: None,
     };
+    // Each distinct corner's vertex, by the bits of everything it carries.
+    let mut welded: HashMap<[u32; 16], u32> = HashMap::new();
     if out.materials.is_empty() {
         out.materials.push(crate::model::Material::default());
     }
@@ -541,8 +646,10 @@ fn read_mesh(
             } else {
                 Vec3::ZERO
             };
-            let mut influences: Vec<(u16, f32)> = match skin.vertices.get(vertex) {
-                Some(sv) => {
+            let mut influences: Vec<(u16, f32)> = match skin.and_then(|skin| skin.vertices.get(vertex).map(|v| (skin, v)))
+            {
+                None if skin.is_none() => vec![(cluster_joint[0] as u16, 1.0)],
+                Some((skin, sv)) => {
                     let start = sv.weight_begin as usize;
                     let end = start + sv.num_weights as usize;
                     skin.weights
@@ -570,19 +677,45 @@ fn read_mesh(
                 // An unweighted vertex follows the skeleton's root.
                 weights[0] = 1.0;
             }
-            if has_uvs {
-                // FBX counts v up from the image's bottom row; glTF (and the view) down from
-                // its top.
+            // FBX counts v up from the image's bottom row; glTF (and the view) down from its
+            // top.
+            let uv = if has_uvs {
                 let uv = mesh
                     .vertex_uv
                     .indices
                     .get(corner)
                     .and_then(|k| mesh.vertex_uv.values.get(*k as usize))
                     .map_or(Vec2::ZERO, |uv| Vec2::new(uv.x as f32, 1.0 - uv.y as f32));
-                out.uvs.push(if uv.is_finite() { uv } else { Vec2::ZERO });
+                if uv.is_finite() { uv } else { Vec2::ZERO }
+            } else {
+                Vec2::ZERO
+            };
+            let p = p.as_vec3();
+            // A corner without a normal of its own gets one from its triangles, below: it is
+            // not merged with another.
+            let key = (normal != Vec3::ZERO).then(|| {
+                let mut key = [0u32; 16];
+                let floats = p.to_array().into_iter().chain(normal.to_array()).chain(uv.to_array()).chain(weights);
+                for (k, f) in floats.enumerate() {
+                    key[k] = f.to_bits();
+                }
+                key[12] = u32::from(joints[0]) | u32::from(joints[1]) << 16;
+                key[13] = u32::from(joints[2]) | u32::from(joints[3]) << 16;
+                key
+            });
+            if let Some(&i) = key.as_ref().and_then(|k| welded.get(k)) {
+                out.indices.push(i);
+                continue;
             }
-            out.indices.push(out.positions.len() as u32);
-            out.positions.push(p.as_vec3());
+            let i = out.positions.len() as u32;
+            if let Some(k) = key {
+                welded.insert(k, i);
+            }
+            if has_uvs {
+                out.uvs.push(uv);
+            }
+            out.indices.push(i);
+            out.positions.push(p);
             out.normals.push(normal);
             out.joints.push(joints);
             out.weights.push(weights);

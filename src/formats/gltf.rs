@@ -248,9 +248,32 @@ pub struct SceneSummary {
     pub joints: usize,
     pub animations: Vec<AnimationInfo>,
     pub animation: usize,
-    /// Each mesh read with the clip: name, vertices, triangles.
-    pub meshes: Vec<(String, usize, usize)>,
+    /// Each mesh read with the clip.
+    pub meshes: Vec<MeshSummary>,
     pub warnings: Vec<String>,
+}
+
+/// One mesh as `cyclify info` lists it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MeshSummary {
+    pub name: String,
+    pub vertices: usize,
+    pub triangles: usize,
+    /// The joint a mesh without a skin moves with (its node's nearest joint); `None` for a
+    /// skinned mesh.
+    pub rigid_under: Option<String>,
+}
+
+impl MeshSummary {
+    /// The summary of a mesh as read.
+    pub fn of(mesh: &SkinnedMesh, skeleton: &crate::model::Skeleton) -> MeshSummary {
+        MeshSummary {
+            name: mesh.name.clone(),
+            vertices: mesh.positions().len(),
+            triangles: mesh.triangle_count(),
+            rigid_under: mesh.rigid_joint().map(|j| skeleton.joint(j).name.clone()),
+        }
+    }
 }
 
 /// [`read_gltf`]'s checks (every buffer and image resolved) and [`SceneSummary`].
@@ -267,7 +290,7 @@ pub fn read_gltf_summary(
             joints: f.clip.skeleton().len(),
             animations: f.animations,
             animation: f.animation,
-            meshes: f.meshes.iter().map(|m| (m.name.clone(), m.positions().len(), m.triangle_count())).collect(),
+            meshes: f.meshes.iter().map(|m| MeshSummary::of(m, f.clip.skeleton())).collect(),
             warnings: f.warnings,
         }),
     }
@@ -433,6 +456,19 @@ fn read(
                 best.index()
             ))
         })?;
+        // A mesh without a skin below the skeleton (a rigid part, a prop in a hand) moves with
+        // its parent (and itself when animated): those join the skeleton.
+        for d in document.nodes().filter(|d| d.mesh().is_some() && d.skin().is_none()) {
+            let n = d.index();
+            if n != root && !nodes.ancestors(n).contains(&root) {
+                continue;
+            }
+            if targeted.contains(&n) || !nodes.children[n].is_empty() {
+                joints.push(n);
+            } else if let Some(p) = nodes.parent[n] {
+                joints.push(p);
+            }
+        }
         let on_path = nodes.paths_up_to(joints.iter().copied(), root);
         nodes.subtree(root, &|n| on_path.contains(&n))
     };
@@ -443,6 +479,15 @@ fn read(
     let joint_of: HashMap<usize, usize> = skeleton_nodes.iter().enumerate().map(|(j, &n)| (n, j)).collect();
     let parents: Vec<Option<usize>> =
         skeleton_nodes.iter().map(|&n| nodes.parent[n].and_then(|p| joint_of.get(&p).copied())).collect();
+    // Meshes without a skin on a joint or below one: each rigid on its nearest joint (itself or
+    // an ancestor).
+    let rigid_joint = |d: &gltf::Node| -> Option<usize> {
+        if d.mesh().is_none() || d.skin().is_some() {
+            return None;
+        }
+        let n = d.index();
+        std::iter::once(n).chain(nodes.ancestors(n)).find_map(|a| joint_of.get(&a).copied())
+    };
 
     // Key times by input accessor: channels and animations usually share them, and each is
     // decoded once.
@@ -641,22 +686,28 @@ fn read(
         // The meshes a read would keep, counted from their accessors.
         let mut meshes = Vec::new();
         for node in document.nodes() {
-            let (Some(mesh), Some(skin)) = (node.mesh(), node.skin()) else { continue };
-            if !skin.joints().all(|j| joint_of.contains_key(&j.index())) {
-                continue;
+            let Some(mesh) = node.mesh() else { continue };
+            let rigid = rigid_joint(&node);
+            match (node.skin(), rigid) {
+                (Some(skin), _) if skin.joints().all(|j| joint_of.contains_key(&j.index())) => {}
+                (None, Some(_)) => {}
+                _ => continue,
             }
             let name =
                 node.name().or(mesh.name()).map(str::to_string).unwrap_or_else(|| format!("mesh{}", mesh.index()));
             let (mut vertices, mut triangles) = (0, 0);
             for p in mesh.primitives().filter(|p| p.mode() == gltf::mesh::Mode::Triangles) {
                 let Some(pos) = p.get(&gltf::Semantic::Positions) else { continue };
-                if p.get(&gltf::Semantic::Joints(0)).is_none() || p.get(&gltf::Semantic::Weights(0)).is_none() {
+                if rigid.is_none()
+                    && (p.get(&gltf::Semantic::Joints(0)).is_none() || p.get(&gltf::Semantic::Weights(0)).is_none())
+                {
                     continue;
                 }
                 vertices += pos.count();
                 triangles += p.indices().map_or(pos.count(), |i| i.count()) / 3;
             }
-            meshes.push((name, vertices, triangles));
+            let rigid_under = rigid.map(|j| names[j].clone());
+            meshes.push(MeshSummary { name, vertices, triangles, rigid_under });
         }
         return Ok(Read::Summary(SceneSummary {
             frames,
@@ -682,7 +733,24 @@ fn read(
     let materials = super::material::gltf_materials(&document, &buffers, &images, &mut warnings);
     let mut raw_meshes = Vec::new();
     for node in document.nodes() {
-        let (Some(mesh), Some(s)) = (node.mesh(), node.skin()) else { continue };
+        let Some(mesh) = node.mesh() else { continue };
+        if let Some(j) = rigid_joint(&node) {
+            // Its vertices at rest in the world (through the node's transform at rest), bound
+            // to the joint with weight 1: skinning moves them exactly with the node.
+            let to_joint = std::iter::once(node.index())
+                .chain(nodes.ancestors(node.index()))
+                .take_while(|a| *a != skeleton_nodes[j])
+                .fold(DMat4::IDENTITY, |m, a| {
+                    let (t, r, s) = nodes.rest[a];
+                    DMat4::from_scale_rotation_translation(s, r, t) * m
+                });
+            let rigid = Rigid { joint: j, world_at_rest: rest[j] * to_joint, joint_from_world: rest[j].inverse() };
+            let mut m = read_mesh(&reader, &node, &mesh, &[], &[], Some(&rigid), skeleton_nodes.len(), &materials, &mut warnings)?;
+            m.rigid_under = Some(j);
+            raw_meshes.push(m);
+            continue;
+        }
+        let Some(s) = node.skin() else { continue };
         let skin_joints: Vec<usize> = s.joints().map(|j| j.index()).collect();
         let Some(map) = skin_joints.iter().map(|n| joint_of.get(n).copied()).collect::<Option<Vec<usize>>>() else {
             warnings.push(format!(
@@ -704,7 +772,17 @@ fn read(
             }
             None => vec![DMat4::IDENTITY; skin_joints.len()],
         };
-        raw_meshes.push(read_mesh(&reader, &node, &mesh, &map, &ibm, skeleton_nodes.len(), &materials, &mut warnings)?);
+        raw_meshes.push(read_mesh(
+            &reader,
+            &node,
+            &mesh,
+            &map,
+            &ibm,
+            None,
+            skeleton_nodes.len(),
+            &materials,
+            &mut warnings,
+        )?);
     }
     let mut per_joint: Vec<Vec<DVec3>> = vec![Vec::new(); skeleton_nodes.len()];
     for m in &raw_meshes {
@@ -727,19 +805,21 @@ fn read(
             .map(|j| (rebase.file_joint_to_clip_joint(j).as_dmat4() * m.ibm[j]).as_mat4())
             .collect();
         let joints = m.joints.iter().map(|js| js.map(|j| j as u16)).collect();
-        meshes.push(
-            SkinnedMesh::new(
-                m.name,
-                clip.skeleton(),
-                m.positions,
-                m.normals,
-                joints,
-                m.weights,
-                m.indices,
-                inverse_bind,
-            )?
-            .with_materials(m.uvs, &m.triangle_materials, materials.0.clone())?,
-        );
+        let mesh = SkinnedMesh::new(
+            m.name,
+            clip.skeleton(),
+            m.positions,
+            m.normals,
+            joints,
+            m.weights,
+            m.indices,
+            inverse_bind,
+        )?
+        .with_materials(m.uvs, &m.triangle_materials, materials.0.clone())?;
+        meshes.push(match m.rigid_under {
+            Some(j) => mesh.rigid_under(crate::model::JointId(j)),
+            None => mesh,
+        });
     }
     let source = GltfSource {
         json: json_bytes.to_vec(),
@@ -965,14 +1045,27 @@ struct RawMesh {
     /// triangle's material (see `material::gltf_materials`).
     uvs: Vec<glam::Vec2>,
     triangle_materials: Vec<usize>,
+    /// The joint a mesh without a skin is rigid on.
+    rigid_under: Option<usize>,
 }
 
+/// How a mesh without a skin is bound: to `joint` with weight 1, its vertices taken to the
+/// world at rest by `world_at_rest` (the node's world transform at rest), `joint_from_world`
+/// the joint's inverse bind matrix.
+struct Rigid {
+    joint: usize,
+    world_at_rest: DMat4,
+    joint_from_world: DMat4,
+}
+
+#[allow(clippy::too_many_arguments)]
 fn read_mesh(
     reader: &Reader,
     node: &gltf::Node,
     mesh: &gltf::Mesh,
     map: &[usize],
     skin_ibm: &[DMat4],
+    rigid: Option<&Rigid>,
     skeleton_joints: usize,
     materials: &(Vec<crate::model::Material>, Vec<u32>),
     warnings: &mut Vec<String>,
@@ -990,27 +1083,53 @@ fn read_mesh(
         ibm: vec![DMat4::IDENTITY; joints_total],
         uvs: Vec::new(),
         triangle_materials: Vec::new(),
+        rigid_under: None,
     };
     for (k, &j) in map.iter().enumerate() {
         out.ibm[j] = skin_ibm[k];
     }
+    if let Some(r) = rigid {
+        out.ibm[r.joint] = r.joint_from_world;
+    }
+    let normal_matrix = rigid.map(|r| r.world_at_rest.inverse().transpose());
     for primitive in mesh.primitives() {
         if primitive.mode() != gltf::mesh::Mode::Triangles {
             warnings.push(format!("mesh '{}': a primitive that is not a triangle list is left out", out.name));
             continue;
         }
         let get = |s: gltf::Semantic| primitive.get(&s);
-        let (Some(pos), Some(js), Some(ws)) =
-            (get(gltf::Semantic::Positions), get(gltf::Semantic::Joints(0)), get(gltf::Semantic::Weights(0)))
-        else {
-            warnings
-                .push(format!("mesh '{}': a primitive without POSITION, JOINTS_0 and WEIGHTS_0 is left out", out.name));
+        let Some(pos) = get(gltf::Semantic::Positions) else {
+            warnings.push(format!("mesh '{}': a primitive without POSITION is left out", out.name));
             continue;
         };
         let (p, pw) = reader.floats(&pos)?;
-        let (jv, jw) = reader.floats(&js)?;
-        let (wv, ww) = reader.floats(&ws)?;
         let count = p.len() / pw.max(1);
+        let (jv, jw, wv, ww) = match (rigid, get(gltf::Semantic::Joints(0)), get(gltf::Semantic::Weights(0))) {
+            (Some(r), _, _) => {
+                let one = [r.joint as f64, 0.0, 0.0, 0.0];
+                (one.repeat(count), 4, [1.0, 0.0, 0.0, 0.0].repeat(count), 4)
+            }
+            (None, Some(js), Some(ws)) => {
+                let (jv, jw) = reader.floats(&js)?;
+                let (wv, ww) = reader.floats(&ws)?;
+                (jv, jw, wv, ww)
+            }
+            _ => {
+                warnings.push(format!(
+                    "mesh '{}': a primitive without POSITION, JOINTS_0 and WEIGHTS_0 is left out",
+                    out.name
+                ));
+                continue;
+            }
+        };
+        // A rigid mesh's joint indices are the skeleton's own.
+        let identity: Vec<usize>;
+        let map = if rigid.is_some() {
+            identity = (0..joints_total).collect();
+            &identity[..]
+        } else {
+            map
+        };
         if pw != 3 || jw != 4 || ww != 4 || jv.len() != 4 * count || wv.len() != 4 * count {
             return Err(GltfError::Invalid(format!(
                 "mesh '{}': POSITION, JOINTS_0 and WEIGHTS_0 disagree in type or vertex count",
@@ -1026,10 +1145,16 @@ fn read_mesh(
             None => None,
         };
         for v in 0..count {
-            out.positions.push(Vec3::new(p[3 * v] as f32, p[3 * v + 1] as f32, p[3 * v + 2] as f32));
-            out.normals.push(match &normals {
-                Some(n) => Vec3::new(n[3 * v] as f32, n[3 * v + 1] as f32, n[3 * v + 2] as f32),
-                None => Vec3::ZERO,
+            let position = DVec3::new(p[3 * v], p[3 * v + 1], p[3 * v + 2]);
+            let position = rigid.map_or(position, |r| r.world_at_rest.transform_point3(position));
+            out.positions.push(position.as_vec3());
+            out.normals.push(match (&normals, normal_matrix) {
+                (Some(n), None) => Vec3::new(n[3 * v] as f32, n[3 * v + 1] as f32, n[3 * v + 2] as f32),
+                (Some(n), Some(m)) => m
+                    .transform_vector3(DVec3::new(n[3 * v], n[3 * v + 1], n[3 * v + 2]))
+                    .normalize_or_zero()
+                    .as_vec3(),
+                (None, _) => Vec3::ZERO,
             });
             let mut joints = [0usize; INFLUENCES];
             let mut weights = [0f32; INFLUENCES];

@@ -1,8 +1,9 @@
-//! Materials as the readers find them: base colours and base-colour textures of glTF
-//! materials (images in a buffer view, in a data URI, or read beside the file by the reader's
-//! resolver) and of FBX materials (embedded textures), decoded with the `image` crate (PNG,
-//! JPEG). A texture that cannot be read is left out with a warning: the mesh is drawn with the
-//! material's colour.
+//! Materials as the readers find them: base colours, metallic and roughness factors and
+//! base-colour textures of glTF materials (images in a buffer view, in a data URI, or read
+//! beside the file by the reader's resolver) and of FBX materials (with their normal maps;
+//! textures embedded or read beside the file by the reader's resolver), decoded with the
+//! `image` crate (PNG, JPEG). A texture that cannot be read is left out with a warning: the
+//! mesh is drawn with the material's colour.
 
 use crate::model::{Image, Material, Texture, Wrap};
 use glam::Vec2;
@@ -124,7 +125,17 @@ pub(crate) fn gltf_materials(
         }
         let base_color = pbr.base_color_factor();
         let base_color = if base_color.iter().all(|c| c.is_finite()) { base_color } else { [1.0; 4] };
-        out.push(Material { name, base_color, base_color_texture: texture });
+        let factor = |v: f32| v.is_finite().then_some(v.clamp(0.0, 1.0));
+        out.push(Material {
+            name,
+            base_color,
+            base_color_texture: texture,
+            // The normal map is not decoded: the view does not draw it, and a glTF is written
+            // back as its own document, its materials untouched.
+            normal_texture: None,
+            metallic: factor(pbr.metallic_factor()),
+            roughness: factor(pbr.roughness_factor()),
+        });
         sets.push(set);
     }
     out.push(Material::default());
@@ -139,12 +150,34 @@ pub(crate) fn uvs_from(values: &[f64], width: usize, count: usize) -> Option<Vec
         .then(|| values.chunks_exact(2).map(|c| Vec2::new(c[0] as f32, c[1] as f32)).collect())
 }
 
-/// One FBX material: its base colour (ufbx maps the FBX diffuse colour and factor onto it) and
-/// its base-colour texture when embedded (`texture.content`; a texture in a file beside the
-/// FBX is not read here). `textures` caches decoded textures by element.
+/// Reads a texture's file beside the FBX: called with each name a texture gives for its file
+/// (see [`fbx_texture_names`]), in order, until one is read; the error of the first is kept.
+pub type FbxResolver<'a> = dyn FnMut(&str) -> Result<Vec<u8>, String> + 'a;
+
+/// The names an FBX texture gives for its file, to be looked up in the FBX's folder: its
+/// relative file name as written, then the last component of that and of its absolute file
+/// name (a tool that moved the textures beside the file, or wrote the path of the machine it
+/// ran on); each once, empty ones left out.
+pub(crate) fn fbx_texture_names(relative: &str, absolute: &str) -> Vec<String> {
+    let last = |s: &str| s.rsplit(['/', '\\']).next().unwrap_or("").to_string();
+    let mut out: Vec<String> = Vec::new();
+    for name in [relative.to_string(), last(relative), last(absolute)] {
+        if !name.is_empty() && !out.contains(&name) {
+            out.push(name);
+        }
+    }
+    out
+}
+
+/// One FBX material: its base colour (ufbx maps the FBX diffuse colour and factor onto it),
+/// its base-colour texture and normal map (embedded, or read beside the file by `resolve`),
+/// and its metallic and roughness factors where the file states them (a PBR shader's; a
+/// classic Lambert or Phong material is not metallic, and its roughness is ufbx's reading of
+/// its shininess). `textures` caches decoded textures by element.
 pub(crate) fn fbx_material(
     m: &ufbx::Material,
     textures: &mut HashMap<u32, Option<Arc<Texture>>>,
+    resolve: &mut FbxResolver,
     warnings: &mut Vec<String>,
 ) -> Material {
     let name = m.element.name.to_string();
@@ -158,45 +191,78 @@ pub(crate) fn fbx_material(
     } else {
         [1.0; 4]
     };
-    // A layered texture holds its file textures; the first is the base.
-    let texture =
-        [pbr.base_color.texture.as_ref(), m.fbx.diffuse_color.texture.as_ref()].into_iter().flatten().next().map(|t| {
-            if t.type_ == ufbx::TextureType::Layered {
-                t.file_textures.first().map(|f| &**f).unwrap_or(&**t)
-            } else {
-                &**t
-            }
-        });
-    let base_color_texture = texture.and_then(|t| {
+    let factor_of = |map: &ufbx::MaterialMap| {
+        let v = map.value_vec4.x as f32;
+        (map.has_value && v.is_finite()).then_some(v.clamp(0.0, 1.0))
+    };
+    let metallic = if m.features.metalness.enabled { factor_of(&pbr.metalness) } else { Some(0.0) };
+    let roughness = factor_of(&pbr.roughness);
+    let mut texture_of = |maps: [&ufbx::MaterialMap; 2], what: &str| {
+        // A layered texture holds its file textures; the first is the base.
+        let t = maps.into_iter().find_map(|map| map.texture.as_ref()).map(|t| {
+            if t.type_ == ufbx::TextureType::Layered { t.file_textures.first().map(|f| &**f).unwrap_or(&**t) } else { &**t }
+        })?;
         textures
             .entry(t.element.element_id)
             .or_insert_with(|| {
-                let label = if t.filename.is_empty() { t.element.name.to_string() } else { t.filename.to_string() };
-                // Embedded: the texture's own content, or its video's.
-                let content: &[u8] = if t.content.is_empty() {
+                let label = [&t.relative_filename, &t.absolute_filename, &t.element.name]
+                    .into_iter()
+                    .find(|s| !s.is_empty())
+                    .map_or_else(String::new, |s| s.to_string());
+                // Embedded: the texture's own content, or its video's; else the file beside.
+                let embedded: &[u8] = if t.content.is_empty() {
                     t.video.as_ref().map_or(&[][..], |v| &v.content[..])
                 } else {
                     &t.content[..]
                 };
-                if content.is_empty() {
-                    warnings.push(format!(
-                        "material '{name}': its texture '{label}' is not embedded in the file; drawn with its colour"
-                    ));
-                    return None;
-                }
+                let read;
+                let content: &[u8] = if embedded.is_empty() {
+                    let names = fbx_texture_names(&t.relative_filename, &t.absolute_filename);
+                    let mut first_error = None;
+                    let mut found = None;
+                    for n in &names {
+                        match resolve(n) {
+                            Ok(bytes) => {
+                                found = Some(bytes);
+                                break;
+                            }
+                            Err(e) => {
+                                first_error.get_or_insert(e);
+                            }
+                        }
+                    }
+                    match found {
+                        Some(bytes) => {
+                            read = bytes;
+                            &read
+                        }
+                        None => {
+                            let why = first_error.unwrap_or_else(|| "it names no file".into());
+                            warnings.push(format!(
+                                "material '{name}': its {what} '{label}' is neither embedded nor beside the file \
+                                 ({why}); left out"
+                            ));
+                            return None;
+                        }
+                    }
+                } else {
+                    embedded
+                };
                 let wrap =
                     [t.wrap_u, t.wrap_v].map(|w| if w == ufbx::WrapMode::Clamp { Wrap::Clamp } else { Wrap::Repeat });
                 match decode_texture(&label, content, wrap) {
                     Ok(t) => Some(Arc::new(t)),
                     Err(e) => {
-                        warnings.push(format!("material '{name}': its texture '{label}': {e}; drawn with its colour"));
+                        warnings.push(format!("material '{name}': its {what} '{label}': {e}; left out"));
                         None
                     }
                 }
             })
             .clone()
-    });
-    Material { name, base_color, base_color_texture }
+    };
+    let base_color_texture = texture_of([&pbr.base_color, &m.fbx.diffuse_color], "base-colour texture");
+    let normal_texture = texture_of([&pbr.normal_map, &m.fbx.normal_map], "normal map");
+    Material { name, base_color, base_color_texture, normal_texture, metallic, roughness }
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@
 
 use crate::formats::gltf_write::uri_of_file_name;
 use crate::formats::{
-    AnimationInfo, BvhError, FbxError, GltfError, GltfOutput, GltfSource, SceneReadOptions, is_fbx, read_bvh, read_fbx,
+    AnimationInfo, BvhError, FbxError, GltfError, GltfOutput, GltfSource, SceneReadOptions, is_fbx, read_bvh, read_fbx_with,
     read_gltf, write_bvh_to,
 };
 use crate::kinematics::{Body, FootChoice, bone_mesh, forward_kinematics};
@@ -110,8 +110,14 @@ pub fn read_clip_with(path: &Path, options: &SceneReadOptions) -> Result<LoadedC
             Ok(loaded)
         }
         Format::Fbx => {
-            let file = read_fbx(&bytes, options).map_err(|cause| FileError::Fbx { path: path.to_owned(), cause })?;
-            Ok(loaded(file.clip, file.warnings, file.meshes, file.animations, Some(file.animation), None, Some(1.0)))
+            // Textures not embedded are read beside the file, by the glTF references' rules.
+            let mut references = refs::References::new(path)?;
+            let file = read_fbx_with(&bytes, options, &mut |name| references.read_file_name(name))
+                .map_err(|cause| FileError::Fbx { path: path.to_owned(), cause })?;
+            let mut loaded =
+                loaded(file.clip, file.warnings, file.meshes, file.animations, Some(file.animation), None, Some(1.0));
+            loaded.files.extend(references.files);
+            Ok(loaded)
         }
     }
 }
@@ -155,8 +161,8 @@ pub struct FileSummary {
     pub translated: Option<usize>,
     pub animations: Vec<AnimationInfo>,
     pub animation: Option<usize>,
-    /// Each mesh: name, vertices, triangles.
-    pub meshes: Vec<(String, usize, usize)>,
+    /// Each mesh.
+    pub meshes: Vec<crate::formats::MeshSummary>,
     pub warnings: Vec<String>,
 }
 

@@ -93,19 +93,7 @@ pub fn relative_path_of_uri(uri: &str) -> Result<PathBuf, UriError> {
     if decoded.first() == Some(&b'/') {
         return Err(UriError::Absolute(uri.to_string()));
     }
-    let mut path = PathBuf::new();
-    for component in decoded.split(|b| *b == b'/') {
-        match component {
-            b"" => return Err(UriError::EmptyComponent(uri.to_string())),
-            b"." => {}
-            b".." => return Err(UriError::Parent(uri.to_string())),
-            name => path.push(os_name(name, uri)?),
-        }
-    }
-    if path.as_os_str().is_empty() {
-        return Err(UriError::EmptyComponent(uri.to_string()));
-    }
-    Ok(path)
+    components(&decoded, uri)
 }
 
 #[cfg(unix)]
@@ -139,6 +127,43 @@ fn percent_decode(uri: &str) -> Result<Vec<u8>, UriError> {
     Ok(out)
 }
 
+/// The relative path an FBX texture's file name stands for: the same rules as for a URI but
+/// not percent-decoded, and a backslash (as Windows tools write) taken for '/'. Pure.
+pub fn relative_path_of_file_name(name: &str) -> Result<PathBuf, UriError> {
+    if name.is_empty() {
+        return Err(UriError::Empty);
+    }
+    let slashed = name.replace('\\', "/");
+    let bytes = slashed.as_bytes();
+    if bytes.contains(&0) {
+        return Err(UriError::Nul(name.to_string()));
+    }
+    if bytes.first() == Some(&b'/') {
+        return Err(UriError::Absolute(name.to_string()));
+    }
+    if bytes.contains(&b':') {
+        return Err(UriError::Colon(name.to_string()));
+    }
+    components(bytes, name)
+}
+
+/// A relative path of plain components (`.` dropped; empty and `..` refused).
+fn components(path_bytes: &[u8], shown_as: &str) -> Result<PathBuf, UriError> {
+    let mut path = PathBuf::new();
+    for component in path_bytes.split(|b| *b == b'/') {
+        match component {
+            b"" => return Err(UriError::EmptyComponent(shown_as.to_string())),
+            b"." => {}
+            b".." => return Err(UriError::Parent(shown_as.to_string())),
+            name => path.push(os_name(name, shown_as)?),
+        }
+    }
+    if path.as_os_str().is_empty() {
+        return Err(UriError::EmptyComponent(shown_as.to_string()));
+    }
+    Ok(path)
+}
+
 /// The folder a glTF file's references are resolved in: the folder of the path as given
 /// (not of the file a symbolic link names), with its own links resolved.
 pub fn document_folder(gltf_path: &Path) -> Result<PathBuf, FileError> {
@@ -149,7 +174,11 @@ pub fn document_folder(gltf_path: &Path) -> Result<PathBuf, FileError> {
 /// The file `uri` names inside `folder` (canonical, from [`document_folder`]), itself
 /// canonical: every link on the way followed, and refused unless it stays inside `folder`.
 pub fn resolve_in_folder(folder: &Path, uri: &str) -> Result<PathBuf, UriError> {
-    let relative = relative_path_of_uri(uri)?;
+    resolve_relative(folder, &relative_path_of_uri(uri)?, uri)
+}
+
+/// The file at the checked relative path `relative` (shown as `uri`) inside `folder`.
+fn resolve_relative(folder: &Path, relative: &Path, uri: &str) -> Result<PathBuf, UriError> {
     let target = std::fs::canonicalize(folder.join(&relative)).map_err(|_| UriError::Missing(uri.to_string()))?;
     if !target.starts_with(folder) {
         return Err(UriError::Outside { uri: uri.to_string(), target });
@@ -176,6 +205,19 @@ impl References {
     /// The bytes of the file `uri` names, or why it is not read (worded for a message).
     pub fn read(&mut self, uri: &str) -> Result<Vec<u8>, String> {
         let path = resolve_in_folder(&self.folder, uri).map_err(|e| e.to_string())?;
+        self.read_resolved(path, uri)
+    }
+
+    /// The bytes of the file an FBX texture's file name names (see
+    /// [`relative_path_of_file_name`]), by the same rules; worded for an FBX.
+    pub fn read_file_name(&mut self, name: &str) -> Result<Vec<u8>, String> {
+        let path = relative_path_of_file_name(name)
+            .and_then(|relative| resolve_relative(&self.folder, &relative, name))
+            .map_err(|e| e.to_string().replace("the glTF's folder", "the FBX's folder"))?;
+        self.read_resolved(path, name).map_err(|e| e.replace("the glTF's folder", "the FBX's folder"))
+    }
+
+    fn read_resolved(&mut self, path: PathBuf, uri: &str) -> Result<Vec<u8>, String> {
         let m = check_input(&path).map_err(|e| e.to_string())?;
         if self.read_bytes + m.len() > MAX_REFERENCED_BYTES {
             return Err(UriError::TooMuch(uri.to_string()).to_string());
@@ -311,6 +353,17 @@ mod tests {
         }
         assert!(matches!(relative_path_of_uri("..%2Fx"), Err(UriError::Parent(_))));
         assert!(matches!(relative_path_of_uri("http://x"), Err(UriError::Scheme { .. })));
+    }
+
+    #[test]
+    fn fbx_file_names_are_plain_relative_paths_with_either_separator() {
+        let ok = |name: &str, path: &str| assert_eq!(relative_path_of_file_name(name), Ok(PathBuf::from(path)), "{name}");
+        ok("Body_BaseColor.png", "Body_BaseColor.png");
+        ok("walk.fbm\\Body 50%.png", "walk.fbm/Body 50%.png");
+        ok("./textures/a.png", "textures/a.png");
+        for name in ["", "../a.png", "..\\a.png", "a\\..\\..\\b.png", "/etc/passwd", "\\\\server\\a.png", "C:\\a.png", "a\0.png", "a//b.png"] {
+            assert!(relative_path_of_file_name(name).is_err(), "{name} was accepted");
+        }
     }
 
     #[test]

@@ -1,8 +1,8 @@
-//! What a mesh looks like: materials (a base colour and an optional base-colour texture), the
-//! images textures hold, and the runs of a mesh's triangles each material covers.
+//! What a mesh looks like: materials (a base colour, an optional base-colour texture and
+//! normal map, metallic and roughness factors where the file states them), the images textures
+//! hold, and the runs of a mesh's triangles each material covers.
 //!
-//! The types are general enough to carry more maps later (normal, metallic-roughness): a
-//! [`Texture`] keeps the file's encoded image beside the decoded texels, so that a writer can
+//! A [`Texture`] keeps the file's encoded image beside the decoded texels, so that a writer can
 //! embed it as it was.
 
 use std::sync::Arc;
@@ -126,12 +126,24 @@ pub struct Material {
     pub base_color: [f32; 4],
     /// Multiplies `base_color`, read at the mesh's texture coordinates.
     pub base_color_texture: Option<Arc<Texture>>,
+    /// A tangent-space normal map (glTF `normalTexture`), read at the same coordinates.
+    pub normal_texture: Option<Arc<Texture>>,
+    /// glTF `metallicFactor` and `roughnessFactor` (0..1); `None` where the file states none.
+    pub metallic: Option<f32>,
+    pub roughness: Option<f32>,
 }
 
 impl Default for Material {
     /// glTF's default material: white, untextured.
     fn default() -> Self {
-        Material { name: String::new(), base_color: [1.0; 4], base_color_texture: None }
+        Material {
+            name: String::new(),
+            base_color: [1.0; 4],
+            base_color_texture: None,
+            normal_texture: None,
+            metallic: None,
+            roughness: None,
+        }
     }
 }
 

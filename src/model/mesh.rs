@@ -35,6 +35,8 @@ pub struct SkinnedMesh {
     uvs: Vec<Vec2>,
     materials: Vec<Material>,
     parts: Vec<MeshPart>,
+    /// The joint a mesh without a skin of its own moves with (every vertex weight 1 on it).
+    rigid: Option<JointId>,
 }
 
 /// What is wrong with the parts of a mesh.
@@ -113,7 +115,20 @@ impl SkinnedMesh {
             uvs: Vec::new(),
             materials: Vec::new(),
             parts: Vec::new(),
+            rigid: None,
         })
+    }
+
+    /// The mesh marked as a rigid part on `joint` (a mesh without a skin in its file, under
+    /// that joint, bound to it with weight 1): [`SkinnedMesh::rigid_joint`] says so.
+    pub fn rigid_under(mut self, joint: JointId) -> SkinnedMesh {
+        self.rigid = Some(joint);
+        self
+    }
+
+    /// The joint a rigid part moves with; `None` for a mesh skinned in its file.
+    pub fn rigid_joint(&self) -> Option<JointId> {
+        self.rigid
     }
 
     /// The mesh with texture coordinates (one per vertex, or none) and materials, triangle
@@ -246,7 +261,7 @@ impl SkinnedMesh {
         let mut inverse_bind = Vec::with_capacity(self.inverse_bind.len() + 1);
         inverse_bind.push(Mat4::IDENTITY);
         inverse_bind.extend_from_slice(&self.inverse_bind);
-        SkinnedMesh::new(
+        let mut mesh = SkinnedMesh::new(
             self.name.clone(),
             skeleton,
             self.positions.clone(),
@@ -255,6 +270,11 @@ impl SkinnedMesh {
             self.weights.clone(),
             self.indices.clone(),
             inverse_bind,
-        )
+        )?;
+        mesh.uvs = self.uvs.clone();
+        mesh.materials = self.materials.clone();
+        mesh.parts = self.parts.clone();
+        mesh.rigid = self.rigid.map(|j| JointId(j.0 + 1));
+        Ok(mesh)
     }
 }

@@ -691,13 +691,16 @@ fn read_mesh(
                 Vec2::ZERO
             };
             let p = p.as_vec3();
-            // A corner without a normal of its own gets one from its triangles, below: it is
-            // not merged with another.
+            // Position, texture coordinate and weights exactly (a control point's and a UV
+            // index's values); the normal to 1e-4 (a DCC tool computes each corner's normal
+            // on its own, the same one differing in its last bits). A corner without a normal
+            // of its own gets one from its triangles, below: it is not merged with another.
             let key = (normal != Vec3::ZERO).then(|| {
                 let mut key = [0u32; 16];
-                let floats = p.to_array().into_iter().chain(normal.to_array()).chain(uv.to_array()).chain(weights);
-                for (k, f) in floats.enumerate() {
-                    key[k] = f.to_bits();
+                let exact = p.to_array().into_iter().chain(uv.to_array()).chain(weights).map(f32::to_bits);
+                let quantised = normal.to_array().map(|c| (c * 1e4).round() as i32 as u32);
+                for (k, bits) in exact.chain(quantised).enumerate() {
+                    key[k] = bits;
                 }
                 key[12] = u32::from(joints[0]) | u32::from(joints[1]) << 16;
                 key[13] = u32::from(joints[2]) | u32::from(joints[3]) << 16;

@@ -6,7 +6,9 @@
 //! external images embedded, byte for byte), and the clip is added as a new animation in the
 //! file's own node conventions (or replaces the one it was read from). Any other clip gets a
 //! document of its own ([`GltfOutput::new_document`]): one node per joint with its rest
-//! offset, a skin, and the given meshes (for BVH, a box around every bone), in metres.
+//! offset, a skin, and the given meshes (for BVH, a box around every bone), in metres, with
+//! their materials as glTF PBR materials (base colour, base-colour texture, normal map,
+//! metallic and roughness where stated), their images embedded in the buffer byte for byte.
 //!
 //! Every frame becomes a key of the animation at `frame * frame_time` (LINEAR), so a loop
 //! written with its closing frame ends on a key at `L / fps` and players that wrap by time
@@ -15,7 +17,7 @@
 //! twice, and a stream's frames never at all.
 
 use super::gltf::{GltfError, GltfSource};
-use crate::model::{Frames, JointId, SkinnedMesh};
+use crate::model::{Frames, JointId, Material, SkinnedMesh, Texture, Wrap};
 use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3};
 use serde_json::value::RawValue;
 use serde_json::{Value, json};
@@ -367,8 +369,118 @@ fn ibm_values(m: &Mat4) -> [f32; 16] {
     a
 }
 
-/// The mesh as a glTF mesh with one primitive, scaled by `scale`.
-fn mesh_json(mesh: &SkinnedMesh, scale: f32, bin: &mut Bin) -> Value {
+/// The materials, textures, images and samplers of a new document, each made once however
+/// many meshes share it (textures by identity, images by their bytes).
+#[derive(Default)]
+struct MaterialTable {
+    materials: Vec<Value>,
+    /// Each material written, as read (to find it again).
+    written: Vec<Material>,
+    textures: Vec<Value>,
+    texture_of: Vec<(*const Texture, usize)>,
+    images: Vec<Value>,
+    image_bytes: Vec<Arc<[u8]>>,
+    samplers: Vec<Value>,
+    sampler_of: Vec<([Wrap; 2], usize)>,
+}
+
+fn wrap_code(w: Wrap) -> u32 {
+    match w {
+        Wrap::Repeat => 10497,
+        Wrap::Clamp => 33071,
+        Wrap::Mirror => 33648,
+    }
+}
+
+impl MaterialTable {
+    /// The glTF texture of `t`, its image embedded in the buffer as the file had it.
+    fn texture(&mut self, t: &Arc<Texture>, bin: &mut Bin) -> usize {
+        let key = Arc::as_ptr(t);
+        if let Some((_, i)) = self.texture_of.iter().find(|(p, _)| *p == key) {
+            return *i;
+        }
+        let image = match self.image_bytes.iter().position(|b| **b == *t.encoded) {
+            Some(i) => i,
+            None => {
+                let view = bin.view(Part::Owned(t.encoded.to_vec()), t.encoded.len(), None);
+                let name = t.name.rsplit(['/', '\\']).next().unwrap_or("");
+                let mut image = json!({"bufferView": view, "mimeType": t.mime});
+                if !name.is_empty() {
+                    image["name"] = json!(name);
+                }
+                self.images.push(image);
+                self.image_bytes.push(t.encoded.clone());
+                self.images.len() - 1
+            }
+        };
+        let sampler = match self.sampler_of.iter().find(|(w, _)| *w == t.wrap) {
+            Some((_, i)) => *i,
+            None => {
+                self.samplers.push(json!({
+                    "magFilter": 9729,
+                    "minFilter": 9987,
+                    "wrapS": wrap_code(t.wrap[0]),
+                    "wrapT": wrap_code(t.wrap[1]),
+                }));
+                self.sampler_of.push((t.wrap, self.samplers.len() - 1));
+                self.samplers.len() - 1
+            }
+        };
+        self.textures.push(json!({"source": image, "sampler": sampler}));
+        self.texture_of.push((key, self.textures.len() - 1));
+        self.textures.len() - 1
+    }
+
+    /// The glTF material of `m`; `None` for the default material (a primitive without one is
+    /// drawn with it).
+    fn material(&mut self, m: &Material, bin: &mut Bin) -> Option<usize> {
+        if *m == Material::default() {
+            return None;
+        }
+        if let Some(i) = self.written.iter().position(|w| w == m) {
+            return Some(i);
+        }
+        let mut pbr = json!({"baseColorFactor": m.base_color});
+        if let Some(t) = &m.base_color_texture {
+            pbr["baseColorTexture"] = json!({"index": self.texture(t, bin)});
+        }
+        if let Some(v) = m.metallic {
+            pbr["metallicFactor"] = json!(v);
+        }
+        if let Some(v) = m.roughness {
+            pbr["roughnessFactor"] = json!(v);
+        }
+        let mut out = json!({"pbrMetallicRoughness": pbr});
+        if !m.name.is_empty() {
+            out["name"] = json!(m.name);
+        }
+        if let Some(t) = &m.normal_texture {
+            out["normalTexture"] = json!({"index": self.texture(t, bin)});
+        }
+        if m.base_color[3] < 1.0 {
+            out["alphaMode"] = json!("BLEND");
+        }
+        self.materials.push(out);
+        self.written.push(m.clone());
+        Some(self.materials.len() - 1)
+    }
+
+    /// Adds the lists to the document (none that is empty).
+    fn add_to(self, doc: &mut Value) {
+        for (key, list) in
+            [("materials", self.materials), ("textures", self.textures), ("images", self.images), ("samplers", self.samplers)]
+        {
+            if !list.is_empty() {
+                doc[key] = json!(list);
+            }
+        }
+    }
+}
+
+/// The mesh as a glTF mesh scaled by `scale`: one primitive per material run (sharing the
+/// vertex attributes, texture coordinates as TEXCOORD_0 when it has them), each with its
+/// material.
+fn mesh_json(mesh: &SkinnedMesh, scale: f32, bin: &mut Bin, materials: &mut MaterialTable) -> Value {
     let positions: Vec<f32> = mesh.positions().iter().flat_map(|p| (*p * scale).to_array()).collect();
     let normals: Vec<f32> =
         mesh.normals().iter().flat_map(|n| n.try_normalize().unwrap_or(Vec3::Y).to_array()).collect();
@@ -387,21 +499,31 @@ fn mesh_json(mesh: &SkinnedMesh, scale: f32, bin: &mut Bin) -> Value {
             w
         })
         .collect();
-    let indices: Vec<u8> = mesh.indices().iter().flat_map(|i| i.to_le_bytes()).collect();
     let n = mesh.positions().len();
     let position = bin.floats(&positions, 3, "VEC3", Some(ARRAY_BUFFER), true);
     let normal = bin.floats(&normals, 3, "VEC3", Some(ARRAY_BUFFER), false);
     let joint = bin.integers(joints, UNSIGNED_SHORT, n, "VEC4", ARRAY_BUFFER);
     let weight = bin.floats(&weights, 4, "VEC4", Some(ARRAY_BUFFER), false);
-    let index = bin.integers(indices, UNSIGNED_INT, mesh.indices().len(), "SCALAR", ELEMENT_ARRAY_BUFFER);
-    json!({
-        "name": mesh.name,
-        "primitives": [{
-            "attributes": {"POSITION": position, "NORMAL": normal, "JOINTS_0": joint, "WEIGHTS_0": weight},
-            "indices": index,
-            "mode": 4
-        }]
-    })
+    let mut attributes = json!({"POSITION": position, "NORMAL": normal, "JOINTS_0": joint, "WEIGHTS_0": weight});
+    if !mesh.uvs().is_empty() {
+        let uvs: Vec<f32> = mesh.uvs().iter().flat_map(|uv| uv.to_array()).collect();
+        attributes["TEXCOORD_0"] = json!(bin.floats(&uvs, 2, "VEC2", Some(ARRAY_BUFFER), false));
+    }
+    let mut primitives = Vec::new();
+    for part in mesh.parts() {
+        let (first, count) = (part.first_index as usize, part.index_count as usize);
+        if count == 0 {
+            continue;
+        }
+        let indices: Vec<u8> = mesh.indices()[first..first + count].iter().flat_map(|i| i.to_le_bytes()).collect();
+        let index = bin.integers(indices, UNSIGNED_INT, count, "SCALAR", ELEMENT_ARRAY_BUFFER);
+        let mut primitive = json!({"attributes": attributes, "indices": index, "mode": 4});
+        if let Some(m) = mesh.material_of(&part).and_then(|m| materials.material(m, bin)) {
+            primitive["material"] = json!(m);
+        }
+        primitives.push(primitive);
+    }
+    json!({"name": mesh.name, "primitives": primitives})
 }
 
 /// A glTF document ready to be written: its JSON and the parts of its one buffer, which are
@@ -458,6 +580,7 @@ impl<'a> GltfOutput<'a> {
         let mut scene_nodes = vec![0usize];
         let mut mesh_json_list = Vec::new();
         let mut skins = Vec::new();
+        let mut materials = MaterialTable::default();
         let scale_m = Mat4::from_scale(Vec3::splat(s));
         let unscale_m = Mat4::from_scale(Vec3::splat(1.0 / s));
         for mesh in meshes {
@@ -470,7 +593,7 @@ impl<'a> GltfOutput<'a> {
                 "inverseBindMatrices": ibm_accessor,
                 "skeleton": 0
             }));
-            mesh_json_list.push(mesh_json(mesh, s, &mut bin));
+            mesh_json_list.push(mesh_json(mesh, s, &mut bin, &mut materials));
             scene_nodes.push(nodes.len());
             nodes.push(json!({"name": mesh.name, "mesh": mesh_json_list.len() - 1, "skin": skins.len() - 1}));
         }
@@ -494,6 +617,7 @@ impl<'a> GltfOutput<'a> {
             doc["meshes"] = json!(mesh_json_list);
             doc["skins"] = json!(skins);
         }
+        materials.add_to(&mut doc);
         GltfOutput::finish(Members::of_value(&doc), bin)
     }
 

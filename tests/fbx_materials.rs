@@ -65,7 +65,12 @@ fn convert(input: &Path, out: &Path, command: &str) {
     let o = Command::new(BIN).arg(command).arg(input).arg("-o").arg(out).output().unwrap();
     let code = o.status.code();
     // `loop` exits 3 when the loop written misses the bar; the file is written either way.
-    assert!(code == Some(0) || (command == "loop" && code == Some(3)), "{command} {}: {code:?}\n{}", input.display(), String::from_utf8_lossy(&o.stderr));
+    assert!(
+        code == Some(0) || (command == "loop" && code == Some(3)),
+        "{command} {}: {code:?}\n{}",
+        input.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(out.is_file());
 }
 
@@ -85,11 +90,7 @@ fn assert_validator_passes(files: &[PathBuf]) {
     for v in validator::validate(files) {
         let warnings: Vec<&(String, u64, String, String)> = v.messages.iter().filter(|m| m.1 <= 1).collect();
         assert_eq!(v.errors, 0, "{}: {warnings:?}", v.file);
-        assert!(
-            warnings.iter().all(|m| m.0 == "MESH_PRIMITIVE_GENERATED_TANGENT_SPACE"),
-            "{}: {warnings:?}",
-            v.file
-        );
+        assert!(warnings.iter().all(|m| m.0 == "MESH_PRIMITIVE_GENERATED_TANGENT_SPACE"), "{}: {warnings:?}", v.file);
     }
 }
 
@@ -97,7 +98,12 @@ fn assert_validator_passes(files: &[PathBuf]) {
 fn mixamo_materials_and_textures_come_through_into_the_glb() {
     let facts = facts();
     let dir = validator::scratch("fbx-materials");
-    let base = facts["mixamo"]["source"]["base_color"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
+    let base = facts["mixamo"]["source"]["base_color"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect::<Vec<_>>();
     let mut written = Vec::new();
     for rel in ["mixamo/mixamo_walk_embedded.fbx", "mixamo/mixamo_walk_separate/mixamo_walk_separate.fbx"] {
         let file = &facts["mixamo"]["files"][rel];
@@ -121,15 +127,24 @@ fn mixamo_materials_and_textures_come_through_into_the_glb() {
             let m = &materials[0];
             assert_eq!(m["name"], "Body", "{what}");
             let pbr = &m["pbrMetallicRoughness"];
-            let factor: Vec<f64> = pbr["baseColorFactor"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+            let factor: Vec<f64> =
+                pbr["baseColorFactor"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
             for c in 0..3 {
                 assert!((factor[c] - base[c]).abs() < 1e-6, "{what}: base colour {factor:?}, the file states {base:?}");
             }
             assert_eq!(factor[3], 1.0, "{what}");
             // A Phong material is not metallic.
             assert_eq!(pbr["metallicFactor"].as_f64(), Some(0.0), "{what}");
-            assert_eq!(texture_image(&doc, &bin, &pbr["baseColorTexture"]["index"]), (colour_sha.clone(), "image/png".into()), "{what}: base colour");
-            assert_eq!(texture_image(&doc, &bin, &m["normalTexture"]["index"]), (normal_sha.clone(), "image/png".into()), "{what}: normal map");
+            assert_eq!(
+                texture_image(&doc, &bin, &pbr["baseColorTexture"]["index"]),
+                (colour_sha.clone(), "image/png".into()),
+                "{what}: base colour"
+            );
+            assert_eq!(
+                texture_image(&doc, &bin, &m["normalTexture"]["index"]),
+                (normal_sha.clone(), "image/png".into()),
+                "{what}: normal map"
+            );
             assert_eq!(doc["images"].as_array().unwrap().len(), 2, "{what}");
             assert_primitives_textured(&doc, 0, &what);
             written.push(out);
@@ -200,8 +215,11 @@ fn fbx_corners_are_welded_into_shared_vertices() {
     let distinct: HashSet<_> = (0..n).map(key).collect();
     assert_eq!(distinct.len(), n, "vertices left unwelded");
     // ... and the control points (position with their skin weights) are exactly the file's.
-    let points: HashSet<_> =
-        (0..n).map(|v| (mesh.positions()[v].to_array().map(f32::to_bits), mesh.joints()[v], mesh.weights()[v].map(f32::to_bits))).collect();
+    let points: HashSet<_> = (0..n)
+        .map(|v| {
+            (mesh.positions()[v].to_array().map(f32::to_bits), mesh.joints()[v], mesh.weights()[v].map(f32::to_bits))
+        })
+        .collect();
     assert_eq!(points.len(), control_points);
     println!("{rel}: {} corners welded into {n} vertices ({control_points} control points)", 3 * triangles);
 }

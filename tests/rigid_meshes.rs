@@ -128,7 +128,8 @@ fn worst_rigid_error(file: &str, expected_rigid: usize) -> f64 {
         let world = worlds(&doc, &locals_at_key(&doc, &bin, frame));
         for (index, node) in &rigid_nodes {
             let name = node["name"].as_str().unwrap();
-            let mesh = loaded.meshes.iter().find(|m| m.name == name).unwrap_or_else(|| panic!("{file}: '{name}' not read"));
+            let mesh =
+                loaded.meshes.iter().find(|m| m.name == name).unwrap_or_else(|| panic!("{file}: '{name}' not read"));
             assert!(mesh.rigid_joint().is_some(), "{file}: '{name}' is not marked rigid");
             let ours = skin_vertices(mesh, &skinning_matrices(mesh, &poses, frame));
             let primitive = &doc["meshes"][node["mesh"].as_u64().unwrap() as usize]["primitives"][0];
@@ -173,7 +174,11 @@ fn info_lists_every_mesh_with_its_kind() {
     assert_eq!(noskin.matches(": rigid under '").count(), 15, "{noskin}");
     assert!(noskin.contains("mesh 'LeftThigh': rigid under 'LeftUpLeg', 24 vertices"), "{noskin}");
     let two = run("two_skins.glb");
-    assert!(two.contains("mesh 'LowerBody': skinned, 168 vertices") && two.contains("mesh 'UpperBody': skinned, 144 vertices"), "{two}");
+    assert!(
+        two.contains("mesh 'LowerBody': skinned, 168 vertices")
+            && two.contains("mesh 'UpperBody': skinned, 144 vertices"),
+        "{two}"
+    );
 }
 
 #[test]

@@ -646,23 +646,23 @@ fn read_mesh(
             } else {
                 Vec3::ZERO
             };
-            let mut influences: Vec<(u16, f32)> = match skin.and_then(|skin| skin.vertices.get(vertex).map(|v| (skin, v)))
-            {
-                None if skin.is_none() => vec![(cluster_joint[0] as u16, 1.0)],
-                Some((skin, sv)) => {
-                    let start = sv.weight_begin as usize;
-                    let end = start + sv.num_weights as usize;
-                    skin.weights
-                        .get(start..end)
-                        .ok_or("skin weights out of range")?
-                        .iter()
-                        .filter_map(|w| {
-                            cluster_joint.get(w.cluster_index as usize).map(|j| (*j as u16, w.weight as f32))
-                        })
-                        .collect()
-                }
-                None => Vec::new(),
-            };
+            let mut influences: Vec<(u16, f32)> =
+                match skin.and_then(|skin| skin.vertices.get(vertex).map(|v| (skin, v))) {
+                    None if skin.is_none() => vec![(cluster_joint[0] as u16, 1.0)],
+                    Some((skin, sv)) => {
+                        let start = sv.weight_begin as usize;
+                        let end = start + sv.num_weights as usize;
+                        skin.weights
+                            .get(start..end)
+                            .ok_or("skin weights out of range")?
+                            .iter()
+                            .filter_map(|w| {
+                                cluster_joint.get(w.cluster_index as usize).map(|j| (*j as u16, w.weight as f32))
+                            })
+                            .collect()
+                    }
+                    None => Vec::new(),
+                };
             influences.sort_by(|a, b| b.1.total_cmp(&a.1));
             influences.truncate(INFLUENCES);
             let sum: f32 = influences.iter().map(|i| i.1.max(0.0)).sum();

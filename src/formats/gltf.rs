@@ -745,7 +745,17 @@ fn read(
                     DMat4::from_scale_rotation_translation(s, r, t) * m
                 });
             let rigid = Rigid { joint: j, world_at_rest: rest[j] * to_joint, joint_from_world: rest[j].inverse() };
-            let mut m = read_mesh(&reader, &node, &mesh, &[], &[], Some(&rigid), skeleton_nodes.len(), &materials, &mut warnings)?;
+            let mut m = read_mesh(
+                &reader,
+                &node,
+                &mesh,
+                &[],
+                &[],
+                Some(&rigid),
+                skeleton_nodes.len(),
+                &materials,
+                &mut warnings,
+            )?;
             m.rigid_under = Some(j);
             raw_meshes.push(m);
             continue;
@@ -1150,10 +1160,9 @@ fn read_mesh(
             out.positions.push(position.as_vec3());
             out.normals.push(match (&normals, normal_matrix) {
                 (Some(n), None) => Vec3::new(n[3 * v] as f32, n[3 * v + 1] as f32, n[3 * v + 2] as f32),
-                (Some(n), Some(m)) => m
-                    .transform_vector3(DVec3::new(n[3 * v], n[3 * v + 1], n[3 * v + 2]))
-                    .normalize_or_zero()
-                    .as_vec3(),
+                (Some(n), Some(m)) => {
+                    m.transform_vector3(DVec3::new(n[3 * v], n[3 * v + 1], n[3 * v + 2])).normalize_or_zero().as_vec3()
+                }
                 (None, _) => Vec3::ZERO,
             });
             let mut joints = [0usize; INFLUENCES];

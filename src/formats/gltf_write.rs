@@ -253,6 +253,8 @@ struct NodeMotion<'a> {
     convention: Convention,
 }
 
+// One value per document written: the size of the larger variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 enum Convention {
     /// Nodes as the clip's joints, lengths scaled.
     Own { scale: f32 },
@@ -467,9 +469,12 @@ impl MaterialTable {
 
     /// Adds the lists to the document (none that is empty).
     fn add_to(self, doc: &mut Value) {
-        for (key, list) in
-            [("materials", self.materials), ("textures", self.textures), ("images", self.images), ("samplers", self.samplers)]
-        {
+        for (key, list) in [
+            ("materials", self.materials),
+            ("textures", self.textures),
+            ("images", self.images),
+            ("samplers", self.samplers),
+        ] {
             if !list.is_empty() {
                 doc[key] = json!(list);
             }

@@ -200,7 +200,11 @@ pub(crate) fn fbx_material(
     let mut texture_of = |maps: [&ufbx::MaterialMap; 2], what: &str| {
         // A layered texture holds its file textures; the first is the base.
         let t = maps.into_iter().find_map(|map| map.texture.as_ref()).map(|t| {
-            if t.type_ == ufbx::TextureType::Layered { t.file_textures.first().map(|f| &**f).unwrap_or(&**t) } else { &**t }
+            if t.type_ == ufbx::TextureType::Layered {
+                t.file_textures.first().map(|f| &**f).unwrap_or(&**t)
+            } else {
+                &**t
+            }
         })?;
         textures
             .entry(t.element.element_id)

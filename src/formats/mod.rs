@@ -12,8 +12,8 @@ mod scene;
 pub use bvh::{BvhError, BvhErrorKind, BvhFile, BvhWarning, read_bvh, write_bvh, write_bvh_to};
 pub use fbx::{FbxError, FbxFile, FbxResolver, is_fbx, read_fbx, read_fbx_summary, read_fbx_with};
 pub use gltf::{
-    AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, MeshSummary, SceneReadOptions, SceneSummary, read_gltf,
-    read_gltf_summary, split_glb_json,
+    AnimationChoice, AnimationInfo, GltfError, GltfFile, GltfSource, MeshSummary, SceneReadOptions, SceneSummary,
+    read_gltf, read_gltf_summary, split_glb_json,
 };
 pub use gltf_write::{GltfBytes, GltfLayout, GltfOutput, write_gltf_into, write_gltf_new};
 pub use scene::Rebase;

@@ -13,8 +13,8 @@
 
 use crate::formats::gltf_write::uri_of_file_name;
 use crate::formats::{
-    AnimationInfo, BvhError, FbxError, GltfError, GltfOutput, GltfSource, SceneReadOptions, is_fbx, read_bvh, read_fbx_with,
-    read_gltf, write_bvh_to,
+    AnimationInfo, BvhError, FbxError, GltfError, GltfOutput, GltfSource, SceneReadOptions, is_fbx, read_bvh,
+    read_fbx_with, read_gltf, write_bvh_to,
 };
 use crate::kinematics::{Body, FootChoice, bone_mesh, forward_kinematics};
 use crate::model::{Clip, Frames, LocalPose, SkinnedMesh};

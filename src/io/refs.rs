@@ -179,7 +179,7 @@ pub fn resolve_in_folder(folder: &Path, uri: &str) -> Result<PathBuf, UriError> 
 
 /// The file at the checked relative path `relative` (shown as `uri`) inside `folder`.
 fn resolve_relative(folder: &Path, relative: &Path, uri: &str) -> Result<PathBuf, UriError> {
-    let target = std::fs::canonicalize(folder.join(&relative)).map_err(|_| UriError::Missing(uri.to_string()))?;
+    let target = std::fs::canonicalize(folder.join(relative)).map_err(|_| UriError::Missing(uri.to_string()))?;
     if !target.starts_with(folder) {
         return Err(UriError::Outside { uri: uri.to_string(), target });
     }
@@ -357,11 +357,22 @@ mod tests {
 
     #[test]
     fn fbx_file_names_are_plain_relative_paths_with_either_separator() {
-        let ok = |name: &str, path: &str| assert_eq!(relative_path_of_file_name(name), Ok(PathBuf::from(path)), "{name}");
+        let ok =
+            |name: &str, path: &str| assert_eq!(relative_path_of_file_name(name), Ok(PathBuf::from(path)), "{name}");
         ok("Body_BaseColor.png", "Body_BaseColor.png");
         ok("walk.fbm\\Body 50%.png", "walk.fbm/Body 50%.png");
         ok("./textures/a.png", "textures/a.png");
-        for name in ["", "../a.png", "..\\a.png", "a\\..\\..\\b.png", "/etc/passwd", "\\\\server\\a.png", "C:\\a.png", "a\0.png", "a//b.png"] {
+        for name in [
+            "",
+            "../a.png",
+            "..\\a.png",
+            "a\\..\\..\\b.png",
+            "/etc/passwd",
+            "\\\\server\\a.png",
+            "C:\\a.png",
+            "a\0.png",
+            "a//b.png",
+        ] {
             assert!(relative_path_of_file_name(name).is_err(), "{name} was accepted");
         }
     }

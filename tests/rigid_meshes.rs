@@ -200,3 +200,52 @@ fn rigid_meshes_are_kept_in_the_output() {
     validator::assert_clean_from(&written);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The largest distance from a point of `a` to the nearest point of `b`, and back.
+fn hausdorff(a: &[DVec3], b: &[DVec3]) -> f64 {
+    let one_way = |a: &[DVec3], b: &[DVec3]| {
+        a.iter().map(|p| b.iter().map(|q| p.distance(*q)).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max)
+    };
+    one_way(a, b).max(one_way(b, a))
+}
+
+#[test]
+fn rigid_parts_of_an_fbx_move_with_their_bones() {
+    // The robot as Blender's FBX exporter writes it (tests/fixtures/README.md section 5): the
+    // forearm boxes, the sword and the visor are meshes under bones with no skin deformer.
+    let fbx = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/robot_rigid.fbx");
+    let loaded = read_clip(&fbx).unwrap();
+    assert_eq!(loaded.clip.frame_count(), 91);
+    let poses = forward_kinematics(&loaded.clip);
+    let (doc, bin) = glb(&fixture("robot_rigid.glb"));
+    let nodes = doc["nodes"].as_array().unwrap();
+    let mut worst: f64 = 0.0;
+    for frame in [0, 17, 45, 76, 90] {
+        let world = worlds(&doc, &locals_at_key(&doc, &bin, frame));
+        for (index, node) in nodes.iter().enumerate().filter(|(_, n)| n.get("mesh").is_some() && n.get("skin").is_none()) {
+            let name = node["name"].as_str().unwrap();
+            let mesh = loaded.meshes.iter().find(|m| m.name == name).unwrap_or_else(|| panic!("'{name}' not read"));
+            assert!(mesh.rigid_joint().is_some(), "'{name}' is not marked rigid");
+            let ours: Vec<DVec3> =
+                skin_vertices(mesh, &skinning_matrices(mesh, &poses, frame)).iter().map(|v| v.as_dvec3()).collect();
+            let primitive = &doc["meshes"][node["mesh"].as_u64().unwrap() as usize]["primitives"][0];
+            let (local, _) = floats(&doc, &bin, primitive["attributes"]["POSITION"].as_u64().unwrap());
+            let expected: Vec<DVec3> =
+                local.iter().map(|p| world[index].transform_point3(DVec3::new(p[0], p[1], p[2]))).collect();
+            worst = worst.max(hausdorff(&ours, &expected));
+        }
+    }
+    println!("robot_rigid.fbx: rigid box corners within {worst:.2e} m of the glTF's node chain");
+    assert!(worst < 1e-5, "a rigid FBX part is {worst} m from where its bone puts it");
+    // Kept in the GLB written from it.
+    let dir = validator::scratch("rigid-fbx");
+    let out = dir.join("robot_rigid_from_fbx.glb");
+    let o = Command::new(BIN).arg("convert").arg(&fbx).arg("-o").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (written, _) = glb(&out);
+    let mut names: Vec<&str> = written["meshes"].as_array().unwrap().iter().map(|m| m["name"].as_str().unwrap()).collect();
+    names.sort_unstable();
+    assert_eq!(names, ["Body", "LeftForeArmBox", "RightForeArmBox", "Sword", "Visor"]);
+    validator::assert_clean(&[out]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

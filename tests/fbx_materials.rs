@@ -167,6 +167,22 @@ fn textures_beside_an_fbx_are_inputs_and_never_read_from_outside_its_folder() {
     let m = &loaded.meshes[0].materials()[0];
     assert!(m.base_color_texture.is_some() && m.normal_texture.is_some(), "{:?}", loaded.warnings);
 
+    // An output that is a texture read (through a link named as a GLB) is refused, the texture
+    // untouched.
+    let dir = validator::scratch("fbx-textures-inputs");
+    std::fs::copy(fixture(rel), dir.join("walk.fbx")).unwrap();
+    for n in ["Body_BaseColor.png", "Body_Normal.png"] {
+        std::fs::copy(fixture("mixamo/mixamo_walk_separate").join(n), dir.join(n)).unwrap();
+    }
+    std::os::unix::fs::symlink(dir.join("Body_Normal.png"), dir.join("out.glb")).unwrap();
+    let before = std::fs::read(dir.join("Body_Normal.png")).unwrap();
+    let o =
+        Command::new(BIN).arg("convert").arg(dir.join("walk.fbx")).arg("-o").arg(dir.join("out.glb")).output().unwrap();
+    assert!(!o.status.success(), "an input texture was written over");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("refusing to overwrite the input file"), "{o:?}");
+    assert_eq!(std::fs::read(dir.join("Body_Normal.png")).unwrap(), before);
+    let _ = std::fs::remove_dir_all(&dir);
+
     // The same FBX in a folder where the textures are links to files outside it: not read.
     let dir = validator::scratch("fbx-textures-outside");
     let inside = dir.join("inside");

@@ -222,7 +222,9 @@ fn rigid_parts_of_an_fbx_move_with_their_bones() {
     let mut worst: f64 = 0.0;
     for frame in [0, 17, 45, 76, 90] {
         let world = worlds(&doc, &locals_at_key(&doc, &bin, frame));
-        for (index, node) in nodes.iter().enumerate().filter(|(_, n)| n.get("mesh").is_some() && n.get("skin").is_none()) {
+        for (index, node) in
+            nodes.iter().enumerate().filter(|(_, n)| n.get("mesh").is_some() && n.get("skin").is_none())
+        {
             let name = node["name"].as_str().unwrap();
             let mesh = loaded.meshes.iter().find(|m| m.name == name).unwrap_or_else(|| panic!("'{name}' not read"));
             assert!(mesh.rigid_joint().is_some(), "'{name}' is not marked rigid");
@@ -243,7 +245,8 @@ fn rigid_parts_of_an_fbx_move_with_their_bones() {
     let o = Command::new(BIN).arg("convert").arg(&fbx).arg("-o").arg(&out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (written, _) = glb(&out);
-    let mut names: Vec<&str> = written["meshes"].as_array().unwrap().iter().map(|m| m["name"].as_str().unwrap()).collect();
+    let mut names: Vec<&str> =
+        written["meshes"].as_array().unwrap().iter().map(|m| m["name"].as_str().unwrap()).collect();
     names.sort_unstable();
     assert_eq!(names, ["Body", "LeftForeArmBox", "RightForeArmBox", "Sword", "Visor"]);
     validator::assert_clean(&[out]);

@@ -62,7 +62,10 @@ fn texture_image(doc: &Value, bin: &[u8], index: &Value) -> (String, String) {
 }
 
 fn convert(input: &Path, out: &Path, command: &str) {
-    let o = Command::new(BIN).arg(command).arg(input).arg("-o").arg(out).output().unwrap();
+    // "loop-root-motion": `loop --root motion` (the meshes bound one joint on).
+    let (command, extra): (&str, &[&str]) =
+        if command == "loop-root-motion" { ("loop", &["--root", "motion"]) } else { (command, &[]) };
+    let o = Command::new(BIN).arg(command).arg(input).arg("-o").arg(out).args(extra).output().unwrap();
     let code = o.status.code();
     // `loop` exits 3 when the loop written misses the bar; the file is written either way.
     assert!(
@@ -116,7 +119,7 @@ fn mixamo_materials_and_textures_come_through_into_the_glb() {
             }
         };
         let (colour_sha, normal_sha) = (digest("DiffuseColor"), digest("NormalMap"));
-        for command in ["loop", "convert"] {
+        for command in ["loop", "convert", "loop-root-motion"] {
             let stem = Path::new(rel).file_stem().unwrap().to_string_lossy().into_owned();
             let out = dir.join(format!("{stem}_{command}.glb"));
             convert(&fixture(rel), &out, command);

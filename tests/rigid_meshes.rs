@@ -249,6 +249,11 @@ fn rigid_parts_of_an_fbx_move_with_their_bones() {
         written["meshes"].as_array().unwrap().iter().map(|m| m["name"].as_str().unwrap()).collect();
     names.sort_unstable();
     assert_eq!(names, ["Body", "LeftForeArmBox", "RightForeArmBox", "Sword", "Visor"]);
-    validator::assert_clean(&[out]);
+    // And with a root joint added above the skeleton (the meshes bound one joint on).
+    let motion = dir.join("robot_rigid_from_fbx_root_motion.glb");
+    let o = Command::new(BIN).arg("loop").arg(&fbx).arg("-o").arg(&motion).args(["--root", "motion"]).output().unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(glb(&motion).0["meshes"].as_array().map(Vec::len), Some(5));
+    validator::assert_clean(&[out, motion]);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -257,7 +257,13 @@ impl SkinnedMesh {
     /// 0 above it (every joint one index on; the new joint at the origin at bind, binding no
     /// vertex).
     pub fn with_joint_added_above(&self, skeleton: &Skeleton) -> Result<SkinnedMesh, MeshError> {
-        let joints = self.joints.iter().map(|js| js.map(|j| j.saturating_add(1))).collect();
+        // An unused influence (weight 0) names joint 0, as readers and validators expect.
+        let joints = self
+            .joints
+            .iter()
+            .zip(&self.weights)
+            .map(|(js, ws)| std::array::from_fn(|k| if ws[k] > 0.0 { js[k].saturating_add(1) } else { 0 }))
+            .collect();
         let mut inverse_bind = Vec::with_capacity(self.inverse_bind.len() + 1);
         inverse_bind.push(Mat4::IDENTITY);
         inverse_bind.extend_from_slice(&self.inverse_bind);

@@ -35,6 +35,8 @@ pub struct SkinnedMesh {
     uvs: Vec<Vec2>,
     materials: Vec<Material>,
     parts: Vec<MeshPart>,
+    /// The joint a mesh without a skin of its own moves with (every vertex weight 1 on it).
+    rigid: Option<JointId>,
 }
 
 /// What is wrong with the parts of a mesh.
@@ -113,7 +115,20 @@ impl SkinnedMesh {
             uvs: Vec::new(),
             materials: Vec::new(),
             parts: Vec::new(),
+            rigid: None,
         })
+    }
+
+    /// The mesh marked as a rigid part on `joint` (a mesh without a skin in its file, under
+    /// that joint, bound to it with weight 1): [`SkinnedMesh::rigid_joint`] says so.
+    pub fn rigid_under(mut self, joint: JointId) -> SkinnedMesh {
+        self.rigid = Some(joint);
+        self
+    }
+
+    /// The joint a rigid part moves with; `None` for a mesh skinned in its file.
+    pub fn rigid_joint(&self) -> Option<JointId> {
+        self.rigid
     }
 
     /// The mesh with texture coordinates (one per vertex, or none) and materials, triangle
@@ -242,11 +257,17 @@ impl SkinnedMesh {
     /// 0 above it (every joint one index on; the new joint at the origin at bind, binding no
     /// vertex).
     pub fn with_joint_added_above(&self, skeleton: &Skeleton) -> Result<SkinnedMesh, MeshError> {
-        let joints = self.joints.iter().map(|js| js.map(|j| j.saturating_add(1))).collect();
+        // An unused influence (weight 0) names joint 0, as readers and validators expect.
+        let joints = self
+            .joints
+            .iter()
+            .zip(&self.weights)
+            .map(|(js, ws)| std::array::from_fn(|k| if ws[k] > 0.0 { js[k].saturating_add(1) } else { 0 }))
+            .collect();
         let mut inverse_bind = Vec::with_capacity(self.inverse_bind.len() + 1);
         inverse_bind.push(Mat4::IDENTITY);
         inverse_bind.extend_from_slice(&self.inverse_bind);
-        SkinnedMesh::new(
+        let mut mesh = SkinnedMesh::new(
             self.name.clone(),
             skeleton,
             self.positions.clone(),
@@ -255,6 +276,11 @@ impl SkinnedMesh {
             self.weights.clone(),
             self.indices.clone(),
             inverse_bind,
-        )
+        )?;
+        mesh.uvs = self.uvs.clone();
+        mesh.materials = self.materials.clone();
+        mesh.parts = self.parts.clone();
+        mesh.rigid = self.rigid.map(|j| JointId(j.0 + 1));
+        Ok(mesh)
     }
 }

@@ -179,7 +179,9 @@ pub fn rest_spread(rig: &Rig, clip: &Clip, a: f64, b: f64) -> Result<Piece, Cycl
     let start = piece.root(rig, 0);
     let next = GroundTransform::between(rig, (start.ground, start.yaw), (piece.next_root.ground, piece.next_root.yaw));
     let turn = rig.yaw_rotation(next.yaw);
-    let feet: Vec<(crate::model::JointId, Vec3, Vec3)> = [rig.body.feet.left, rig.body.feet.right]
+    let feet: Vec<(crate::model::JointId, Vec3, Vec3)> = rig
+        .body
+        .all_feet()
         .into_iter()
         .map(|foot| {
             let x = |k: usize| poses.position(k, foot);

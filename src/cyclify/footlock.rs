@@ -29,6 +29,9 @@ pub fn lock_feet(rig: &Rig, piece: &Piece) -> Result<Piece, CyclifyError> {
 pub struct Pins {
     pub left: Vec<f32>,
     pub right: Vec<f32>,
+    /// A four-legged rig's fore feet (left, right); empty for a biped.
+    pub fore_left: Vec<f32>,
+    pub fore_right: Vec<f32>,
 }
 
 /// A pin counts as holding its foot from this weight on.
@@ -108,7 +111,9 @@ impl Plays {
 fn lock(rig: &Rig, piece: &Piece, captured: Option<(&Piece, Anchor)>) -> Result<(Piece, Pins, f32), CyclifyError> {
     let sk = piece.clip.skeleton();
     let n = piece.clip.frame_count();
-    let mut pins = Pins { left: vec![0.0; n], right: vec![0.0; n] };
+    let quadruped = rig.body.is_quadruped();
+    let fore_pins = || if quadruped { vec![0.0; n] } else { Vec::new() };
+    let mut pins = Pins { left: vec![0.0; n], right: vec![0.0; n], fore_left: fore_pins(), fore_right: fore_pins() };
     if n < 4 {
         return Ok((piece.clone(), pins, 0.0));
     }
@@ -117,6 +122,9 @@ fn lock(rig: &Rig, piece: &Piece, captured: Option<(&Piece, Anchor)>) -> Result<
     let (turns, at) = (plays.turns, |f: usize, j: JointId| plays.at(f, j));
     let track = |j: JointId| -> Vec<Vec3> { (0..3 * n).map(|f| at(f, j)).collect() };
     let contacts = detect_contacts_of(3 * n, &track, &rig.body, piece.clip.frame_time_secs());
+    // A four-legged rig's fore feet, measured as the hind ones.
+    let fore_body = rig.body.fore_body();
+    let fore_contacts = fore_body.as_ref().map(|b| detect_contacts_of(3 * n, &track, b, piece.clip.frame_time_secs()));
     let captured = captured.map(|(c, anchor)| (Plays::of(rig, c), anchor));
     // The capture's frame, in its own three plays, at the phase of frame `f` of the loop's.
     let phase = |f: usize, m: usize| (f / n).min(2) * m + captured_frame(f % n, n, m);
@@ -124,9 +132,13 @@ fn lock(rig: &Rig, piece: &Piece, captured: Option<(&Piece, Anchor)>) -> Result<
     let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
     let mut offset = 0f32;
     let mut held: Vec<(usize, JointId, Vec3)> = Vec::new();
-    for (foot, flags, weights) in
-        [(rig.body.feet.left, &contacts.left, &mut pins.left), (rig.body.feet.right, &contacts.right, &mut pins.right)]
-    {
+    let mut legs =
+        vec![(rig.body.feet.left, &contacts.left, &mut pins.left), (rig.body.feet.right, &contacts.right, &mut pins.right)];
+    if let (Some(b), Some(c)) = (&fore_body, &fore_contacts) {
+        legs.push((b.feet.left, &c.left, &mut pins.fore_left));
+        legs.push((b.feet.right, &c.right, &mut pins.fore_right));
+    }
+    for (foot, flags, weights) in legs {
         let Some(knee) = sk.parent(foot) else {
             continue;
         };
@@ -217,7 +229,7 @@ pub fn place_feet(
     let sk = piece.clip.skeleton();
     let poses = forward_kinematics(&piece.clip);
     let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
-    for foot in [rig.body.feet.left, rig.body.feet.right] {
+    for foot in rig.body.all_feet() {
         let Some(knee) = sk.parent(foot) else { continue };
         let Some(hip) = sk.parent(knee) else { continue };
         for (f, pose) in out.iter_mut().enumerate() {

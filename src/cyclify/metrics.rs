@@ -565,7 +565,14 @@ pub fn foot_skate_with(rig: &Rig, piece: &Piece, poses: &crate::kinematics::Mode
     let contacts = crate::events::detect_contacts_of(n * reps, &track, &rig.body, dt);
     let mut total = 0.0;
     let mut count = 0usize;
-    for (foot, flags) in [(rig.body.feet.left, &contacts.left), (rig.body.feet.right, &contacts.right)] {
+    let mut feet = vec![(rig.body.feet.left, contacts.left), (rig.body.feet.right, contacts.right)];
+    // A four-legged rig's fore feet, measured as the hind ones.
+    if let Some(fore) = rig.body.fore_body() {
+        let c = crate::events::detect_contacts_of(n * reps, &track, &fore, dt);
+        feet.extend([(fore.feet.left, c.left), (fore.feet.right, c.right)]);
+    }
+    for (foot, flags) in &feet {
+        let foot = *foot;
         let positions = track(foot);
         for f in 1..positions.len() {
             if flags[f] && flags[f - 1] {

@@ -34,7 +34,8 @@ pub struct Rig {
     /// root are static and left out of every pose measure).
     pub body_joints: Vec<JointId>,
     /// The left and right hand (or wrist), by name, else the ends of the two longest paired
-    /// chains outside the legs; `None` for a skeleton without arms.
+    /// chains outside the legs; a four-legged rig's fore feet (its other limb ends); `None`
+    /// for a skeleton without arms.
     pub hands: Option<(JointId, JointId)>,
 }
 
@@ -161,6 +162,9 @@ const RIGHT_HANDS: &[&str] = &["righthand", "handr", "rhand", "rightwrist", "wri
 /// The hands by name (the common conventions, namespaces ignored), else the ends of the two
 /// longest mirrored chains that are neither legs nor the head.
 fn find_hands(sk: &Skeleton, body: &Body) -> Option<(JointId, JointId)> {
+    if let Some(fore) = body.fore {
+        return Some((fore.feet.left, fore.feet.right));
+    }
     let names: Vec<String> = sk
         .joints()
         .iter()

@@ -60,6 +60,10 @@ pub struct EventAnalysis {
     pub contacts: Contacts,
     /// Whether the extrema were labelled as gait (strikes and mid-swings).
     pub is_gait: bool,
+    /// A four-legged rig's fore legs measured as the hind legs are (their foot distance, events,
+    /// cycles and contacts): shown in figures and plots, while the key events that cut the
+    /// cycle are the hind legs' (the fields above). `None` for a biped.
+    pub fore: Option<Box<EventAnalysis>>,
 }
 
 /// Computes D(i) for every frame.
@@ -185,6 +189,12 @@ const SWING_CLEAR: f32 = 2.0;
 /// Finds the feet, the foot distance, its extrema and their labels, the cycles and contacts.
 pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<EventAnalysis, BodyError> {
     let body = Body::measure(clip, poses, &opts.feet)?;
+    let fore = body.fore_body().map(|fore| Box::new(analyse_legs(clip, poses, opts, fore)));
+    Ok(EventAnalysis { fore, ..analyse_legs(clip, poses, opts, body) })
+}
+
+/// [`analyse`] for the pair of legs that `body` takes as its feet.
+fn analyse_legs(clip: &Clip, poses: &ModelPoses, opts: &EventOptions, body: Body) -> EventAnalysis {
     let dt = clip.frame_time_secs();
     let raw = foot_distance(poses, &body, opts.distance);
     let smooth = gaussian_smooth(&raw, (opts.smoothing_secs as f64 / dt) as f32);
@@ -298,5 +308,5 @@ pub fn analyse(clip: &Clip, poses: &ModelPoses, opts: &EventOptions) -> Result<E
         }
     }
     let cycles = cycles_from_events(&events);
-    Ok(EventAnalysis { body, distance: FootDistance { raw, smooth }, events, cycles, contacts, is_gait })
+    EventAnalysis { body, distance: FootDistance { raw, smooth }, events, cycles, contacts, is_gait, fore: None }
 }

@@ -7,7 +7,7 @@ mod bone_mesh;
 mod fk;
 mod skin;
 
-pub use body::{Body, BodyError, Feet, FootChoice, LengthUnit};
+pub use body::{Body, BodyError, Feet, FootChoice, ForeLegs, LengthUnit, find_quadruped};
 pub use bone_mesh::bone_mesh;
 pub use fk::{ModelPoses, forward_kinematics, pose_to_model};
 pub use skin::{skin_vertices, skinning_matrices};

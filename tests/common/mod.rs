@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 pub mod fbx;
+pub mod quad;
 
 /// The shared clip folder (`../shared/clips` beside the checkout, or `$CYCLIFY_CLIPS`).
 /// Tests that need it fail, with this message, when it is missing: CI always has it.

@@ -1,0 +1,261 @@
+//! A procedural four-legged animal with exactly known foot strikes: a walk (lateral sequence,
+//! each foot on the ground about 70% of the stride) and a trot (diagonal pairs together, about
+//! 55%).
+//!
+//! The body is horizontal along +Z (the travel direction), +Y up: pelvis, two spine joints to
+//! the chest, neck and head in front, a three-joint tail behind; the hind legs hang from the
+//! pelvis, the fore legs from the chest (0.7 m ahead), each leg a thigh, a shin, a foot and a
+//! toe (the paw touching the ground). The body glides at constant speed, and each leg's ankle
+//! follows a path given in the world:
+//!
+//! - Phase 0 to 0.5 of the leg's cycle (phase 0 is its strike): planted, the paw flat on the
+//!   ground.
+//! - Phase 0.5 to `stance`: the foot rolls over its toe, which stays planted (the ankle rises
+//!   and moves forward): the foot is still on the ground.
+//! - Then the swing to the next plant, one stride ahead. The ankle's whole path from phase 0.5
+//!   to 1 is symmetric: its last part is the roll's path run backwards and reflected fore and
+//!   aft (the foot coming down to its plant as the other one of its pair leaves).
+//!
+//! The two legs of a pair are half a stride apart, so when one strikes the other is at phase
+//! 0.5: the distance between their ankles is then largest, and as symmetric in time about the
+//! strike as the two paths are; its maximum is the strike, exactly. Legs are solved from the
+//! ankle by two-bone inverse kinematics in the sagittal plane (hind knees forward, fore knees
+//! back). The tail wags once a stride, the head nods twice.
+
+use cyclify::model::{Channel, Clip, Joint, JointId, Skeleton};
+use glam::{Quat, Vec3};
+use std::f64::consts::{PI, TAU};
+use std::sync::Arc;
+
+/// Which gait.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gait {
+    /// Lateral sequence: left hind, left fore, right hind, right fore, a quarter stride apart.
+    Walk,
+    /// Diagonal pairs together: left hind with right fore, right hind with left fore.
+    Trot,
+}
+
+/// The four legs, in the order of [`Quadruped::phase_offsets`].
+pub const LEGS: [&str; 4] = ["LeftHind", "RightHind", "LeftFront", "RightFront"];
+
+pub struct Quadruped {
+    pub gait: Gait,
+    pub stride_secs: f64,
+    pub fps: f64,
+    pub frames: usize,
+    /// Body speed, m/s (the stride length is `speed * stride_secs`).
+    pub speed: f64,
+    /// The fraction of the stride each foot is on the ground (flat or rolling over its toe).
+    pub stance: f64,
+    /// Largest pitch of the foot while it rolls over the toe, radians.
+    pub roll: f64,
+    /// Height of the hips and shoulders above the ground, m.
+    pub hip_height: f64,
+}
+
+const THIGH: f64 = 0.28;
+const SHIN: f64 = 0.28;
+/// The toe's offset from the ankle: down and forward (the ankle stands this high when flat).
+const TOE: (f64, f64) = (-0.03, 0.06);
+const HIP_X: f32 = 0.1;
+const SHOULDER_X: f32 = 0.09;
+const CHEST_Z: f64 = 0.7;
+
+impl Quadruped {
+    pub fn walk() -> Quadruped {
+        Quadruped {
+            gait: Gait::Walk,
+            stride_secs: 1.05,
+            fps: 30.0,
+            frames: 150,
+            speed: 0.6,
+            stance: 0.7,
+            roll: 0.9,
+            hip_height: 0.5,
+        }
+    }
+
+    pub fn trot() -> Quadruped {
+        Quadruped {
+            gait: Gait::Trot,
+            stride_secs: 0.62,
+            fps: 30.0,
+            frames: 120,
+            speed: 1.3,
+            stance: 0.55,
+            roll: 0.6,
+            hip_height: 0.5,
+        }
+    }
+
+    /// Each leg's strike as a fraction of the stride after the left hind's.
+    pub fn phase_offsets(&self) -> [f64; 4] {
+        match self.gait {
+            Gait::Walk => [0.0, 0.5, 0.25, 0.75],
+            Gait::Trot => [0.0, 0.5, 0.5, 0.0],
+        }
+    }
+
+    pub fn skeleton(&self) -> Arc<Skeleton> {
+        let rot = vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
+        let mut root = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition];
+        root.extend(rot.iter().copied());
+        let mut joints = Vec::new();
+        let mut add = |name: String, parent: Option<usize>, offset: [f32; 3], end: Option<[f32; 3]>| {
+            let channels = if parent.is_none() { root.clone() } else { rot.clone() };
+            joints.push(Joint {
+                name,
+                parent: parent.map(JointId),
+                offset: Vec3::from(offset),
+                channels,
+                end_site: end.map(Vec3::from),
+            });
+            joints.len() - 1
+        };
+        let hips = add("Hips".into(), None, [0.0; 3], None);
+        let spine = add("Spine".into(), Some(hips), [0.0, 0.0, 0.35], None);
+        let chest = add("Chest".into(), Some(spine), [0.0, 0.0, (CHEST_Z - 0.35) as f32], None);
+        let (toe_y, toe_z) = (TOE.0 as f32, TOE.1 as f32);
+        for (leg, x) in LEGS.iter().zip([HIP_X, -HIP_X, SHOULDER_X, -SHOULDER_X]) {
+            let parent = if leg.ends_with("Hind") { hips } else { chest };
+            let top = add(format!("{leg}Leg"), Some(parent), [x, 0.0, 0.0], None);
+            let knee = add(format!("{leg}Knee"), Some(top), [0.0, -THIGH as f32, 0.0], None);
+            let foot = add(format!("{leg}Foot"), Some(knee), [0.0, -SHIN as f32, 0.0], None);
+            add(format!("{leg}Toe"), Some(foot), [0.0, toe_y, toe_z], Some([0.0, 0.0, 0.03]));
+        }
+        let neck = add("Neck".into(), Some(chest), [0.0, 0.12, 0.12], None);
+        add("Head".into(), Some(neck), [0.0, 0.12, 0.1], Some([0.0, 0.0, 0.18]));
+        let t1 = add("Tail1".into(), Some(hips), [0.0, 0.02, -0.12], None);
+        let t2 = add("Tail2".into(), Some(t1), [0.0, -0.04, -0.15], None);
+        add("Tail3".into(), Some(t2), [0.0, -0.04, -0.13], Some([0.0, -0.02, -0.1]));
+        Arc::new(Skeleton::new(joints).expect("quadruped skeleton"))
+    }
+
+    fn stride(&self) -> f64 {
+        self.speed * self.stride_secs
+    }
+
+    /// The root's (pelvis's) world position at `t`.
+    pub fn root_at(&self, t: f64) -> [f64; 3] {
+        [0.0, self.hip_height, self.speed * t]
+    }
+
+    /// The ankle's offset from its plant and the foot's pitch while it rolls over its toe, `s`
+    /// from 0 (flat) to 1 (toe off).
+    fn roll_at(&self, s: f64) -> (f64, f64, f64) {
+        let p = self.roll * s * s;
+        // Toe fixed at the plant + TOE; ankle = toe - Rx(p) * TOE.
+        let (a, b) = (-TOE.0, TOE.1);
+        let (y, z) = (a * p.cos() + b * p.sin() - a, a * p.sin() - b * p.cos() + b);
+        (y, z, p)
+    }
+
+    /// Ankle offset from the swing's start plant (up, forward) and foot pitch, `u` from 0 (the
+    /// foot at phase 0.5) to 1 (its next strike).
+    fn swing_at(&self, u: f64) -> (f64, f64, f64) {
+        let ur = (self.stance - 0.5) / 0.5;
+        let length = self.stride();
+        if u <= ur {
+            return self.roll_at(u / ur);
+        }
+        if u >= 1.0 - ur {
+            // The roll run backwards, reflected fore and aft, ending at the next plant.
+            let (y, z, p) = self.roll_at((1.0 - u) / ur);
+            return (y, length - z, -p);
+        }
+        // Between: a cubic Hermite from the roll's end to its mirror image, with a lift.
+        let h = 1e-6;
+        let (y0, z0, p0) = self.roll_at(1.0);
+        let (y1, z1, _) = self.roll_at(1.0 - h);
+        let span = 1.0 - 2.0 * ur;
+        let (dy, dz) = ((y0 - y1) / h / ur * span, (z0 - z1) / h / ur * span);
+        let s = (u - ur) / span;
+        let (h00, h10, h01, h11) =
+            (2.0 * s * s * s - 3.0 * s * s + 1.0, s * s * s - 2.0 * s * s + s, -2.0 * s * s * s + 3.0 * s * s, s * s * s - s * s);
+        let y = h00 * y0 + h10 * dy + h01 * y0 + h11 * (-dy) + 0.05 * (PI * s).sin().powi(2);
+        let z = h00 * z0 + h10 * dz + h01 * (length - z0) + h11 * dz;
+        let p = p0 * (PI * s).cos();
+        (y, z, p)
+    }
+
+    /// Leg `leg`'s ankle world position (x left out: the leg's own) and foot pitch at `t`.
+    pub fn ankle_at(&self, leg: usize, t: f64) -> (f64, f64, f64) {
+        let cycles = t / self.stride_secs - self.phase_offsets()[leg];
+        let k = cycles.floor();
+        let phase = cycles - k;
+        let top_z = if leg < 2 { 0.0 } else { CHEST_Z };
+        let strike_t = (k + self.phase_offsets()[leg]) * self.stride_secs;
+        let plant = top_z + self.speed * strike_t + 0.25 * self.stride();
+        let flat = -TOE.0;
+        if phase < 0.5 {
+            return (flat, plant, 0.0);
+        }
+        let (y, z, p) = self.swing_at((phase - 0.5) / 0.5);
+        (flat + y, plant + z, p)
+    }
+
+    pub fn clip(&self) -> Clip {
+        let skeleton = self.skeleton();
+        let dt = 1.0 / self.fps;
+        let n = skeleton.len();
+        let mut rotations = Vec::with_capacity(self.frames * n);
+        let mut translations = Vec::with_capacity(self.frames);
+        for f in 0..self.frames {
+            let t = f as f64 * dt;
+            let root = self.root_at(t);
+            let mut pose = vec![Quat::IDENTITY; n];
+            for (leg, name) in LEGS.iter().enumerate() {
+                let (ay, az, pitch) = self.ankle_at(leg, t);
+                let top_z = root[2] + if leg < 2 { 0.0 } else { CHEST_Z };
+                let (ry, rz) = (ay - root[1], az - top_z);
+                let d = (ry * ry + rz * rz).sqrt();
+                assert!(d < THIGH + SHIN - 1e-3, "{name} out of reach at {t:.3} s: {d:.3}");
+                let dir = -rz.atan2(-ry);
+                let b1 = ((THIGH * THIGH + d * d - SHIN * SHIN) / (2.0 * THIGH * d)).acos();
+                let b2 = ((SHIN * SHIN + d * d - THIGH * THIGH) / (2.0 * SHIN * d)).acos();
+                // Hind knees point forward, fore knees (elbows) back.
+                let (thigh, knee) = if leg < 2 { (dir - b1, b1 + b2) } else { (dir + b1, -(b1 + b2)) };
+                let id = |suffix: &str| skeleton.find(&format!("{name}{suffix}")).expect("leg joint").0;
+                pose[id("Leg")] = Quat::from_rotation_x(thigh as f32);
+                pose[id("Knee")] = Quat::from_rotation_x(knee as f32);
+                pose[id("Foot")] = Quat::from_rotation_x((pitch - thigh - knee) as f32);
+            }
+            let x = TAU * t / self.stride_secs;
+            let id = |name: &str| skeleton.find(name).expect("joint").0;
+            pose[id("Tail1")] = Quat::from_rotation_y(0.25 * x.sin() as f32);
+            pose[id("Tail2")] = Quat::from_rotation_y(0.2 * (x - 0.6).sin() as f32);
+            pose[id("Neck")] = Quat::from_rotation_x(0.06 * (2.0 * x).sin() as f32);
+            rotations.extend(pose);
+            translations.push(Vec3::new(root[0] as f32, root[1] as f32, root[2] as f32));
+        }
+        Clip::new(skeleton, dt, rotations, translations).expect("quadruped clip")
+    }
+
+    /// Strike times (s) of leg `leg` inside the clip.
+    pub fn strikes_of(&self, leg: usize) -> Vec<f64> {
+        let end = (self.frames - 1) as f64 / self.fps;
+        (0..)
+            .map(|k| (k as f64 + self.phase_offsets()[leg]) * self.stride_secs)
+            .take_while(|t| *t <= end)
+            .collect()
+    }
+
+    /// The hind strikes (s) with the striking side, sorted.
+    pub fn hind_strikes(&self) -> Vec<(f64, cyclify::events::Side)> {
+        use cyclify::events::Side;
+        let mut out: Vec<(f64, Side)> = self.strikes_of(0).into_iter().map(|t| (t, Side::Left)).collect();
+        out.extend(self.strikes_of(1).into_iter().map(|t| (t, Side::Right)));
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out
+    }
+
+    /// The fore strikes (s) with the striking side, sorted.
+    pub fn fore_strikes(&self) -> Vec<(f64, cyclify::events::Side)> {
+        use cyclify::events::Side;
+        let mut out: Vec<(f64, Side)> = self.strikes_of(2).into_iter().map(|t| (t, Side::Left)).collect();
+        out.extend(self.strikes_of(3).into_iter().map(|t| (t, Side::Right)));
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out
+    }
+}

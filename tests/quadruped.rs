@@ -1,0 +1,242 @@
+//! Four-legged rigs (spec section 8): a procedural walker and trotter whose strikes are known
+//! exactly are found as quadrupeds, cut at their hind strikes and looped to a whole stride;
+//! mirroring keeps the trot's diagonal pairs; the foot lock and the skate figure see all four
+//! feet; a rig without legs is refused through the binary.
+
+mod common;
+
+use common::quad::{Gait, Quadruped};
+use cyclify::cyclify::{Cyclifier, CyclifyOptions, Rig, foot_skate, lock_feet, mirror, raw_cut};
+use cyclify::events::{EventKind, EventOptions, KeyEvent, Side, analyse};
+use cyclify::kinematics::{FootChoice, forward_kinematics};
+use cyclify::model::JointId;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("cyclify-quadruped-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn strikes(events: &[KeyEvent]) -> Vec<(f64, Side)> {
+    events.iter().filter(|e| e.kind == EventKind::Strike).filter_map(|e| Some((e.t_secs, e.side?))).collect()
+}
+
+/// The largest error (frames) between each known strike well inside the clip and the detected
+/// strike of the same side nearest it; panics when one has none within a frame.
+fn strike_error(known: &[(f64, Side)], found: &[(f64, Side)], q: &Quadruped) -> f64 {
+    let dt = 1.0 / q.fps;
+    let end = (q.frames - 1) as f64 * dt;
+    let mut worst = 0f64;
+    for &(t, side) in known.iter().filter(|(t, _)| *t > 0.1 && *t < end - 0.1) {
+        let nearest = found
+            .iter()
+            .filter(|(_, s)| *s == side)
+            .map(|(f, _)| (f - t).abs())
+            .fold(f64::INFINITY, f64::min);
+        assert!(nearest < dt, "{:?}: no {side:?} strike near {t:.3} s in {found:?}", q.gait);
+        worst = worst.max(nearest / dt);
+    }
+    worst
+}
+
+#[test]
+fn four_legs_are_found_with_height_along_up() {
+    for q in [Quadruped::walk(), Quadruped::trot()] {
+        let clip = q.clip();
+        let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
+        let sk = clip.skeleton();
+        let name = |j: JointId| sk.joint(j).name.clone();
+        let body = &rig.body;
+        let fore = body.fore.expect("four legs");
+        assert_eq!((name(body.feet.left), name(body.feet.right)), ("LeftHindFoot".into(), "RightHindFoot".into()));
+        assert_eq!((name(fore.feet.left), name(fore.feet.right)), ("LeftFrontFoot".into(), "RightFrontFoot".into()));
+        assert_eq!(name(body.pelvis), "Hips");
+        assert_eq!(body.up, glam::Vec3::Y);
+        // Height: the rest pose's extent along up (head top to toe), not the nose-to-tail length.
+        let rest = |j: usize| -> glam::Vec3 { sk.ancestors(JointId(j)).map(|a| sk.joint(a).offset).sum() };
+        let points: Vec<glam::Vec3> = (0..sk.len())
+            .flat_map(|j| [rest(j), rest(j) + sk.joint(JointId(j)).end_site.unwrap_or_default()])
+            .collect();
+        let (lo, hi) = points.iter().fold((f32::MAX, f32::MIN), |(l, h), p| (l.min(p.y), h.max(p.y)));
+        let (back, front) = points.iter().fold((f32::MAX, f32::MIN), |(l, h), p| (l.min(p.z), h.max(p.z)));
+        assert!((body.height - (hi - lo)).abs() < 1e-5, "height {} vs {}", body.height, hi - lo);
+        assert!(front - back > 1.5 * body.height, "the test animal is longer than it is tall");
+        assert_eq!(rig.hands.map(|(l, r)| (name(l), name(r))), Some(("LeftFrontFoot".into(), "RightFrontFoot".into())));
+    }
+}
+
+#[test]
+fn key_events_come_from_the_hind_legs_within_half_a_frame_with_the_fore_legs_kept() {
+    for q in [Quadruped::walk(), Quadruped::trot()] {
+        let clip = q.clip();
+        let a = analyse(&clip, &forward_kinematics(&clip), &EventOptions::default()).unwrap();
+        assert!(a.is_gait, "{:?}", q.gait);
+        let hind = strike_error(&q.hind_strikes(), &strikes(&a.events), &q);
+        let fore_analysis = a.fore.as_ref().expect("the fore legs' events");
+        let fore = strike_error(&q.fore_strikes(), &strikes(&fore_analysis.events), &q);
+        println!("{:?}: hind strikes within {hind:.3} frames, fore within {fore:.3} frames", q.gait);
+        assert!(hind < 0.5, "{:?}: hind strikes {hind:.3} frames off", q.gait);
+        assert!(fore < 0.5, "{:?}: fore strikes {fore:.3} frames off", q.gait);
+        // The events that cut the cycle are the hind legs' own.
+        assert_eq!(a.distance.raw.len(), clip.frame_count());
+        assert_ne!(a.distance.raw, fore_analysis.distance.raw);
+    }
+}
+
+#[test]
+fn auto_loops_a_whole_stride_cut_at_the_hind_strikes() {
+    for q in [Quadruped::walk(), Quadruped::trot()] {
+        let clip = q.clip();
+        let c = Cyclifier::new(&clip, &EventOptions::default(), None).unwrap();
+        let r = c.run(&CyclifyOptions::default()).unwrap();
+        let dt = 1.0 / q.fps;
+        let length = r.result.clip.frame_count() as f64 * dt;
+        println!(
+            "{:?}: {} loop of {length:.3} s (stride {:.3} s), cycle {:.3}..{:.3}: {}",
+            q.gait,
+            r.method.name(),
+            q.stride_secs,
+            r.cycle.start(),
+            r.cycle.end(),
+            r.reason
+        );
+        assert!((length - q.stride_secs).abs() <= dt + 1e-9, "{:?}: loop {length:.3} s", q.gait);
+        // The cycle starts and ends on hind strikes of the same foot.
+        let near = |t: f64| q.hind_strikes().into_iter().find(|(s, _)| (s - t).abs() < 0.5 * dt);
+        let (start, end) = (near(r.cycle.start()), near(r.cycle.end()));
+        assert!(start.is_some() && end.is_some(), "{:?}: cycle {:?}", q.gait, r.cycle);
+        assert_eq!(start.map(|s| s.1), end.map(|s| s.1));
+        assert!(r.after.meets_bar(), "{:?}: {}: {:?}", q.gait, r.reason, r.after);
+    }
+}
+
+#[test]
+fn mirroring_swaps_every_pair_and_keeps_the_trots_diagonals() {
+    let q = Quadruped::trot();
+    let clip = q.clip();
+    let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
+    let mirrored = mirror(&rig, &clip).unwrap();
+    let (p, m) = (forward_kinematics(&clip), forward_kinematics(&mirrored));
+    let sk = clip.skeleton();
+    // Every left joint of the mirror moves as its right twin did, reflected across the body.
+    for name in ["HindFoot", "FrontFoot", "FrontToe", "HindKnee"] {
+        let (l, r) = (sk.find(&format!("Left{name}")).unwrap(), sk.find(&format!("Right{name}")).unwrap());
+        for f in (0..clip.frame_count()).step_by(7) {
+            let (a, b) = (m.position(f, l), p.position(f, r));
+            assert!((a - glam::Vec3::new(-b.x, b.y, b.z)).length() < 1e-3, "{name} frame {f}: {a} vs {b}");
+        }
+    }
+    // The mirror's left hind foot strikes with its right fore foot, as the trot's did.
+    let a = analyse(&mirrored, &m, &EventOptions::default()).unwrap();
+    let hind = strikes(&a.events);
+    let fore = strikes(&a.fore.as_ref().unwrap().events);
+    let dt = 1.0 / q.fps;
+    let mut paired = 0;
+    for (t, side) in &hind {
+        let partner = fore.iter().find(|(ft, _)| (ft - t).abs() < 0.5 * dt).map(|f| f.1);
+        assert_eq!(partner, Some(side.other()), "hind {side:?} at {t:.3}: fore {fore:?}");
+        paired += 1;
+    }
+    assert!(paired >= 6, "{hind:?}");
+}
+
+#[test]
+fn foot_lock_and_skate_cover_all_four_feet() {
+    let q = Quadruped::walk();
+    let clip = q.clip();
+    let rig = Rig::new(&clip, &FootChoice::Auto).unwrap();
+    let s = q.hind_strikes();
+    let piece = raw_cut(&rig, &clip, s[1].0, s[3].0).unwrap();
+    let locked = cyclify::cyclify::lock_feet_to(&rig, &piece, &piece, cyclify::cyclify::Anchor::World).unwrap();
+    let pinned = |w: &[f32]| w.iter().filter(|x| **x >= cyclify::cyclify::PINNED).count() as f32 / w.len() as f32;
+    let shares = [&locked.pins.left, &locked.pins.right, &locked.pins.fore_left, &locked.pins.fore_right].map(|w| pinned(w));
+    println!("pinned shares of the walk's stride (hind L, R, fore L, R): {shares:?}");
+    // Each foot of the walk is on the ground about 70% of the stride.
+    assert!(shares.iter().all(|s| (0.5..0.85).contains(s)), "{shares:?}");
+    let _ = lock_feet(&rig, &piece).unwrap();
+    // The animal's feet stay planted; sliding only its fore feet shows in the skate figure.
+    let still = foot_skate(&rig, &piece, 3);
+    let sliding = {
+        let mut m = clip.clone();
+        let sk = clip.skeleton().clone();
+        let mut rotations = m.rotations().to_vec();
+        let n = sk.len();
+        // A fore leg swung back and forth by a few degrees at twice the stride rate: its foot
+        // slides while planted.
+        for f in 0..m.frame_count() {
+            let w = (std::f64::consts::TAU * 2.0 * f as f64 / q.fps / q.stride_secs).sin() as f32 * 0.08;
+            for leg in ["LeftFrontLeg", "RightFrontLeg"] {
+                let j = sk.find(leg).unwrap().0;
+                rotations[f * n + j] = glam::Quat::from_rotation_x(w) * rotations[f * n + j];
+            }
+        }
+        m = cyclify::model::Clip::new(clip.skeleton_arc().clone(), clip.frame_time_secs(), rotations, clip.translations().to_vec())
+            .unwrap();
+        foot_skate(&rig, &raw_cut(&rig, &m, s[1].0, s[3].0).unwrap(), 3)
+    };
+    println!("skate: planted {still:.4}, fore feet sliding {sliding:.4} heights/s");
+    assert!(still < 0.02, "{still}");
+    assert!(sliding > 3.0 * still.max(0.01), "{still} -> {sliding}");
+}
+
+fn write_bvh(dir: &std::path::Path, name: &str, clip: &cyclify::model::Clip) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, cyclify::formats::write_bvh(clip)).unwrap();
+    path
+}
+
+#[test]
+fn the_binary_loops_the_walker_and_trotter_files_to_a_whole_stride() {
+    let dir = scratch("binary");
+    for q in [Quadruped::walk(), Quadruped::trot()] {
+        let name = if q.gait == Gait::Walk { "walker" } else { "trotter" };
+        let input = write_bvh(&dir, &format!("{name}.bvh"), &q.clip());
+        let out = dir.join(format!("{name}-loop.bvh"));
+        let run = Command::new(env!("CARGO_BIN_EXE_cyclify")).arg("loop").arg(&input).arg("-o").arg(&out).output().unwrap();
+        let stdout = String::from_utf8_lossy(&run.stdout);
+        assert!(run.status.success(), "{name}: {}\n{stdout}", String::from_utf8_lossy(&run.stderr));
+        let text = std::fs::read_to_string(&out).unwrap();
+        let frames: usize = text
+            .lines()
+            .find_map(|l| l.strip_prefix("Frames:"))
+            .and_then(|v| v.trim().parse().ok())
+            .expect("a frame count");
+        let length = frames as f64 / q.fps;
+        println!("{name}: {frames} frames, {length:.3} s (stride {:.3} s)", q.stride_secs);
+        assert!((length - q.stride_secs).abs() <= 1.0 / q.fps + 1e-9, "{name}: {length} s\n{stdout}");
+    }
+}
+
+#[test]
+fn a_rig_without_legs_is_refused_through_the_binary() {
+    let dir = scratch("legless");
+    // A tail (a chain of four joints) and a prop (one joint), each animated.
+    let tail = "HIERARCHY\nROOT Base\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  JOINT Tail1\n  {\n    OFFSET 0 0 -10\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT Tail2\n    {\n      OFFSET 0 0 -10\n      CHANNELS 3 Zrotation Xrotation Yrotation\n      End Site\n      {\n        OFFSET 0 0 -8\n      }\n    }\n  }\n}\n";
+    let prop = "HIERARCHY\nROOT Prop\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  End Site\n  {\n    OFFSET 0 10 0\n  }\n}\n";
+    for (name, hierarchy, channels) in [("tail.bvh", tail, 12), ("prop.bvh", prop, 6)] {
+        let mut text = format!("{hierarchy}MOTION\nFrames: 60\nFrame Time: 0.0333333\n");
+        for f in 0..60 {
+            let a = 20.0 * (f as f32 * 0.2).sin();
+            let mut values = vec![0.0f32; channels];
+            values[2] = f as f32;
+            for v in values.iter_mut().skip(6).step_by(3) {
+                *v = a;
+            }
+            values[4] = a;
+            text.push_str(&values.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(" "));
+            text.push('\n');
+        }
+        let input = dir.join(name);
+        std::fs::write(&input, text).unwrap();
+        let out = dir.join(format!("{name}-loop.bvh"));
+        let run = Command::new(env!("CARGO_BIN_EXE_cyclify")).arg("loop").arg(&input).arg("-o").arg(&out).output().unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{name}: {stderr}");
+        assert!(stderr.contains("has no legs"), "{name}: {stderr}");
+        assert!(stderr.contains(name), "{name}: the message names the file: {stderr}");
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+}

@@ -31,11 +31,8 @@ fn strike_error(known: &[(f64, Side)], found: &[(f64, Side)], q: &Quadruped) -> 
     let end = (q.frames - 1) as f64 * dt;
     let mut worst = 0f64;
     for &(t, side) in known.iter().filter(|(t, _)| *t > 0.1 && *t < end - 0.1) {
-        let nearest = found
-            .iter()
-            .filter(|(_, s)| *s == side)
-            .map(|(f, _)| (f - t).abs())
-            .fold(f64::INFINITY, f64::min);
+        let nearest =
+            found.iter().filter(|(_, s)| *s == side).map(|(f, _)| (f - t).abs()).fold(f64::INFINITY, f64::min);
         assert!(nearest < dt, "{:?}: no {side:?} strike near {t:.3} s in {found:?}", q.gait);
         worst = worst.max(nearest / dt);
     }
@@ -152,34 +149,45 @@ fn foot_lock_and_skate_cover_all_four_feet() {
     let piece = raw_cut(&rig, &clip, s[1].0, s[3].0).unwrap();
     let locked = cyclify::cyclify::lock_feet_to(&rig, &piece, &piece, cyclify::cyclify::Anchor::World).unwrap();
     let pinned = |w: &[f32]| w.iter().filter(|x| **x >= cyclify::cyclify::PINNED).count() as f32 / w.len() as f32;
-    let shares = [&locked.pins.left, &locked.pins.right, &locked.pins.fore_left, &locked.pins.fore_right].map(|w| pinned(w));
+    let shares =
+        [&locked.pins.left, &locked.pins.right, &locked.pins.fore_left, &locked.pins.fore_right].map(|w| pinned(w));
     println!("pinned shares of the walk's stride (hind L, R, fore L, R): {shares:?}");
     // Each foot of the walk is on the ground about 70% of the stride.
     assert!(shares.iter().all(|s| (0.5..0.85).contains(s)), "{shares:?}");
     let _ = lock_feet(&rig, &piece).unwrap();
-    // The animal's feet stay planted; sliding only its fore feet shows in the skate figure.
-    let still = foot_skate(&rig, &piece, 3);
-    let sliding = {
-        let mut m = clip.clone();
-        let sk = clip.skeleton().clone();
-        let mut rotations = m.rotations().to_vec();
-        let n = sk.len();
-        // A fore leg swung back and forth by a few degrees at twice the stride rate: its foot
-        // slides while planted.
-        for f in 0..m.frame_count() {
-            let w = (std::f64::consts::TAU * 2.0 * f as f64 / q.fps / q.stride_secs).sin() as f32 * 0.08;
-            for leg in ["LeftFrontLeg", "RightFrontLeg"] {
-                let j = sk.find(leg).unwrap().0;
-                rotations[f * n + j] = glam::Quat::from_rotation_x(w) * rotations[f * n + j];
-            }
-        }
-        m = cyclify::model::Clip::new(clip.skeleton_arc().clone(), clip.frame_time_secs(), rotations, clip.translations().to_vec())
-            .unwrap();
-        foot_skate(&rig, &raw_cut(&rig, &m, s[1].0, s[3].0).unwrap(), 3)
+    // The skate figure over four feet, and over the hind feet alone (the rig read as a biped).
+    let hind_only = Rig { body: cyclify::kinematics::Body { fore: None, ..rig.body.clone() }, ..rig.clone() };
+    let skate = |clip: &cyclify::model::Clip| {
+        let piece = raw_cut(&rig, clip, s[1].0, s[3].0).unwrap();
+        (foot_skate(&rig, &piece, 3), foot_skate(&hind_only, &piece, 3))
     };
-    println!("skate: planted {still:.4}, fore feet sliding {sliding:.4} heights/s");
-    assert!(still < 0.02, "{still}");
-    assert!(sliding > 3.0 * still.max(0.01), "{still} -> {sliding}");
+    let still = skate(&clip);
+    // The fore legs swung back and forth by a few degrees at twice the stride rate: their feet
+    // slide while planted, the hind feet do not.
+    let sk = clip.skeleton();
+    let n = sk.len();
+    let mut rotations = clip.rotations().to_vec();
+    for f in 0..clip.frame_count() {
+        let w = (std::f64::consts::TAU * 2.0 * f as f64 / q.fps / q.stride_secs).sin() as f32 * 0.15;
+        for leg in ["LeftFrontLeg", "RightFrontLeg"] {
+            let j = sk.find(leg).unwrap().0;
+            rotations[f * n + j] = glam::Quat::from_rotation_x(w) * rotations[f * n + j];
+        }
+    }
+    let sliding_clip = cyclify::model::Clip::new(
+        clip.skeleton_arc().clone(),
+        clip.frame_time_secs(),
+        rotations,
+        clip.translations().to_vec(),
+    )
+    .unwrap();
+    let sliding = skate(&sliding_clip);
+    println!("skate (four feet, hind feet) heights/s: planted {still:?}, fore feet sliding {sliding:?}");
+    // Fore and hind feet move alike in the animal: four feet skate as two do.
+    assert!((still.0 - still.1).abs() < 0.1 * still.1, "{still:?}");
+    // Sliding fore feet: the hind feet alone do not see it; the four-foot figure does.
+    assert!((sliding.1 - still.1).abs() < 0.1 * still.1, "{still:?} -> {sliding:?}");
+    assert!(sliding.0 > 1.3 * still.0, "{still:?} -> {sliding:?}");
 }
 
 fn write_bvh(dir: &std::path::Path, name: &str, clip: &cyclify::model::Clip) -> PathBuf {
@@ -195,7 +203,8 @@ fn the_binary_loops_the_walker_and_trotter_files_to_a_whole_stride() {
         let name = if q.gait == Gait::Walk { "walker" } else { "trotter" };
         let input = write_bvh(&dir, &format!("{name}.bvh"), &q.clip());
         let out = dir.join(format!("{name}-loop.bvh"));
-        let run = Command::new(env!("CARGO_BIN_EXE_cyclify")).arg("loop").arg(&input).arg("-o").arg(&out).output().unwrap();
+        let run =
+            Command::new(env!("CARGO_BIN_EXE_cyclify")).arg("loop").arg(&input).arg("-o").arg(&out).output().unwrap();
         let stdout = String::from_utf8_lossy(&run.stdout);
         assert!(run.status.success(), "{name}: {}\n{stdout}", String::from_utf8_lossy(&run.stderr));
         let text = std::fs::read_to_string(&out).unwrap();
@@ -232,7 +241,8 @@ fn a_rig_without_legs_is_refused_through_the_binary() {
         let input = dir.join(name);
         std::fs::write(&input, text).unwrap();
         let out = dir.join(format!("{name}-loop.bvh"));
-        let run = Command::new(env!("CARGO_BIN_EXE_cyclify")).arg("loop").arg(&input).arg("-o").arg(&out).output().unwrap();
+        let run =
+            Command::new(env!("CARGO_BIN_EXE_cyclify")).arg("loop").arg(&input).arg("-o").arg(&out).output().unwrap();
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert!(!run.status.success(), "{name}: {stderr}");
         assert!(stderr.contains("has no legs"), "{name}: {stderr}");

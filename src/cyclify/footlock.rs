@@ -132,8 +132,10 @@ fn lock(rig: &Rig, piece: &Piece, captured: Option<(&Piece, Anchor)>) -> Result<
     let mut out: Vec<LocalPose> = (0..n).map(|k| piece.clip.pose(k)).collect();
     let mut offset = 0f32;
     let mut held: Vec<(usize, JointId, Vec3)> = Vec::new();
-    let mut legs =
-        vec![(rig.body.feet.left, &contacts.left, &mut pins.left), (rig.body.feet.right, &contacts.right, &mut pins.right)];
+    let mut legs = vec![
+        (rig.body.feet.left, &contacts.left, &mut pins.left),
+        (rig.body.feet.right, &contacts.right, &mut pins.right),
+    ];
     if let (Some(b), Some(c)) = (&fore_body, &fore_contacts) {
         legs.push((b.feet.left, &c.left, &mut pins.fore_left));
         legs.push((b.feet.right, &c.right, &mut pins.fore_right));

@@ -1,6 +1,5 @@
 //! A procedural four-legged animal with exactly known foot strikes: a walk (lateral sequence,
-//! each foot on the ground about 70% of the stride) and a trot (diagonal pairs together, about
-//! 55%).
+//! each foot on the ground 75% of the stride) and a trot (diagonal pairs together, 60%).
 //!
 //! The body is horizontal along +Z (the travel direction), +Y up: pelvis, two spine joints to
 //! the chest, neck and head in front, a three-joint tail behind; the hind legs hang from the
@@ -13,12 +12,14 @@
 //! - Phase 0.5 to `stance`: the foot rolls over its toe, which stays planted (the ankle rises
 //!   and moves forward): the foot is still on the ground.
 //! - Then the swing to the next plant, one stride ahead. The ankle's whole path from phase 0.5
-//!   to 1 is symmetric: its last part is the roll's path run backwards and reflected fore and
-//!   aft (the foot coming down to its plant as the other one of its pair leaves).
+//!   to 1 ends as it began: its last part is the start of the roll's path run backwards and
+//!   reflected fore and aft (the foot coming down to its plant as the other one of its pair
+//!   rolls off).
 //!
 //! The two legs of a pair are half a stride apart, so when one strikes the other is at phase
-//! 0.5: the distance between their ankles is then largest, and as symmetric in time about the
-//! strike as the two paths are; its maximum is the strike, exactly. Legs are solved from the
+//! 0.5: the distance between their ankles is then largest, and symmetric in time about the
+//! strike; its maximum is the strike, exactly. In the walk each fore foot lifts as the hind foot
+//! behind it lands. Legs are solved from the
 //! ankle by two-bone inverse kinematics in the sagittal plane (hind knees forward, fore knees
 //! back). The tail wags once a stride, the head nods twice.
 
@@ -57,7 +58,7 @@ pub struct Quadruped {
 const THIGH: f64 = 0.28;
 const SHIN: f64 = 0.28;
 /// The toe's offset from the ankle: down and forward (the ankle stands this high when flat).
-const TOE: (f64, f64) = (-0.03, 0.06);
+const TOE: (f64, f64) = (-0.04, 0.12);
 const HIP_X: f32 = 0.1;
 const SHOULDER_X: f32 = 0.09;
 const CHEST_Z: f64 = 0.7;
@@ -70,7 +71,7 @@ impl Quadruped {
             fps: 30.0,
             frames: 150,
             speed: 0.6,
-            stance: 0.7,
+            stance: 0.75,
             roll: 0.9,
             hip_height: 0.5,
         }
@@ -83,7 +84,7 @@ impl Quadruped {
             fps: 30.0,
             frames: 120,
             speed: 1.3,
-            stance: 0.55,
+            stance: 0.6,
             roll: 0.6,
             hip_height: 0.5,
         }
@@ -113,22 +114,29 @@ impl Quadruped {
             });
             joints.len() - 1
         };
+        // Depth first (each joint's subtree contiguous), as a BVH file lists them.
         let hips = add("Hips".into(), None, [0.0; 3], None);
-        let spine = add("Spine".into(), Some(hips), [0.0, 0.0, 0.35], None);
-        let chest = add("Chest".into(), Some(spine), [0.0, 0.0, (CHEST_Z - 0.35) as f32], None);
         let (toe_y, toe_z) = (TOE.0 as f32, TOE.1 as f32);
-        for (leg, x) in LEGS.iter().zip([HIP_X, -HIP_X, SHOULDER_X, -SHOULDER_X]) {
-            let parent = if leg.ends_with("Hind") { hips } else { chest };
+        let mut leg = |add: &mut dyn FnMut(String, Option<usize>, [f32; 3], Option<[f32; 3]>) -> usize,
+                       leg: &str,
+                       parent: usize,
+                       x: f32| {
             let top = add(format!("{leg}Leg"), Some(parent), [x, 0.0, 0.0], None);
             let knee = add(format!("{leg}Knee"), Some(top), [0.0, -THIGH as f32, 0.0], None);
             let foot = add(format!("{leg}Foot"), Some(knee), [0.0, -SHIN as f32, 0.0], None);
-            add(format!("{leg}Toe"), Some(foot), [0.0, toe_y, toe_z], Some([0.0, 0.0, 0.03]));
-        }
-        let neck = add("Neck".into(), Some(chest), [0.0, 0.12, 0.12], None);
-        add("Head".into(), Some(neck), [0.0, 0.12, 0.1], Some([0.0, 0.0, 0.18]));
+            add(format!("{leg}Toe"), Some(foot), [0.0, toe_y, toe_z], Some([0.0, 0.0, 0.04]));
+        };
+        leg(&mut add, LEGS[0], hips, HIP_X);
+        leg(&mut add, LEGS[1], hips, -HIP_X);
         let t1 = add("Tail1".into(), Some(hips), [0.0, 0.02, -0.12], None);
         let t2 = add("Tail2".into(), Some(t1), [0.0, -0.04, -0.15], None);
         add("Tail3".into(), Some(t2), [0.0, -0.04, -0.13], Some([0.0, -0.02, -0.1]));
+        let spine = add("Spine".into(), Some(hips), [0.0, 0.0, 0.35], None);
+        let chest = add("Chest".into(), Some(spine), [0.0, 0.0, (CHEST_Z - 0.35) as f32], None);
+        leg(&mut add, LEGS[2], chest, SHOULDER_X);
+        leg(&mut add, LEGS[3], chest, -SHOULDER_X);
+        let neck = add("Neck".into(), Some(chest), [0.0, 0.12, 0.12], None);
+        add("Head".into(), Some(neck), [0.0, 0.12, 0.1], Some([0.0, 0.0, 0.18]));
         Arc::new(Skeleton::new(joints).expect("quadruped skeleton"))
     }
 
@@ -144,7 +152,7 @@ impl Quadruped {
     /// The ankle's offset from its plant and the foot's pitch while it rolls over its toe, `s`
     /// from 0 (flat) to 1 (toe off).
     fn roll_at(&self, s: f64) -> (f64, f64, f64) {
-        let p = self.roll * s * s;
+        let p = self.roll * s;
         // Toe fixed at the plant + TOE; ankle = toe - Rx(p) * TOE.
         let (a, b) = (-TOE.0, TOE.1);
         let (y, z) = (a * p.cos() + b * p.sin() - a, a * p.sin() - b * p.cos() + b);
@@ -155,27 +163,40 @@ impl Quadruped {
     /// foot at phase 0.5) to 1 (its next strike).
     fn swing_at(&self, u: f64) -> (f64, f64, f64) {
         let ur = (self.stance - 0.5) / 0.5;
+        // The landing: the start of the roll run backwards, reflected fore and aft (at most a
+        // tenth of the stride: what the foot distance about a strike is measured over).
+        let wl = ur.min(0.2);
         let length = self.stride();
+        let landing = |u: f64| {
+            let (y, z, p) = self.roll_at((1.0 - u) / ur);
+            (y, length - z, -p)
+        };
         if u <= ur {
             return self.roll_at(u / ur);
         }
-        if u >= 1.0 - ur {
-            // The roll run backwards, reflected fore and aft, ending at the next plant.
-            let (y, z, p) = self.roll_at((1.0 - u) / ur);
-            return (y, length - z, -p);
+        if u >= 1.0 - wl {
+            return landing(u);
         }
-        // Between: a cubic Hermite from the roll's end to its mirror image, with a lift.
+        // Between: a cubic Hermite from the roll's end to the landing's start, with a lift.
         let h = 1e-6;
+        let (a, b) = (ur, 1.0 - wl);
         let (y0, z0, p0) = self.roll_at(1.0);
-        let (y1, z1, _) = self.roll_at(1.0 - h);
-        let span = 1.0 - 2.0 * ur;
-        let (dy, dz) = ((y0 - y1) / h / ur * span, (z0 - z1) / h / ur * span);
-        let s = (u - ur) / span;
-        let (h00, h10, h01, h11) =
-            (2.0 * s * s * s - 3.0 * s * s + 1.0, s * s * s - 2.0 * s * s + s, -2.0 * s * s * s + 3.0 * s * s, s * s * s - s * s);
-        let y = h00 * y0 + h10 * dy + h01 * y0 + h11 * (-dy) + 0.05 * (PI * s).sin().powi(2);
-        let z = h00 * z0 + h10 * dz + h01 * (length - z0) + h11 * dz;
-        let p = p0 * (PI * s).cos();
+        let (y0h, z0h, _) = self.roll_at(1.0 - h / ur);
+        let (y1, z1, p1) = landing(b);
+        let (y1h, z1h, _) = landing(b + h);
+        let span = b - a;
+        let (dy0, dz0) = ((y0 - y0h) / h * span, (z0 - z0h) / h * span);
+        let (dy1, dz1) = ((y1h - y1) / h * span, (z1h - z1) / h * span);
+        let s = (u - a) / span;
+        let (h00, h10, h01, h11) = (
+            2.0 * s * s * s - 3.0 * s * s + 1.0,
+            s * s * s - 2.0 * s * s + s,
+            -2.0 * s * s * s + 3.0 * s * s,
+            s * s * s - s * s,
+        );
+        let y = h00 * y0 + h10 * dy0 + h01 * y1 + h11 * dy1 + 0.05 * (PI * s).sin().powi(2);
+        let z = h00 * z0 + h10 * dz0 + h01 * z1 + h11 * dz1;
+        let p = p0 + (p1 - p0) * 0.5 * (1.0 - (PI * s).cos());
         (y, z, p)
     }
 
@@ -235,10 +256,7 @@ impl Quadruped {
     /// Strike times (s) of leg `leg` inside the clip.
     pub fn strikes_of(&self, leg: usize) -> Vec<f64> {
         let end = (self.frames - 1) as f64 / self.fps;
-        (0..)
-            .map(|k| (k as f64 + self.phase_offsets()[leg]) * self.stride_secs)
-            .take_while(|t| *t <= end)
-            .collect()
+        (0..).map(|k| (k as f64 + self.phase_offsets()[leg]) * self.stride_secs).take_while(|t| *t <= end).collect()
     }
 
     /// The hind strikes (s) with the striking side, sorted.

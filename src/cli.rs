@@ -422,38 +422,48 @@ pub fn run(command: Command) -> Result<()> {
                 analysis.body.unit,
                 if analysis.is_gait { "gait" } else { "not gait" }
             );
-            println!("{:>9} {:>9}  {:<9} side", "t_secs", "frame", "kind");
-            for e in &analysis.events {
-                let kind = match e.kind {
-                    crate::events::EventKind::Strike => "strike",
-                    crate::events::EventKind::MidSwing => "midswing",
-                    crate::events::EventKind::Extremum => {
-                        if e.is_max {
-                            "max"
-                        } else {
-                            "min"
-                        }
-                    }
-                };
-                let side = match e.side {
-                    Some(crate::events::Side::Left) => "left",
-                    Some(crate::events::Side::Right) => "right",
-                    None => "-",
-                };
-                println!("{:>9.4} {:>9.2}  {:<9} {side}", e.t_secs, e.t_secs / dt, kind);
-            }
-            println!("{} complete cycles", analysis.cycles.len());
-            for c in &analysis.cycles {
+            if let Some(fore) = analysis.body.fore {
                 println!(
-                    "  {:.4} .. {:.4} .. {:.4} s ({:.3} s)",
-                    c.start_secs,
-                    c.mid_secs,
-                    c.end_secs,
-                    c.duration_secs()
+                    "four legs: the key events are the hind feet's; fore feet {} / {} shown after them",
+                    sk.joint(fore.feet.left).name,
+                    sk.joint(fore.feet.right).name
                 );
+            }
+            print_events(&analysis, dt);
+            if let Some(fore) = &analysis.fore {
+                println!("fore feet ({}):", if fore.is_gait { "gait" } else { "not gait" });
+                print_events(fore, dt);
             }
             Ok(())
         }
+    }
+}
+
+/// The `events` table of one pair of feet: each event, then the complete cycles.
+fn print_events(analysis: &crate::events::EventAnalysis, dt: f64) {
+    println!("{:>9} {:>9}  {:<9} side", "t_secs", "frame", "kind");
+    for e in &analysis.events {
+        let kind = match e.kind {
+            crate::events::EventKind::Strike => "strike",
+            crate::events::EventKind::MidSwing => "midswing",
+            crate::events::EventKind::Extremum => {
+                if e.is_max {
+                    "max"
+                } else {
+                    "min"
+                }
+            }
+        };
+        let side = match e.side {
+            Some(crate::events::Side::Left) => "left",
+            Some(crate::events::Side::Right) => "right",
+            None => "-",
+        };
+        println!("{:>9.4} {:>9.2}  {:<9} {side}", e.t_secs, e.t_secs / dt, kind);
+    }
+    println!("{} complete cycles", analysis.cycles.len());
+    for c in &analysis.cycles {
+        println!("  {:.4} .. {:.4} .. {:.4} s ({:.3} s)", c.start_secs, c.mid_secs, c.end_secs, c.duration_secs());
     }
 }
 

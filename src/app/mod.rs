@@ -231,6 +231,12 @@ impl EditorApp {
                 if let Some(r) = &doc.restored {
                     self.toast = Some(Toast { text: r.clone(), until: None });
                 }
+                if doc.is_quadruped() {
+                    // A four-legged animal is longer than it is tall: seen from the side and
+                    // framed whole once its loop is drawn.
+                    self.camera.preset = Some(view::Preset::Quarter);
+                    self.camera.frame_all = true;
+                }
                 self.document = Some(doc);
                 self.computed = None;
                 self.compute_error = None;

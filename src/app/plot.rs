@@ -56,6 +56,8 @@ struct Curves {
     key: CurveKey,
     curve: Vec<[f64; 2]>,
     corrected: Option<Vec<[f64; 2]>>,
+    /// A four-legged rig's fore-foot distance (empty for a biped).
+    fore: Vec<[f64; 2]>,
     ymin: f32,
     ymax: f32,
 }
@@ -68,6 +70,8 @@ pub const EXTREMUM: Color32 = Color32::from_gray(170);
 pub const CURVE: Color32 = Color32::from_rgb(200, 200, 210);
 pub const CORRECTED: Color32 = super::view::RED;
 pub const CYCLE: Color32 = Color32::from_rgb(150, 120, 255);
+/// A four-legged rig's fore-foot distance and strikes (the hind feet's is [`CURVE`]).
+pub const FORE: Color32 = Color32::from_rgb(120, 200, 120);
 pub const PLAYHEAD: Color32 = Color32::from_rgb(255, 255, 255);
 
 /// Which events a group of markers shows.
@@ -86,7 +90,7 @@ fn style(e: &KeyEvent) -> (Color32, MarkerShape, &'static str) {
 }
 
 /// The legend, a row above the plot (it never covers data).
-fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool) {
+fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool, fore: bool) {
     let mut kinds: Vec<(Color32, MarkerShape, &'static str)> = Vec::new();
     for e in events {
         let s = style(e);
@@ -141,7 +145,12 @@ fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool) {
         }
         ui.small(text);
     }
-    swatch(ui, CURVE, None, "foot distance");
+    if fore {
+        swatch(ui, CURVE, None, "hind feet (cut the cycle)");
+        swatch(ui, FORE, None, "fore feet");
+    } else {
+        swatch(ui, CURVE, None, "foot distance");
+    }
     if corrected {
         swatch(ui, CORRECTED, None, "corrected");
     }
@@ -202,13 +211,14 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let has_cycle = app.computed.as_ref().is_some_and(|c| !c.wrapped);
     let has_corrected = has_cycle;
     let events_for_legend = app.document.as_ref().map(|d| d.events.clone()).unwrap_or_default();
+    let four_legs = app.document.as_ref().is_some_and(|d| d.is_quadruped());
     // The legend wraps in the room the two buttons on the right leave it.
     ui.horizontal(|ui| {
         let room = (ui.available_width() - 180.0).max(100.0);
         ui.allocate_ui_with_layout(
             egui::vec2(room, 0.0),
             egui::Layout::left_to_right(egui::Align::Center).with_main_wrap(true),
-            |ui| legend_ui(ui, &events_for_legend, has_corrected),
+            |ui| legend_ui(ui, &events_for_legend, has_corrected, four_legs),
         );
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
             if ui.small_button("Whole take").on_hover_text("Show the whole take (A)").clicked() {
@@ -254,11 +264,16 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
             }
             pts
         });
-        app.plot.curves = Some(Curves { key, curve, corrected, ymin, ymax });
+        let (fore, a, b) = decimated(&doc.fore_distance, 0.0, dt, lo, hi, columns);
+        if !fore.is_empty() && a.is_finite() {
+            ymin = ymin.min(a);
+            ymax = ymax.max(b);
+        }
+        app.plot.curves = Some(Curves { key, curve, corrected, fore, ymin, ymax });
         app.plot.curves_made += 1;
     }
-    let Some(Curves { curve, corrected, ymin, ymax, .. }) = &app.plot.curves else { return };
-    let (curve, corrected, ymin, ymax) = (curve.as_slice(), corrected.as_deref(), *ymin, *ymax);
+    let Some(Curves { curve, corrected, fore, ymin, ymax, .. }) = &app.plot.curves else { return };
+    let (curve, corrected, fore, ymin, ymax) = (curve.as_slice(), corrected.as_deref(), fore.as_slice(), *ymin, *ymax);
     let pad = (0.08 * (ymax - ymin)).max(0.01);
     let (y0, y1) = ((ymin - pad) as f64, (ymax + pad) as f64);
     let points_of = |filter: &dyn Fn(&KeyEvent) -> bool| -> Vec<[f64; 2]> {
@@ -292,6 +307,21 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
                 for x in &seam_x {
                     plot.vline(VLine::new("seam", *x).color(CYCLE).width(1.5).style(LineStyle::dashed_dense()));
                 }
+            }
+            if !fore.is_empty() {
+                plot.line(
+                    Line::new("fore feet", PlotPoints::new(fore.to_vec()))
+                        .color(FORE)
+                        .width(1.0)
+                        .style(LineStyle::dashed_loose()),
+                );
+                let strikes: Vec<[f64; 2]> = doc
+                    .fore_strikes
+                    .iter()
+                    .filter(|e| e.t_secs >= lo - dt && e.t_secs <= hi + dt)
+                    .map(|e| [e.t_secs, value_at(&doc.fore_distance, e.t_secs, dt)])
+                    .collect();
+                plot.points(Points::new("fore strike", PlotPoints::new(strikes)).color(FORE).radius(2.5).filled(true));
             }
             plot.line(Line::new("foot distance", PlotPoints::new(curve.to_vec())).color(CURVE).width(1.5));
             if let Some(c) = corrected {

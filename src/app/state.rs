@@ -147,6 +147,10 @@ pub struct Document {
     pub settings: Settings,
     /// Foot distance per frame (body heights), for the plot.
     pub distance: Vec<f32>,
+    /// A four-legged rig's fore-foot distance per frame (body heights) and its strikes: shown
+    /// beside the hind feet's, which cut the cycle. Empty for a biped.
+    pub fore_distance: Vec<f32>,
+    pub fore_strikes: Vec<KeyEvent>,
     /// Forward kinematics of the whole take, and its foot contacts (the view shows the take
     /// when the playhead is outside the chosen cycle).
     pub poses: ModelPoses,
@@ -193,6 +197,16 @@ pub struct Document {
 }
 
 type JointPair = (usize, usize);
+
+/// A four-legged rig's fore-foot distance (body heights) and strikes, for the plot; empty
+/// for a biped.
+fn fore_curve(analysis: &EventAnalysis) -> (Vec<f32>, Vec<KeyEvent>) {
+    let h = analysis.body.height;
+    analysis.fore.as_ref().map_or((Vec::new(), Vec::new()), |fore| {
+        let strikes = fore.events.iter().filter(|e| e.kind == crate::events::EventKind::Strike).copied().collect();
+        (fore.distance.smooth.iter().map(|d| d / h).collect(), strikes)
+    })
+}
 
 /// The largest horizontal distance (across `up`) of a vertex of `meshes` from their bounding
 /// box's middle.
@@ -300,8 +314,11 @@ impl Document {
         let meshes =
             if meshes_from_file { file.meshes.clone() } else { bone_mesh(&clip, 0, h).ok().into_iter().collect() };
         let half_width = half_width(&meshes, analysis.body.up);
+        let (fore_distance, fore_strikes) = fore_curve(&analysis);
         let mut doc = Document {
             half_width,
+            fore_distance,
+            fore_strikes,
             path: path.to_owned(),
             detected: analysis.events.clone(),
             events: analysis.events.clone(),
@@ -385,9 +402,15 @@ impl Document {
         Ok(())
     }
 
+    /// Whether the clip's rig walks on four legs (its fore feet are measured too).
+    pub fn is_quadruped(&self) -> bool {
+        !self.fore_distance.is_empty()
+    }
+
     fn apply_analysis(&mut self, analysis: EventAnalysis) {
         let h = analysis.body.height;
         self.distance = analysis.distance.smooth.iter().map(|d| d / h).collect();
+        (self.fore_distance, self.fore_strikes) = fore_curve(&analysis);
         self.distance_version += 1;
         self.detected = analysis.events;
         self.contacts = analysis.contacts;

@@ -22,6 +22,9 @@ pub enum Preset {
     Right,
     Left,
     Top,
+    /// Three-quarters from the right side, looking down a little: how a four-legged animal
+    /// opens (its length across the view, the far legs showing).
+    Quarter,
 }
 
 impl Preset {
@@ -34,6 +37,7 @@ impl Preset {
             Preset::Right => (FRAC_PI_2, 0.08),
             Preset::Left => (-FRAC_PI_2, 0.08),
             Preset::Top => (0.0, TOP_PITCH),
+            Preset::Quarter => (1.15, 0.3),
         }
     }
 
@@ -44,6 +48,7 @@ impl Preset {
             Preset::Right => "right side",
             Preset::Left => "left side",
             Preset::Top => "top",
+            Preset::Quarter => "three-quarter side",
         }
     }
 }

@@ -324,7 +324,7 @@ pub fn find_quadruped(skeleton: &Skeleton) -> Option<(Feet, Feet)> {
     let heights = (0..n).flat_map(|j| [rest[j].y, tip(j).y]);
     let (lo, hi) = heights.fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), y| (l.min(y), h.max(y)));
     let extent = hi - lo;
-    if !(extent > 1e-6) {
+    if extent.is_nan() || extent <= 1e-6 {
         return None;
     }
     let mut feet: Vec<JointId> = Vec::new();

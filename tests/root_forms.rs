@@ -552,10 +552,8 @@ fn the_figures_printed_for_an_in_place_loop_are_its_own() {
     };
     let (distance, yaw) = row("travel");
     assert!((yaw - 96.0).abs() < 0.5 && distance > 0.3, "travelling: delta {distance}, yaw {yaw}");
-    for root in ["in-place"] {
-        let (distance, yaw) = row(root);
-        assert!(distance.abs() < 0.005 && yaw.abs() < 0.05, "{root}: printed delta {distance}, yaw {yaw}");
-    }
+    let (distance, yaw) = row("in-place");
+    assert!(distance.abs() < 0.005 && yaw.abs() < 0.05, "in-place: printed delta {distance}, yaw {yaw}");
     let (distance, yaw) = row("motion");
     assert!((yaw - 96.0).abs() < 0.5 && distance > 0.3, "root motion: delta {distance}, yaw {yaw}");
     let _ = std::fs::remove_dir_all(&dir);

@@ -56,11 +56,14 @@ fn relative(p: &Path) -> String {
     p.strip_prefix(common::shared_clips()).unwrap().to_string_lossy().replace('\\', "/")
 }
 
+/// A clip's verdicts: (auto's loop is a whole period, half a stride fails, the row printed).
+type Verdicts = Result<(bool, bool, String), String>;
+
 #[test]
 fn on_every_shared_gait_clip_half_a_stride_fails_and_autos_loop_is_a_whole_period() {
     let clips: Vec<_> = common::all_shared_clips().into_iter().filter(|p| common::is_gait_clip(&relative(p))).collect();
     assert_eq!(clips.len(), 70, "the gait clips of the shared set");
-    let rows: Vec<(String, Result<(bool, bool, String), String>)> = clips
+    let rows: Vec<(String, Verdicts)> = clips
         .par_iter()
         .map(|path| {
             let rel = relative(path);

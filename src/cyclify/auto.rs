@@ -748,10 +748,11 @@ impl Cyclifier {
         if !(fraction > 0.0 && fraction <= 0.5) {
             return Err(CyclifyError::BadNeighbourFraction(fraction));
         }
-        if options.method == Method::Auto && options.cycle == CycleChoice::Auto {
-            if let Some(r) = self.own_wrap(options) {
-                return Ok(r);
-            }
+        if options.method == Method::Auto
+            && options.cycle == CycleChoice::Auto
+            && let Some(r) = self.own_wrap(options)
+        {
+            return Ok(r);
         }
         let (candidates, chosen, cycle) = self.cycle(&options.cycle)?;
         let first = self.run_on(candidates, chosen, cycle, options)?;

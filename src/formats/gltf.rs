@@ -967,6 +967,7 @@ struct RawMesh {
     triangle_materials: Vec<usize>,
 }
 
+#[allow(clippy::too_many_arguments)]
 fn read_mesh(
     reader: &Reader,
     node: &gltf::Node,

@@ -251,6 +251,7 @@ struct NodeMotion<'a> {
     convention: Convention,
 }
 
+#[allow(clippy::large_enum_variant)]
 enum Convention {
     /// Nodes as the clip's joints, lengths scaled.
     Own { scale: f32 },

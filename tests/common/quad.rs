@@ -63,6 +63,37 @@ const HIP_X: f32 = 0.1;
 const SHOULDER_X: f32 = 0.09;
 const CHEST_Z: f64 = 0.7;
 
+/// The joints of the animal as they are added (the root with position channels).
+#[derive(Default)]
+struct Joints(Vec<Joint>);
+
+impl Joints {
+    fn add(&mut self, name: &str, parent: Option<usize>, offset: [f32; 3], end: Option<[f32; 3]>) -> usize {
+        let mut channels = if parent.is_none() {
+            vec![Channel::Xposition, Channel::Yposition, Channel::Zposition]
+        } else {
+            Vec::new()
+        };
+        channels.extend([Channel::Zrotation, Channel::Xrotation, Channel::Yrotation]);
+        self.0.push(Joint {
+            name: name.to_string(),
+            parent: parent.map(JointId),
+            offset: Vec3::from(offset),
+            channels,
+            end_site: end.map(Vec3::from),
+        });
+        self.0.len() - 1
+    }
+
+    /// A leg hanging from `parent` at `x` across: thigh, knee, foot and toe.
+    fn leg(&mut self, leg: &str, parent: usize, x: f32) {
+        let top = self.add(&format!("{leg}Leg"), Some(parent), [x, 0.0, 0.0], None);
+        let knee = self.add(&format!("{leg}Knee"), Some(top), [0.0, -THIGH as f32, 0.0], None);
+        let foot = self.add(&format!("{leg}Foot"), Some(knee), [0.0, -SHIN as f32, 0.0], None);
+        self.add(&format!("{leg}Toe"), Some(foot), [0.0, TOE.0 as f32, TOE.1 as f32], Some([0.0, 0.0, 0.04]));
+    }
+}
+
 impl Quadruped {
     pub fn walk() -> Quadruped {
         Quadruped {
@@ -99,44 +130,21 @@ impl Quadruped {
     }
 
     pub fn skeleton(&self) -> Arc<Skeleton> {
-        let rot = vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
-        let mut root = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition];
-        root.extend(rot.iter().copied());
-        let mut joints = Vec::new();
-        let mut add = |name: String, parent: Option<usize>, offset: [f32; 3], end: Option<[f32; 3]>| {
-            let channels = if parent.is_none() { root.clone() } else { rot.clone() };
-            joints.push(Joint {
-                name,
-                parent: parent.map(JointId),
-                offset: Vec3::from(offset),
-                channels,
-                end_site: end.map(Vec3::from),
-            });
-            joints.len() - 1
-        };
+        let mut b = Joints::default();
         // Depth first (each joint's subtree contiguous), as a BVH file lists them.
-        let hips = add("Hips".into(), None, [0.0; 3], None);
-        let (toe_y, toe_z) = (TOE.0 as f32, TOE.1 as f32);
-        let mut leg = |add: &mut dyn FnMut(String, Option<usize>, [f32; 3], Option<[f32; 3]>) -> usize,
-                       leg: &str,
-                       parent: usize,
-                       x: f32| {
-            let top = add(format!("{leg}Leg"), Some(parent), [x, 0.0, 0.0], None);
-            let knee = add(format!("{leg}Knee"), Some(top), [0.0, -THIGH as f32, 0.0], None);
-            let foot = add(format!("{leg}Foot"), Some(knee), [0.0, -SHIN as f32, 0.0], None);
-            add(format!("{leg}Toe"), Some(foot), [0.0, toe_y, toe_z], Some([0.0, 0.0, 0.04]));
-        };
-        leg(&mut add, LEGS[0], hips, HIP_X);
-        leg(&mut add, LEGS[1], hips, -HIP_X);
-        let t1 = add("Tail1".into(), Some(hips), [0.0, 0.02, -0.12], None);
-        let t2 = add("Tail2".into(), Some(t1), [0.0, -0.04, -0.15], None);
-        add("Tail3".into(), Some(t2), [0.0, -0.04, -0.13], Some([0.0, -0.02, -0.1]));
-        let spine = add("Spine".into(), Some(hips), [0.0, 0.0, 0.35], None);
-        let chest = add("Chest".into(), Some(spine), [0.0, 0.0, (CHEST_Z - 0.35) as f32], None);
-        leg(&mut add, LEGS[2], chest, SHOULDER_X);
-        leg(&mut add, LEGS[3], chest, -SHOULDER_X);
-        let neck = add("Neck".into(), Some(chest), [0.0, 0.12, 0.12], None);
-        add("Head".into(), Some(neck), [0.0, 0.12, 0.1], Some([0.0, 0.0, 0.18]));
+        let hips = b.add("Hips", None, [0.0; 3], None);
+        b.leg(LEGS[0], hips, HIP_X);
+        b.leg(LEGS[1], hips, -HIP_X);
+        let t1 = b.add("Tail1", Some(hips), [0.0, 0.02, -0.12], None);
+        let t2 = b.add("Tail2", Some(t1), [0.0, -0.04, -0.15], None);
+        b.add("Tail3", Some(t2), [0.0, -0.04, -0.13], Some([0.0, -0.02, -0.1]));
+        let spine = b.add("Spine", Some(hips), [0.0, 0.0, 0.35], None);
+        let chest = b.add("Chest", Some(spine), [0.0, 0.0, (CHEST_Z - 0.35) as f32], None);
+        b.leg(LEGS[2], chest, SHOULDER_X);
+        b.leg(LEGS[3], chest, -SHOULDER_X);
+        let neck = b.add("Neck", Some(chest), [0.0, 0.12, 0.12], None);
+        b.add("Head", Some(neck), [0.0, 0.12, 0.1], Some([0.0, 0.0, 0.18]));
+        let joints = b.0;
         Arc::new(Skeleton::new(joints).expect("quadruped skeleton"))
     }
 

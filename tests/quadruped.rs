@@ -250,3 +250,56 @@ fn a_rig_without_legs_is_refused_through_the_binary() {
         assert!(!out.exists(), "{name}: nothing written");
     }
 }
+
+/// The editor on the walker: the fore feet's curve and strikes beside the hind feet's, the
+/// animal standing on its feet, seen from three-quarters side and framed whole.
+#[cfg(feature = "gui")]
+#[test]
+fn the_editor_stands_the_animal_on_its_feet_plots_the_fore_feet_and_frames_it() {
+    use cyclify::app::EditorApp;
+    use egui_kittest::Harness;
+    let q = Quadruped::walk();
+    let dir = scratch("editor");
+    let path = write_bvh(&dir, "walker.bvh", &q.clip());
+    let mut app = EditorApp::headless(None);
+    app.playback.playing = false;
+    app.open(&path);
+    let mut h = Harness::builder()
+        .with_size([1400.0, 900.0])
+        .with_max_steps(32)
+        .build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
+    h.run();
+    h.run();
+    let app = h.state();
+    let doc = app.document.as_ref().unwrap();
+    assert!(doc.is_quadruped());
+    assert_eq!(doc.fore_distance.len(), q.frames);
+    let dt = 1.0 / q.fps;
+    let known: Vec<f64> = q.fore_strikes().iter().map(|s| s.0).filter(|t| *t > 0.1 && *t < 4.9).collect();
+    for t in &known {
+        assert!(
+            doc.fore_strikes.iter().any(|e| (e.t_secs - t).abs() < 0.5 * dt),
+            "fore strike at {t:.3} s not plotted"
+        );
+    }
+    let c = app.computed.as_ref().expect("a loop");
+    assert_eq!(c.rig.up, glam::Vec3::Y);
+    // On its feet: the four feet lowest, the spine above them, on every frame of the loop.
+    let sk = c.rig.body.feet;
+    let fore = c.rig.body.fore.unwrap().feet;
+    for f in 0..c.original_poses.frame_count() {
+        let y = |j: JointId| c.original_poses.position(f, j).y;
+        let feet = [sk.left, sk.right, fore.left, fore.right].map(y);
+        assert!(feet.iter().all(|&v| v < y(c.rig.body.pelvis) - 0.3 * c.rig.body.height), "frame {f}: {feet:?}");
+    }
+    let summary = cyclify::app::view::summary(app).unwrap();
+    println!("{summary:?}, zoom {}", app.camera.zoom);
+    // Seen from three-quarters side, a little from above.
+    assert!(summary.eye_along_facing.abs() < 0.6 && summary.eye_along_up > 0.15, "{summary:?}");
+    assert!(app.camera.preset.is_none() && !app.camera.frame_all, "the view was framed");
+    // Framed as F frames (the request taken on the first frame drawn), the two animals side by
+    // side across the view, nose to tail without overlapping.
+    let spans = &summary.avatar_spans;
+    assert_eq!(spans.len(), 2, "{summary:?}");
+    assert!(spans[0].1 < spans[1].0, "{summary:?}");
+}

@@ -201,21 +201,33 @@ fn the_binary_loops_the_walker_and_trotter_files_to_a_whole_stride() {
     let dir = scratch("binary");
     for q in [Quadruped::walk(), Quadruped::trot()] {
         let name = if q.gait == Gait::Walk { "walker" } else { "trotter" };
-        let input = write_bvh(&dir, &format!("{name}.bvh"), &q.clip());
-        let out = dir.join(format!("{name}-loop.bvh"));
-        let run =
-            Command::new(env!("CARGO_BIN_EXE_cyclify")).arg("loop").arg(&input).arg("-o").arg(&out).output().unwrap();
-        let stdout = String::from_utf8_lossy(&run.stdout);
-        assert!(run.status.success(), "{name}: {}\n{stdout}", String::from_utf8_lossy(&run.stderr));
-        let text = std::fs::read_to_string(&out).unwrap();
-        let frames: usize = text
-            .lines()
-            .find_map(|l| l.strip_prefix("Frames:"))
-            .and_then(|v| v.trim().parse().ok())
-            .expect("a frame count");
-        let length = frames as f64 / q.fps;
-        println!("{name}: {frames} frames, {length:.3} s (stride {:.3} s)", q.stride_secs);
-        assert!((length - q.stride_secs).abs() <= 1.0 / q.fps + 1e-9, "{name}: {length} s\n{stdout}");
+        let clip = q.clip();
+        // As BVH and as GLB (+Y up, metres), both through our writers.
+        let bvh = write_bvh(&dir, &format!("{name}.bvh"), &clip);
+        let glb = dir.join(format!("{name}.glb"));
+        let bytes = cyclify::formats::write_gltf_new(&clip, &[], 1.0, name, &cyclify::formats::GltfLayout::Glb);
+        std::fs::write(&glb, bytes.main).unwrap();
+        for (input, ext) in [(bvh, "bvh"), (glb, "glb")] {
+            let out = dir.join(format!("{name}-loop.{ext}"));
+            let run = Command::new(env!("CARGO_BIN_EXE_cyclify"))
+                .arg("loop")
+                .arg(&input)
+                .arg("-o")
+                .arg(&out)
+                .output()
+                .unwrap();
+            let stdout = String::from_utf8_lossy(&run.stdout);
+            assert!(run.status.success(), "{name}.{ext}: {}\n{stdout}", String::from_utf8_lossy(&run.stderr));
+            // A glTF written back keeps the source's animation and adds the loop beside it.
+            let animation = (ext == "glb").then(|| cyclify::formats::AnimationChoice::Name(format!("{name}_loop")));
+            let options = cyclify::formats::SceneReadOptions { animation, fps: None };
+            let looped = cyclify::io::read_clip_with(&out, &options).unwrap().clip;
+            // A glTF loop ends on a closing key (the first pose again): its length is its duration.
+            let frames = looped.frame_count() - usize::from(ext == "glb");
+            let length = frames as f64 * looped.frame_time_secs();
+            println!("{name}.{ext}: {frames} frames, {length:.3} s (stride {:.3} s)", q.stride_secs);
+            assert!((length - q.stride_secs).abs() <= 1.0 / q.fps + 1e-6, "{name}.{ext}: {length} s\n{stdout}");
+        }
     }
 }
 

@@ -315,3 +315,33 @@ fn the_editor_stands_the_animal_on_its_feet_plots_the_fore_feet_and_frames_it() 
     assert_eq!(spans.len(), 2, "{summary:?}");
     assert!(spans[0].1 < spans[1].0, "{summary:?}");
 }
+
+/// Nothing is taken for four legs that is not: the two-legged walker, and every shared clip
+/// (BVH, glTF, FBX: people, one with hands that hang low, none with four legs).
+#[test]
+fn bipeds_are_not_taken_for_quadrupeds() {
+    let clip = common::Walker::default().clip();
+    assert_eq!(Rig::new(&clip, &FootChoice::Auto).unwrap().body.fore, None);
+    let mut files = Vec::new();
+    let mut stack = vec![common::shared_clips()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| ["bvh", "glb", "gltf", "fbx"].contains(&x.to_str().unwrap_or(""))) {
+                files.push(p);
+            }
+        }
+    }
+    assert!(files.len() > 140, "{} clips", files.len());
+    let mut read = 0;
+    for path in &files {
+        let Ok(file) = cyclify::io::read_clip(path) else { continue };
+        read += 1;
+        let found = cyclify::kinematics::find_quadruped(file.clip.skeleton());
+        assert_eq!(found, None, "{} taken for four legs", path.display());
+    }
+    println!("{read} of {} shared clips read, none with four legs", files.len());
+    assert!(read > 140, "{read} clips read");
+}

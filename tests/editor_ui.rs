@@ -692,6 +692,11 @@ fn the_layout_holds_at_900_by_600() {
     // The plot keeps most of the window's width, the side panel does not crowd it.
     assert!(frame.width() > 450.0, "the plot is {} wide", frame.width());
     assert!(frame.height() > 80.0, "the plot is {} tall", frame.height());
+    // The plot's buttons stay inside the window, beside a legend that wraps, above the plot.
+    for label in ["Frame cycle", "Whole take"] {
+        let rect = h.get_by_label(label).rect();
+        assert!(rect.right() <= 900.0 && rect.bottom() <= frame.top(), "{label} at {rect:?}, the plot at {frame:?}");
+    }
 }
 
 #[test]

@@ -100,12 +100,21 @@ fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool, fore: bool
     }
     kinds.sort_by_key(|k| k.2);
     // Each marker with its words, as one item of the wrapping row.
+    // One widget each (marker and words together), so that the row wraps between items.
     let swatch = |ui: &mut egui::Ui, color: Color32, shape: Option<MarkerShape>, text: &str| {
-        ui.horizontal(|ui| swatch_item(ui, color, shape, text));
+        let font = egui::TextStyle::Small.resolve(ui.style());
+        let galley = ui.painter().layout_no_wrap(text.to_string(), font, ui.visuals().text_color());
+        let size = egui::vec2(16.0 + galley.size().x, galley.size().y.max(12.0));
+        let (rect, _) = ui.allocate_exact_size(size, egui::Sense::hover());
+        let marker = egui::Rect::from_min_size(rect.min, egui::vec2(14.0, rect.height()));
+        swatch_item(ui, marker, color, shape);
+        ui.painter().galley(
+            egui::pos2(rect.min.x + 16.0, rect.center().y - galley.size().y / 2.0),
+            galley,
+            Color32::WHITE,
+        );
     };
-    fn swatch_item(ui: &mut egui::Ui, color: Color32, shape: Option<MarkerShape>, text: &str) {
-        ui.spacing_mut().item_spacing.x = 2.0;
-        let (rect, _) = ui.allocate_exact_size(egui::vec2(14.0, 12.0), egui::Sense::hover());
+    fn swatch_item(ui: &mut egui::Ui, rect: egui::Rect, color: Color32, shape: Option<MarkerShape>) {
         let p = ui.painter();
         let c = rect.center();
         match shape {
@@ -140,10 +149,9 @@ fn legend_ui(ui: &mut egui::Ui, events: &[KeyEvent], corrected: bool, fore: bool
             }
             Some(_) => {}
             None => {
-                p.rect_filled(rect.shrink2(egui::vec2(0.0, 4.0)), 1.0, color);
+                p.rect_filled(egui::Rect::from_center_size(c, egui::vec2(14.0, 4.0)), 1.0, color);
             }
         }
-        ui.small(text);
     }
     if fore {
         swatch(ui, CURVE, None, "hind feet (cut the cycle)");
@@ -213,14 +221,13 @@ pub fn plot_ui(app: &mut EditorApp, ui: &mut egui::Ui) {
     let events_for_legend = app.document.as_ref().map(|d| d.events.clone()).unwrap_or_default();
     let four_legs = app.document.as_ref().is_some_and(|d| d.is_quadruped());
     // The legend wraps in the room the two buttons on the right leave it.
-    ui.horizontal(|ui| {
+    ui.horizontal_top(|ui| {
         let room = (ui.available_width() - 180.0).max(100.0);
-        ui.allocate_ui_with_layout(
-            egui::vec2(room, 0.0),
-            egui::Layout::left_to_right(egui::Align::Center).with_main_wrap(true),
-            |ui| legend_ui(ui, &events_for_legend, has_corrected, four_legs),
-        );
-        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+        ui.vertical(|ui| {
+            ui.set_max_width(room);
+            ui.horizontal_wrapped(|ui| legend_ui(ui, &events_for_legend, has_corrected, four_legs));
+        });
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Min), |ui| {
             if ui.small_button("Whole take").on_hover_text("Show the whole take (A)").clicked() {
                 app.plot.view = None;
             }

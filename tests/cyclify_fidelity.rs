@@ -388,7 +388,7 @@ fn a_skeleton_without_legs_says_so_instead_of_taking_the_arms_for_legs() {
     let clip = clip_of(&sk, 30.0, 60, |_| (Vec3::new(0.0, 1.2, 0.0), Quat::IDENTITY), &[("LeftForeArm", &wave)]);
     let e = expect_err(Cyclifier::new(&clip, &EventOptions::default(), None));
     assert!(matches!(e, CyclifyError::Body(BodyError::NoFeet)), "{e}");
-    assert!(e.to_string().contains("no legs found"), "{e}");
+    assert!(e.to_string().contains("the skeleton has no legs"), "{e}");
     // The same skeleton with legs has its feet found by name.
     assert!(
         Rig::new(&clip_of(&humanoid(true, true), 30.0, 10, |_| (Vec3::Y, Quat::IDENTITY), &[]), &FootChoice::Auto)

@@ -130,15 +130,7 @@ pub fn read_fbx_with(bytes: &[u8], options: &SceneReadOptions, resolve: &mut Fbx
 pub fn read_fbx_summary(bytes: &[u8], options: &SceneReadOptions) -> Result<SceneSummary, FbxError> {
     match read(bytes, options, true, &mut |_| Err("not read for a summary".into()))? {
         Read::Summary(s) => Ok(s),
-        Read::File(f) => Ok(SceneSummary {
-            frames: f.clip.frame_count(),
-            frame_time_secs: f.clip.frame_time_secs(),
-            joints: f.clip.skeleton().len(),
-            animations: f.animations,
-            animation: f.animation,
-            meshes: f.meshes.iter().map(|m| MeshSummary::of(m, f.clip.skeleton())).collect(),
-            warnings: f.warnings,
-        }),
+        Read::File(f) => Ok(SceneSummary::of_read(&f.clip, f.animations, f.animation, &f.meshes, f.warnings)),
     }
 }
 

@@ -253,6 +253,27 @@ pub struct SceneSummary {
     pub warnings: Vec<String>,
 }
 
+impl SceneSummary {
+    /// The summary of a file read whole: its clip, animations and meshes.
+    pub fn of_read(
+        clip: &crate::model::Clip,
+        animations: Vec<AnimationInfo>,
+        animation: usize,
+        meshes: &[crate::model::SkinnedMesh],
+        warnings: Vec<String>,
+    ) -> SceneSummary {
+        SceneSummary {
+            frames: clip.frame_count(),
+            frame_time_secs: clip.frame_time_secs(),
+            joints: clip.skeleton().len(),
+            animations,
+            animation,
+            meshes: meshes.iter().map(|m| MeshSummary::of(m, clip.skeleton())).collect(),
+            warnings,
+        }
+    }
+}
+
 /// One mesh as `cyclify info` lists it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct MeshSummary {
@@ -284,15 +305,7 @@ pub fn read_gltf_summary(
 ) -> Result<SceneSummary, GltfError> {
     match read(bytes, options, resolve, true)? {
         Read::Summary(s) => Ok(s),
-        Read::File(f) => Ok(SceneSummary {
-            frames: f.clip.frame_count(),
-            frame_time_secs: f.clip.frame_time_secs(),
-            joints: f.clip.skeleton().len(),
-            animations: f.animations,
-            animation: f.animation,
-            meshes: f.meshes.iter().map(|m| MeshSummary::of(m, f.clip.skeleton())).collect(),
-            warnings: f.warnings,
-        }),
+        Read::File(f) => Ok(SceneSummary::of_read(&f.clip, f.animations, f.animation, &f.meshes, f.warnings)),
     }
 }
 

@@ -72,15 +72,7 @@ pub fn read_clip(path: &Path) -> Result<LoadedClip, FileError> {
 /// glTF JSON, BVH text), else as its extension says. `options` choose the animation and sample
 /// rate of a glTF or FBX file.
 pub fn read_clip_with(path: &Path, options: &SceneReadOptions) -> Result<LoadedClip, FileError> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    // Only files named as clips are read (a text file is not taken for BVH); among those the
-    // content decides, so a GLB named .gltf or an FBX named .glb still reads.
-    if !matches!(ext.as_deref(), Some("bvh" | "gltf" | "glb" | "fbx")) {
-        check_input(path)?;
-        return Err(FileError::Unsupported { path: path.to_owned() });
-    }
-    let bytes = read_input(path)?;
-    let format = format_of(&bytes, ext.as_deref());
+    let (bytes, format) = read_clip_file(path)?;
     let loaded = |clip, warnings, meshes, animations, animation, gltf, meters_per_unit| LoadedClip {
         path: path.to_owned(),
         format,
@@ -124,6 +116,20 @@ pub fn read_clip_with(path: &Path, options: &SceneReadOptions) -> Result<LoadedC
 
 /// What a clip file is by its content (GLB magic, FBX header, glTF JSON, BVH text), else by its
 /// extension.
+/// The bytes of a clip file and its format. Only files named as clips are read (a text file is
+/// not taken for BVH); among those the content decides, so a GLB named .gltf or an FBX named
+/// .glb still reads.
+fn read_clip_file(path: &Path) -> Result<(Vec<u8>, Format), FileError> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("bvh" | "gltf" | "glb" | "fbx")) {
+        check_input(path)?;
+        return Err(FileError::Unsupported { path: path.to_owned() });
+    }
+    let bytes = read_input(path)?;
+    let format = format_of(&bytes, ext.as_deref());
+    Ok((bytes, format))
+}
+
 fn format_of(bytes: &[u8], ext: Option<&str>) -> Format {
     let text_start = bytes.iter().copied().find(|b| !b.is_ascii_whitespace() && *b != 0xEF && *b != 0xBB && *b != 0xBF);
     if crate::formats::gltf::is_glb(bytes) {
@@ -169,13 +175,7 @@ pub struct FileSummary {
 /// A clip file described as [`read_clip_with`] would read it, checked as it checks, but a glTF
 /// or FBX file's animation is not sampled nor its meshes read (nor a glTF's images): quick.
 pub fn read_summary(path: &Path, options: &SceneReadOptions) -> Result<FileSummary, FileError> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    if !matches!(ext.as_deref(), Some("bvh" | "gltf" | "glb" | "fbx")) {
-        check_input(path)?;
-        return Err(FileError::Unsupported { path: path.to_owned() });
-    }
-    let bytes = read_input(path)?;
-    let format = format_of(&bytes, ext.as_deref());
+    let (bytes, format) = read_clip_file(path)?;
     let scene = |s: crate::formats::SceneSummary| FileSummary {
         format,
         frames: s.frames,
